@@ -1,0 +1,53 @@
+"""From program text to the :mod:`rewriter.ir` model, per dialect."""
+
+from __future__ import annotations
+
+from pathlib import PurePath
+
+from rewriter.errors import InputError
+from rewriter.ir import Dialect, Program
+from rewriter.source import SourceText
+
+__all__ = ["DIALECT_EXTENSIONS", "dialect_for_path", "parse_program"]
+
+#: File extensions and the dialect each one means (lower-cased, with the dot).
+DIALECT_EXTENSIONS: dict[str, Dialect] = {
+    ".dmc": Dialect.GALIL,
+    ".gal": Dialect.GALIL,
+    ".gmc": Dialect.GALIL,
+    ".nc": Dialect.GCODE,
+    ".ngc": Dialect.GCODE,
+    ".gcode": Dialect.GCODE,
+    ".tap": Dialect.GCODE,
+    ".cnc": Dialect.GCODE,
+}
+
+
+def dialect_for_path(path: str) -> Dialect:
+    """The dialect a file's extension names, or an :class:`InputError`."""
+    suffix = PurePath(path).suffix.lower()
+    try:
+        return DIALECT_EXTENSIONS[suffix]
+    except KeyError:
+        known = " ".join(sorted(DIALECT_EXTENSIONS))
+        raise InputError(
+            f"{path}: cannot tell the dialect from the extension {suffix or '(none)'!r}; "
+            f"use --dialect galil|gcode (known extensions: {known})"
+        ) from None
+
+
+def parse_program(source: SourceText, dialect: Dialect) -> Program:
+    """Parse a program in the given dialect into a :class:`~rewriter.ir.Program`.
+
+    Never raises for text the controller might accept: lines the grammar
+    cannot read are kept as ``UNPARSED`` events with a warning diagnostic.
+    """
+    if dialect is Dialect.GALIL:
+        from rewriter.parse.galil import parse_galil
+
+        return parse_galil(source)
+    if dialect is Dialect.GCODE:
+        from rewriter.parse.gcode import parse_gcode
+
+        return parse_gcode(source)
+    raise InputError(f"{source.path}: the {dialect.value} dialect is not supported yet")
