@@ -197,6 +197,7 @@ class EventKind(str, Enum):
 
     LABEL = "label"  # a jump target: position is unknown when entered by a jump
     JUMP = "jump"  # JP, JS, XQ, G-code O-word call/goto/loop
+    BRANCH = "branch"  # IF/ELSE/ENDIF, O-word if/else: what follows may not run
     RETURN = "return"  # EN, RE, RI, G-code M2/M30/endsub
     HOME = "home"  # Galil HM/FI/FE (+BG): position becomes the home or index
     FRAME = "frame"  # G92.1/92.2/92.3, G54..G59.3 select, G20/G21: what numbers mean changes
