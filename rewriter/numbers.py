@@ -1,0 +1,109 @@
+"""Writing a new value in the style of the literal it replaces.
+
+A corrected number should look like its neighbours in the diff: the same
+sign style (``+5``), the same leading-zero habit (``.5`` or ``0.5``), a
+trailing dot kept (``1.``), and no more decimal places than the value needs
+beyond the original's (``10`` becomes ``10.012``, never ``10.0120000``).
+Quantisation to what the dialect can hold happens here too: Galil positions
+are integer counts in a 32-bit range.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from decimal import ROUND_HALF_EVEN, Decimal
+
+#: Galil numbers are 32.16 fixed point; positions are integer counts in this range
+#: (DMC-4103 command reference, "Operators" and PA).
+GALIL_MAX = 2_147_483_647
+GALIL_MIN = -2_147_483_648
+
+_LITERAL = re.compile(r"^(?P<sign>[+-]?)(?P<int>\d*)(?P<dot>\.?)(?P<frac>\d*)$")
+
+
+@dataclass(frozen=True)
+class NumberStyle:
+    """How a decimal literal is spelled."""
+
+    plus_sign: bool  # "+5"
+    leading_zero: bool  # "0.5" rather than ".5" (True when the literal shows no choice)
+    decimals: int  # digits after the point
+    trailing_dot: bool  # "1." with no digits after the point
+
+
+def style_of(text: str) -> NumberStyle:
+    """The spelling style of a literal such as ``-0.25``, ``+.5``, ``10.`` or ``7``.
+
+    Spaces inside a G-code number (``1 0.5``) are ignored for the style.
+    """
+    match = _LITERAL.match(text.replace(" ", "").replace("\t", ""))
+    if match is None:
+        raise ValueError(f"not a decimal literal: {text!r}")
+    integer_part, fraction = match["int"], match["frac"]
+    return NumberStyle(
+        plus_sign=match["sign"] == "+",
+        leading_zero=integer_part != "" or not match["dot"],
+        decimals=len(fraction),
+        trailing_dot=bool(match["dot"]) and not fraction,
+    )
+
+
+def quantize(value: float, decimals: int) -> Decimal:
+    """``value`` rounded half-even to ``decimals`` places, as an exact Decimal."""
+    value = float(value)  # numpy scalars repr as "np.float64(...)"
+    if not math.isfinite(value):
+        raise ValueError(f"cannot write {value!r} as a program number")
+    return Decimal(repr(value)).quantize(Decimal(1).scaleb(-decimals), rounding=ROUND_HALF_EVEN)
+
+
+def format_like(value: float, original: str, *, min_decimals: int = 0, integer: bool = False) -> str:
+    """Write ``value`` in the style of ``original``.
+
+    Parameters
+    ----------
+    value : float
+        The new value, in the program's units.
+    original : str
+        The literal it replaces, as written.
+    min_decimals : int
+        Resolution the value needs (for G-code: 4 in mm, 5 in inch); the
+        output has at least the original's decimals and at most this many
+        more significant ones, trailing zeros beyond the original's dropped.
+    integer : bool
+        Quantise to an integer (Galil counts) while keeping the original's
+        decimal places, so ``2.0`` stays ``3.0`` and ``2`` stays ``3``.
+
+    Returns the original text unchanged when the quantised value equals the
+    original's value, so an unchanged number never produces a noise diff.
+    """
+    style = style_of(original)
+    places = style.decimals if integer else max(style.decimals, min_decimals)
+    number = quantize(round(float(value)) if integer else value, places)
+    if number == Decimal(original.replace(" ", "").replace("\t", "")):
+        return original
+    return _spell(number, style)
+
+
+def _spell(number: Decimal, style: NumberStyle) -> str:
+    """Spell a quantised Decimal with the style's sign, zero and dot habits."""
+    if number.is_zero():
+        number = abs(number)  # never write "-0" for a value that rounded to zero
+    text = f"{abs(number):f}"
+    if "." in text:
+        whole, fraction = text.split(".")
+        fraction = fraction.rstrip("0").ljust(style.decimals, "0")
+    else:
+        whole, fraction = text, ""
+    if not style.leading_zero and whole == "0" and fraction:
+        whole = ""
+    body = f"{whole}.{fraction}" if fraction else (f"{whole}." if style.trailing_dot else whole)
+    if number < 0:
+        return f"-{body}"
+    return f"+{body}" if style.plus_sign else body
+
+
+def value_of(text: str) -> float:
+    """The value of a decimal literal as the controller reads it (spaces ignored)."""
+    return float(text.replace(" ", "").replace("\t", ""))
