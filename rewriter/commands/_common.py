@@ -1,0 +1,68 @@
+"""What several sub-commands share: choosing the signature and the dialect."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+from pathlib import Path
+
+from rewriter.errors import InputError, RewriterError
+from rewriter.ir import Dialect
+from rewriter.parse import dialect_for_path
+
+#: The signatures shipped with the project (a checkout or an installed wheel).
+_SHIPPED = (Path(__file__).resolve().parents[2] / "signatures",
+            Path(__file__).resolve().parents[1] / "signatures")
+
+
+def add_signature_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_mutually_exclusive_group(required=True)
+    group.add_argument("-s", "--signature", metavar="SIG.toml", help="the robot's signature file")
+    group.add_argument("--robot", metavar="SERIAL",
+                       help="look the signature up by serial in signatures/ and in REWRITER_SIGNATURES")
+
+
+def add_dialect_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--dialect", choices=[d.value for d in Dialect if d is not Dialect.MAVLINK],
+                        help="the program language (default: from the file extension)")
+
+
+def signature_folders() -> list[Path]:
+    """Where ``--robot`` looks: the REWRITER_SIGNATURES folders, then the shipped ones."""
+    extra = [Path(p) for p in os.environ.get("REWRITER_SIGNATURES", "").split(os.pathsep) if p]
+    return extra + [p for p in _SHIPPED if p.is_dir()]
+
+
+@functools.cache
+def load_signature_cached(path: str) -> object:
+    from rewriter.signature import load_signature
+
+    return load_signature(path)
+
+
+def signature_path(args: argparse.Namespace) -> str:
+    """The signature file the arguments name, looking a serial up if need be."""
+    if args.signature:
+        return args.signature
+    seen = []
+    for folder in signature_folders():
+        for candidate in sorted(folder.glob("*.toml")):
+            try:
+                signature = load_signature_cached(str(candidate))
+            except RewriterError:
+                continue  # a broken file elsewhere must not hide the one asked for
+            seen.append(signature.serial)
+            if signature.serial == args.robot:
+                return str(candidate)
+    where = ", ".join(str(f) for f in signature_folders()) or "(no folders)"
+    raise InputError(f"no signature for robot {args.robot!r} in {where} (found: {', '.join(seen) or 'none'});"
+                     " pass -s SIG.toml or add its folder to REWRITER_SIGNATURES")
+
+
+def dialect_of(path: str, requested: str | None) -> Dialect:
+    if requested:
+        return Dialect(requested)
+    if path == "-":
+        raise InputError("-: reading standard input needs --dialect galil|gcode")
+    return dialect_for_path(path)

@@ -1,0 +1,176 @@
+"""``rewriter rewrite``: compensated, controller-ready programs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from rewriter.commands._common import (
+    add_dialect_argument,
+    add_signature_arguments,
+    dialect_of,
+    load_signature_cached,
+    signature_path,
+)
+from rewriter.errors import InputError, RewriterError
+from rewriter.files import default_output, discover, read_program, write_atomically
+from rewriter.report import FileOutcome, Status, Summary, target_report, unified_diff
+from rewriter.rewrite import GALIL_LINE_LENGTH, RewriteOptions, rewrite_text
+from rewriter.source import SourceText
+
+_PROGRESS_MIN = 5  # show a progress line on a terminal for batches at least this long
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "rewrite", help="compensate programs for a robot's signature",
+        description="Rewrite programs so the identified robot lands on their intended targets.")
+    parser.add_argument("programs", nargs="+", metavar="PROGRAM",
+                        help="program files or folders (searched recursively by extension); - for stdin")
+    add_signature_arguments(parser)
+    parser.add_argument("-o", "--output", metavar="OUT",
+                        help="output file (one program) or folder (mirrors the input tree)")
+    parser.add_argument("--in-place", action="store_true", help="replace each input, atomically")
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--check", action="store_true", help="write nothing; exit 1 if a program would change")
+    mode.add_argument("--diff", action="store_true", help="print unified diffs; write nothing")
+    parser.add_argument("--report", metavar="FILE.json", help="per-target landing errors as JSON")
+    parser.add_argument("--undo", action="store_true", help="turn a compensated program back into its nominal form")
+    parser.add_argument("--force", action="store_true", help="rewrite a program that is already compensated")
+    parser.add_argument("--unresolved", choices=["error", "warn"], default="error",
+                        help="unresolved targets fail the program (default) or are left as written")
+    parser.add_argument("--line-length", type=int, default=GALIL_LINE_LENGTH, metavar="N",
+                        help=f"Galil controller line length (default {GALIL_LINE_LENGTH})")
+    parser.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="programs processed in parallel")
+    parser.add_argument("-q", "--quiet", action="store_true", help="only errors and the summary")
+    add_dialect_argument(parser)
+    parser.set_defaults(func=run)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One program to rewrite, and everything a worker process needs for it."""
+
+    path: str
+    output: str | None  # None: write nothing (--check, --diff, or standard output)
+    signature: str
+    dialect: str | None
+    options: RewriteOptions
+    diff: bool
+    report: bool
+
+
+def run(args: argparse.Namespace) -> int:
+    signature = signature_path(args)
+    load_signature_cached(signature)  # a bad signature fails once, before any program
+    options = RewriteOptions(unresolved=args.unresolved, force=args.force, undo=args.undo,
+                             line_length=args.line_length)
+    if args.programs == ["-"]:
+        return _run_stdio(args, signature, options)
+    jobs = _jobs(args, signature, options)
+    summary = Summary(check=args.check)
+    reports = []
+    for done, outcome in enumerate(_execute(jobs, args.jobs), start=1):
+        summary.add(outcome)
+        _print_outcome(args, outcome, done, len(jobs))
+        if outcome.report is not None:
+            reports.append({"path": outcome.path, "status": outcome.status.value, **outcome.report})
+    if args.report:
+        write_atomically(Path(args.report), json.dumps(
+            {"signature": signature, "programs": reports}, indent=2).encode())
+    print(summary.line(), file=sys.stderr)
+    return summary.return_code
+
+
+def _jobs(args: argparse.Namespace, signature: str, options: RewriteOptions) -> list[Job]:
+    found = list(discover([Path(p) for p in args.programs]))
+    if not found:
+        raise InputError("no programs found in " + " ".join(args.programs))
+    serial = load_signature_cached(signature).serial
+    several = len(found) > 1 or any(Path(p).is_dir() for p in args.programs)
+    if args.output and args.in_place:
+        raise InputError("-o and --in-place exclude each other")
+    jobs = []
+    for path, root in found:
+        if args.check or args.diff:
+            output = None
+        elif args.in_place:
+            output = str(path)
+        elif args.output and several:
+            output = str(Path(args.output) / path.relative_to(root))
+        elif args.output:
+            output = str(Path(args.output) / path.name) if Path(args.output).is_dir() else args.output
+        else:
+            output = str(default_output(path, serial))
+        jobs.append(Job(str(path), output, signature, args.dialect, options, args.diff, bool(args.report)))
+    return jobs
+
+
+def _execute(jobs: list[Job], workers: int):
+    if workers <= 1 or len(jobs) <= 1:
+        yield from map(process, jobs)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        yield from pool.map(process, jobs)
+
+
+def process(job: Job) -> FileOutcome:
+    """Rewrite one program and write its output; every failure becomes a value."""
+    try:
+        signature = load_signature_cached(job.signature)
+        source = SourceText.from_bytes(read_program(Path(job.path)), job.path)
+        result = rewrite_text(source, dialect_of(job.path, job.dialect), signature, job.options)
+        if job.output is not None and (result.changed or job.output != job.path):
+            write_atomically(Path(job.output), result.text.encode("latin-1"))
+    except RewriterError as error:
+        return FileOutcome(job.path, Status.FAILED, message=str(error), exit_code=error.exit_code)
+    report = None
+    if job.report and result.binding is not None:
+        from rewriter.kinematics import model_for
+
+        report = target_report(signature, tuple(model_for(signature.model).pose_names), result.targets)
+    return FileOutcome(
+        job.path, Status.CHANGED if result.changed else Status.UNCHANGED, output=job.output or "",
+        diff=unified_diff(job.path, source.text, result.text) if job.diff else "",
+        warnings=result.warnings, report=report)
+
+
+def _print_outcome(args: argparse.Namespace, outcome: FileOutcome, done: int, total: int) -> None:
+    if sys.stderr.isatty() and total >= _PROGRESS_MIN:
+        print(f"\r\033[K[{done}/{total}] {outcome.path}", end="", file=sys.stderr, flush=True)
+        if done == total:
+            print(file=sys.stderr)
+    for warning in outcome.warnings:
+        if not args.quiet:
+            print(warning, file=sys.stderr)
+    if outcome.status is Status.FAILED:
+        print(f"error: {outcome.message}", file=sys.stderr)
+    elif outcome.diff:
+        sys.stdout.flush()
+        sys.stdout.buffer.write(outcome.diff.encode("latin-1"))  # the file's own bytes
+        sys.stdout.buffer.flush()
+    elif not args.quiet and not args.check and outcome.output:
+        print(f"{outcome.path} -> {outcome.output} ({outcome.status.value})", file=sys.stderr)
+    elif args.check and outcome.status is Status.CHANGED and not args.quiet:
+        print(f"would rewrite {outcome.path}", file=sys.stderr)
+
+
+def _run_stdio(args: argparse.Namespace, signature: str, options: RewriteOptions) -> int:
+    """Standard input to standard output: the rewriter as a LinuxCNC [FILTER] program."""
+    data = sys.stdin.buffer.read()
+    source = SourceText.from_bytes(data, "<stdin>")
+    result = rewrite_text(source, dialect_of("-", args.dialect), load_signature_cached(signature), options)
+    for warning in result.warnings:
+        print(warning, file=sys.stderr)
+    if args.check:
+        return 1 if result.changed else 0
+    if args.diff:
+        sys.stdout.buffer.write(unified_diff("<stdin>", source.text, result.text).encode("latin-1"))
+        return 0
+    sys.stdout.buffer.write(result.text.encode("latin-1"))
+    sys.stdout.buffer.flush()
+    return 0

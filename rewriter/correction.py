@@ -1,0 +1,128 @@
+"""Program values in, corrected program values out, for a whole program at once.
+
+This is the edge between program units and the kinematics' SI: it converts
+a batch of absolute target values (counts, or G-code lengths and angles in
+the block's units) to SI, runs the fake-target core of
+:mod:`rewriter.compensate`, and converts back. The semantics per space
+(issue 4): a joint-space program's intended pose is the nominal model of its
+joint values through the nominal drive, and the rewritten value is the real
+inverse through the real drive; a Cartesian program gets the fake target,
+the nominal model's pose of the joints the real robot needs. ``undo`` maps a
+compensated program back to the nominal one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rewriter import compensate, drive
+from rewriter.binding import Binding, Space
+from rewriter.kinematics import model_for
+
+
+@dataclass(frozen=True)
+class Correction:
+    """Corrected values for k targets and what the robot does with them.
+
+    Attributes
+    ----------
+    values : array, shape (k, n), program units
+        The new absolute value of every robot coordinate.
+    intended : array, shape (k, p), SI
+        The pose each target means (what the nominal robot reaches).
+    real_joints : array, shape (k, n), SI
+        The joints the identified robot takes to reach it (travel is checked on these).
+    converged : array of bool, shape (k,)
+    residual : array, shape (k,), SI
+    """
+
+    values: np.ndarray
+    intended: np.ndarray
+    real_joints: np.ndarray
+    converged: np.ndarray
+    residual: np.ndarray
+
+
+def _directions(joints: np.ndarray) -> np.ndarray:
+    """±1 per target and joint: the sign of the motion that arrives there.
+
+    A joint that does not move keeps the direction it last moved in, so a
+    direction-dependent lead table is read on the side the screw was driven.
+    """
+    steps = np.diff(joints, axis=0, prepend=joints[:1])
+    signs = np.sign(steps)
+    signs[0] = np.where(signs[0] == 0, 1.0, signs[0])
+    for row in range(1, len(signs)):  # a short forward fill over targets, not points of a solve
+        signs[row] = np.where(signs[row] == 0, signs[row - 1], signs[row])
+    return signs
+
+
+def to_si(binding: Binding, values: np.ndarray, units: list[str | None]) -> np.ndarray:
+    """Program values (k, n) to SI (counts stay counts)."""
+    scales = np.array([binding.si_scale(u) for u in units]).reshape(values.shape)
+    return values * scales
+
+
+def from_si(binding: Binding, values: np.ndarray, units: list[str | None]) -> np.ndarray:
+    """SI values (k, n) back to program units."""
+    scales = np.array([binding.si_scale(u) for u in units]).reshape(values.shape)
+    return values / scales
+
+
+def correct(binding: Binding, signature: object, values: np.ndarray,
+            units: list[str | None], undo: bool = False) -> Correction:
+    """Correct k absolute targets, shape (k, n), given in program units."""
+    si = to_si(binding, values, units)
+    if binding.space is Space.CARTESIAN:
+        out, intended, joints, ok, residual = _cartesian(signature, si, undo)
+    else:
+        counts = si if binding.space is Space.COUNTS else drive.counts_from_joints(
+            signature.actuators, si, real=False)
+        new_counts, intended, joints, ok, residual = _joint(signature, counts, undo)
+        out = new_counts if binding.space is Space.COUNTS else drive.joints_from_counts(
+            signature.actuators, new_counts, real=False)
+    return Correction(from_si(binding, out, units), intended, joints, ok, residual)
+
+
+def _joint(signature: object, counts: np.ndarray, undo: bool):
+    model = model_for(signature.model)
+    if undo:
+        # The compensated counts land where the real robot goes; the nominal program names that pose.
+        intended = compensate.landing_poses_from_counts(signature, counts, _directions(counts))
+        inverse = model.inverse(signature.nominal, intended)
+        nominal = drive.counts_from_joints(signature.actuators, inverse.joints, real=False)
+        return nominal, intended, inverse.joints, inverse.converged, inverse.residual
+    intended = compensate.intended_poses_from_counts(signature, counts, _directions(counts))
+    fake = compensate.fake_targets(signature, intended, _directions(counts))
+    return fake.counts, intended, fake.real_joints, fake.converged, fake.residual
+
+
+def _cartesian(signature: object, poses: np.ndarray, undo: bool):
+    if undo:
+        intended = compensate.landing_poses_from_commanded_poses(signature, poses)
+        model = model_for(signature.model)
+        inverse = model.inverse(signature.identified, intended)
+        return intended, intended, inverse.joints, inverse.converged, inverse.residual
+    fake = compensate.fake_targets(signature, poses)
+    direction = _directions(fake.real_joints)
+    if np.any(direction < 0):
+        fake = compensate.fake_targets(signature, poses, direction)
+    return fake.fake_poses, poses, fake.real_joints, fake.converged, fake.residual
+
+
+def landing_error(binding: Binding, signature: object, values: np.ndarray,
+                  units: list[str | None], intended: np.ndarray) -> np.ndarray:
+    """Where the identified robot lands for commands ``values`` (k, n), minus ``intended``.
+
+    Returns the pose error, shape (k, p), SI.
+    """
+    si = to_si(binding, values, units)
+    if binding.space is Space.CARTESIAN:
+        landed = compensate.landing_poses_from_commanded_poses(signature, si)
+    else:
+        counts = si if binding.space is Space.COUNTS else drive.counts_from_joints(
+            signature.actuators, si, real=False)
+        landed = compensate.landing_poses_from_counts(signature, counts, _directions(counts))
+    return landed - intended

@@ -1,0 +1,96 @@
+"""The provenance marker: one comment line saying a program was compensated.
+
+Compensating is not idempotent (a second pass would compensate twice), so
+every output carries, as its first line, a comment in the dialect's own
+syntax naming the robot's serial, the signature's hash and the tool's
+version. It travels with the program when it is copied or uploaded; a
+marked program is refused unless ``--force``, and ``--undo`` removes it.
+
+Placement: after a G-code file's leading ``%`` line, and never in front of
+a Galil ``##`` preprocessor header (gclib only enables the preprocessor when
+the first two lines start with ``##``). Galil gets ``REM``, which the PC
+tools strip before download, so it costs no controller memory or line limit.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from rewriter import __version__
+from rewriter.emit import Edit
+from rewriter.ir import Dialect
+from rewriter.source import SourceText, Span
+
+MARKER_PHRASE = "compensated by rewriter"
+_MARKER = re.compile(
+    r"compensated by rewriter (?P<version>\S+) for (?P<serial>.+?): signature (?P<hash>[0-9a-f]+)"
+)
+_SCAN_LINES = 8  # the marker is always among the first lines
+
+
+@dataclass(frozen=True)
+class Marker:
+    """A marker found in a program."""
+
+    line: int
+    column: int
+    span: Span  # the whole line with its line break
+    version: str
+    serial: str
+    hash: str
+
+
+def find_marker(source: SourceText) -> Marker | None:
+    """The provenance marker among the first lines of a program, if any."""
+    for line in range(1, min(source.line_count, _SCAN_LINES) + 1):
+        match = _MARKER.search(source.line_text(line))
+        if match:
+            span = source.line_span(line)
+            end = source.line_span(line + 1).start if line < source.line_count else span.end
+            return Marker(line, match.start() + 1, Span(span.start, end),
+                          match["version"], match["serial"], match["hash"])
+    return None
+
+
+def marker_text(dialect: Dialect, serial: str, signature_hash: str, model: str, source: SourceText) -> str:
+    """The marker comment, without a line break."""
+    serial = serial.replace("(", "[").replace(")", "]")
+    body = f"{MARKER_PHRASE} {__version__} for {serial}: signature {signature_hash[:16]}, model {model}"
+    if dialect is Dialect.GALIL:
+        return f"REM {body}"
+    uses_parens = "(" in source.text or ";" not in source.text
+    return f"({body})" if uses_parens else f"; {body}"
+
+
+def _insertion_point(source: SourceText, dialect: Dialect) -> int:
+    """Where the marker line goes: line 1, or after a `%` line or a `##` header."""
+    skip = 0
+    if dialect is Dialect.GCODE and source.line_count >= 1 and source.line_text(1).strip() == "%":
+        skip = 1
+    if dialect is Dialect.GALIL and source.line_count >= 2 and all(
+        source.line_text(n).lstrip().startswith("##") for n in (1, 2)
+    ):
+        skip = 2
+    if skip == 0:
+        return 0
+    return source.line_span(skip + 1).start if skip < source.line_count else len(source.text)
+
+
+def add_marker(source: SourceText, dialect: Dialect, serial: str, signature_hash: str, model: str) -> Edit:
+    """The insertion that puts the marker line in place, in the file's own line break."""
+    newline = source.dominant_newline()
+    line = marker_text(dialect, serial, signature_hash, model, source)
+    at = _insertion_point(source, dialect)
+    if at == len(source.text) and source.text and not source.text.endswith(("\n", "\r")):
+        return Edit(Span(at, at), "", newline + line)  # after a last line that has no line break
+    return Edit(Span(at, at), "", line + newline)
+
+
+def remove_marker(source: SourceText, marker: Marker) -> Edit:
+    """The deletion of a marker line and its line break."""
+    start, end = marker.span.start, marker.span.end
+    if end == len(source.text) and start > 0 and marker.line > 1:
+        # The marker was appended after a last line without a break: take the break before it.
+        start = source.line_span(marker.line - 1).end
+    return Edit(Span(start, end), source.text[start:end], "")

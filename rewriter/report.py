@@ -1,0 +1,130 @@
+"""What a rewrite tells the user: per-program outcomes, landing errors, diffs.
+
+The batch runner turns every program into a :class:`FileOutcome` value
+(never an exception, as LibCST's codemod runner does); :class:`Summary`
+counts them and owns the exit code (black's ``Report``).
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from rewriter.rewrite import TargetReport
+
+
+class Status(str, Enum):
+    CHANGED = "rewritten"
+    UNCHANGED = "unchanged"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class FileOutcome:
+    """What happened to one program."""
+
+    path: str
+    status: Status
+    output: str = ""
+    message: str = ""
+    exit_code: int = 0
+    diff: str = ""
+    warnings: tuple[str, ...] = ()
+    report: dict | None = None
+
+
+@dataclass
+class Summary:
+    """Counts of outcomes, and the command's exit code."""
+
+    check: bool = False
+    counts: dict[Status, int] = field(default_factory=lambda: {s: 0 for s in Status})
+    failure_code: int = 0
+
+    def add(self, outcome: FileOutcome) -> None:
+        self.counts[outcome.status] += 1
+        if outcome.status is Status.FAILED:
+            self.failure_code = max(self.failure_code, outcome.exit_code)
+
+    @property
+    def return_code(self) -> int:
+        if self.counts[Status.FAILED]:
+            return self.failure_code
+        if self.check and self.counts[Status.CHANGED]:
+            return 1
+        return 0
+
+    def line(self) -> str:
+        """"12 programs rewritten, 3 unchanged, 1 failed" (or "would be rewritten" with --check)."""
+        changed = self.counts[Status.CHANGED]
+        verb = "would be rewritten" if self.check else "rewritten"
+        noun = "program" if changed == 1 else "programs"
+        return (f"{changed} {noun} {verb}, {self.counts[Status.UNCHANGED]} unchanged, "
+                f"{self.counts[Status.FAILED]} failed")
+
+
+def unified_diff(path: str, before: str, after: str) -> str:
+    """A unified diff labelled ``path:before`` / ``path:after``; '' when nothing changed.
+
+    Line breaks are kept as they are in the file, and a missing final line
+    break is marked the way diff(1) does, so the diff applies with patch.
+    """
+    if before == after:
+        return ""
+    lines = difflib.unified_diff(before.splitlines(keepends=True), after.splitlines(keepends=True),
+                                 fromfile=f"{path}:before", tofile=f"{path}:after", n=3)
+    out = []
+    for line in lines:
+        if not line.endswith(("\n", "\r")):
+            line += "\n\\ No newline at end of file\n"
+        out.append(line)
+    return "".join(out)
+
+
+def pose_units(signature: object, pose_names: tuple[str, ...]) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Scale from SI to the signature's units per pose component, and the unit names."""
+    angle = tuple(name == "theta" for name in pose_names)
+    scales = np.array([signature.angle_scale if a else signature.length_scale for a in angle])
+    names = tuple(signature.angle_unit if a else signature.length_unit for a in angle)
+    return scales, names
+
+
+def position_errors(errors: np.ndarray, pose_names: tuple[str, ...]) -> np.ndarray:
+    """Euclidean norm of the length components of pose errors (k, p) -> (k,), SI."""
+    lengths = [i for i, name in enumerate(pose_names) if name != "theta"]
+    return np.linalg.norm(errors[:, lengths], axis=1) if len(errors) else np.zeros(0)
+
+
+def statistics(values: np.ndarray) -> dict[str, float]:
+    """max / mean / RMS of a set of non-negative errors."""
+    if len(values) == 0:
+        return {"max": 0.0, "mean": 0.0, "rms": 0.0}
+    return {"max": float(values.max()), "mean": float(values.mean()),
+            "rms": float(np.sqrt(np.mean(values**2)))}
+
+
+def target_report(signature: object, pose_names: tuple[str, ...],
+                  targets: tuple[TargetReport, ...]) -> dict:
+    """The ``--report`` JSON of one program, in the signature's units."""
+    scales, units = pose_units(signature, pose_names)
+    before = np.array([t.error_before for t in targets]).reshape(len(targets), len(pose_names))
+    after = np.array([t.error_after for t in targets]).reshape(len(targets), len(pose_names))
+    length = signature.length_scale
+    rows = []
+    for t, b, a in zip(targets, position_errors(before, pose_names), position_errors(after, pose_names)):
+        rows.append({
+            "line": t.line, "column": t.column, "command": t.command,
+            "intended_pose": dict(zip(pose_names, (np.array(t.intended) / scales).tolist())),
+            "original": list(t.original), "emitted": list(t.emitted),
+            "error_before": float(b / length), "error_after": float(a / length),
+        })
+    return {
+        "units": dict(zip(pose_names, units)),
+        "error_unit": signature.length_unit,
+        "targets": rows,
+        "error_before": {k: v / length for k, v in statistics(position_errors(before, pose_names)).items()},
+        "error_after": {k: v / length for k, v in statistics(position_errors(after, pose_names)).items()},
+    }

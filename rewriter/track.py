@@ -1,0 +1,337 @@
+"""Following a program in file order to know every target's absolute position.
+
+Compensation works on absolute positions (STYLE lesson 13): a relative move
+is compensated where it ends, and its new increment is the difference of
+compensated, quantised absolute positions, so rounding never accumulates.
+This module walks the IR once and turns every robot target into a
+:class:`Point` (the absolute nominal value of every robot coordinate, and
+which earlier points its relative numbers are measured from), or into an
+:class:`Issue` when that cannot be known statically.
+
+What makes a position unknown, conservatively: the start of the program;
+a label, jump, subroutine call, conditional block or end of program (code
+after it may be entered from elsewhere); an unresolved or unparsed motion;
+homing with FE; and in G-code, G28/G30, a work-offset change or G53.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from rewriter.binding import Binding, Space
+from rewriter.ir import (
+    Dialect,
+    Event,
+    EventKind,
+    MotionKind,
+    NumberLiteral,
+    Program,
+    Reference,
+    Role,
+    Slot,
+    Target,
+    Unresolvable,
+    UnresolvedValue,
+)
+
+# Motions the rewriter compensates; the others are refused when they touch the robot.
+_COMPENSATED = {
+    MotionKind.INDEPENDENT,
+    MotionKind.SEGMENT,
+    MotionKind.VECTOR,
+    MotionKind.RAPID,
+    MotionKind.LINEAR,
+}
+_UNSUPPORTED = {
+    MotionKind.ARC_CW: "arcs are not compensated yet: compensating only the end point would give "
+    "the controller an inconsistent arc; replace the arc by line segments",
+    MotionKind.ARC_CCW: "arcs are not compensated yet: compensating only the end point would give "
+    "the controller an inconsistent arc; replace the arc by line segments",
+    MotionKind.CIRCLE: "Galil CR arcs are not compensated yet; replace the arc by VP segments",
+    MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
+    MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
+    MotionKind.CANNED: "canned cycles are not compensated yet; expand them into G0/G1 moves",
+    MotionKind.PROBE: "probing moves (G38.x) end where the probe trips and cannot be compensated",
+    MotionKind.SPLINE: "splines (G5.x) are not compensated yet; replace them by line segments",
+    MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
+    "machine position; move to the point with G0 first",
+}
+# Events after which the program may arrive from anywhere.
+_BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.UNPARSED}
+_UNSET = object()
+_HOME_ZERO = {"HM", "FI"}  # both leave the position at 0 once the move is done (DMC ref. HM, FI)
+
+
+class IssueKind(str, Enum):
+    UNRESOLVED = "unresolved"
+    UNSUPPORTED = "unsupported"
+
+
+@dataclass(frozen=True)
+class Issue:
+    """A target the rewriter cannot compensate, with where and why."""
+
+    kind: IssueKind
+    line: int
+    column: int
+    command: str
+    message: str
+
+
+@dataclass
+class Point:
+    """A robot position the program reaches or defines, in program units.
+
+    ``nominal`` is the absolute value of every robot coordinate. For a
+    target, ``given`` maps coordinate index to the slot carrying it and
+    ``base`` gives, per coordinate, the index of the point whose compensated
+    value this target's numbers are relative to (and which a coordinate the
+    target does not carry must keep). A defined point (program start is
+    never one; DP and HM are) has ``target = None`` and ``defines`` the
+    coordinates it sets: their compensated value is their nominal value.
+    """
+
+    nominal: np.ndarray
+    base: tuple[int, ...]
+    target: Target | None = None
+    given: dict[int, Slot] = field(default_factory=dict)
+    defines: frozenset[int] = frozenset()
+    relative: bool = False
+    units: str | None = None
+
+
+@dataclass
+class Track:
+    """The points and issues of one program."""
+
+    points: list[Point]
+    issues: list[Issue]
+
+
+class Tracker:
+    """Walks a program's items and builds its :class:`Track`."""
+
+    def __init__(self, program: Program, binding: Binding) -> None:
+        self.program = program
+        self.binding = binding
+        n = len(binding.letters)
+        # Coordinates without a program word are held at 0 (e.g. theta on a program that never turns).
+        self.nominal: list[float | None] = [0.0 if letter is None else None for letter in binding.letters]
+        self.unknown_why: list[str] = ["the program has not set it yet"] * n
+        self.source: list[int] = [-1] * n  # point whose compensated value is the current one
+        self.origin: tuple[list[float | None], list[int]] | None = None  # Galil VM sequence start
+        self.frame_broken: str | None = None  # G-code: why program coordinates no longer map to the robot
+        self.first_coordinate_system: object = _UNSET
+        self.points: list[Point] = []
+        self.issues: list[Issue] = []
+        # A defined point at index 0 holds the held-at-zero coordinates.
+        self._add_defined({i for i, letter in enumerate(binding.letters) if letter is None})
+
+    def run(self) -> Track:
+        unparsed_motion = {d.line for d in self.program.diagnostics if d.code == "unparsed-motion"}
+        for item in self.program.items:
+            if isinstance(item, Target):
+                self.on_target(item)
+            elif item.kind is EventKind.UNPARSED and item.line in unparsed_motion:
+                self._issue(IssueKind.UNRESOLVED, item.line, item.column, item.command,
+                            "a motion line the parser could not read; fix the line so it can be checked")
+                self._forget(f"the unparsed motion line {item.line}:{item.column}")
+            else:
+                self.on_event(item)
+        return Track(self.points, self.issues)
+
+    # --- targets -----------------------------------------------------------
+
+    def on_target(self, target: Target) -> None:
+        robot_slots = self._robot_slots(target)
+        if not robot_slots and not self._moves_robot_implicitly(target):
+            return
+        if target.kind in (MotionKind.DEFINE, MotionKind.OFFSET):
+            self._on_define(target, robot_slots)
+            return
+        if target.kind in _UNSUPPORTED:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
+                        _UNSUPPORTED[target.kind])
+            self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
+            return
+        if target.kind not in _COMPENSATED:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
+                        f"{target.kind.value} motions are not compensated")
+            self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
+            return
+        why = self._why_unresolved(target, robot_slots)
+        if why:
+            self._issue(IssueKind.UNRESOLVED, target.line, target.column, target.command, why)
+            self._left_as_written(target, robot_slots)
+            return
+        self._add_target(target, robot_slots)
+
+    def _left_as_written(self, target: Target, slots: dict[int, Slot]) -> None:
+        """An unresolved target runs as written: its absolute literals still define their axes."""
+        absolute = target.reference is Reference.ABSOLUTE and not self.frame_broken
+        defined = {i: s.value.value for i, s in slots.items()
+                   if absolute and i >= 0 and isinstance(s.value, NumberLiteral)}
+        unknown = {i: s for i, s in slots.items() if i not in defined}
+        if unknown:
+            self._forget(f"the unresolved {target.command} at {target.line}:{target.column}", unknown)
+        if defined:
+            self._add_defined(set(defined), defined)
+
+    def _robot_slots(self, target: Target) -> dict[int, Slot]:
+        """Position slots on robot axes, by model coordinate; queries are not targets."""
+        slots: dict[int, Slot] = {}
+        for slot in target.positions():
+            if isinstance(slot.value, UnresolvedValue) and slot.value.reason is Unresolvable.QUERY:
+                continue
+            index = self.binding.index(slot.axis)
+            if index is not None:
+                slots[index] = slot
+            elif isinstance(slot.value, UnresolvedValue) and slot.value.reason in (
+                Unresolvable.AXIS_VARIABLE,
+                Unresolvable.TEMPLATE,
+            ):
+                slots[-1 - len(slots)] = slot  # could be any axis, the robot's included
+        return slots
+
+    def _moves_robot_implicitly(self, target: Target) -> bool:
+        """Arcs and Galil CR move their plane's axes even without end-point words."""
+        if target.kind is MotionKind.CIRCLE:
+            return any(self.binding.index(a) is not None for a in target.modal.motion_axes)
+        if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW):
+            return any(self.binding.index(a) is not None for a in _plane_axes(target.modal.plane))
+        return target.kind is MotionKind.HOME_VIA
+
+    def _why_unresolved(self, target: Target, slots: dict[int, Slot]) -> str:
+        """Why a compensable target's absolute position is unknown, or ''."""
+        for slot in slots.values():
+            if isinstance(slot.value, UnresolvedValue):
+                detail = f" ({slot.value.detail})" if slot.value.detail else ""
+                return f"{slot.word or slot.axis} is {slot.value.reason.value} {slot.value.text!r}{detail}"
+        if self.frame_broken:
+            return self.frame_broken
+        if target.reference is Reference.MACHINE:
+            return "G53 machine coordinates: the work offset that maps them to the robot is unknown"
+        system = target.modal.coordinate_system
+        if self.program.dialect is Dialect.GCODE:
+            # The robot's frame is the work coordinate system of the first robot target.
+            if self.first_coordinate_system is _UNSET:
+                self.first_coordinate_system = system
+            elif system != self.first_coordinate_system:
+                return (f"the coordinate system changed to {system} from {self.first_coordinate_system}; "
+                        "its offset from the robot's frame is unknown")
+        if target.reference is Reference.SEQUENCE and self.origin is None:
+            return "VP without a VM before it: the start of the vector sequence is unknown"
+        base_nominal = self.origin[0] if target.reference is Reference.SEQUENCE else self.nominal
+        for index, letter in enumerate(self.binding.letters):
+            relative = target.reference is not Reference.ABSOLUTE
+            needed = (index in slots and relative) or index not in slots
+            value = base_nominal[index] if index in slots else self.nominal[index]
+            if needed and value is None:
+                return f"the position of axis {letter} is unknown ({self.unknown_why[index]})"
+        return ""
+
+    def _add_target(self, target: Target, slots: dict[int, Slot]) -> None:
+        sequence = target.reference is Reference.SEQUENCE
+        relative = target.reference is not Reference.ABSOLUTE
+        base_nominal, base_source = (self.origin if sequence else (self.nominal, self.source))
+        nominal = list(self.nominal)
+        base = list(self.source)
+        for index, slot in slots.items():
+            value = slot.value.value  # resolved: checked by _why_unresolved
+            nominal[index] = base_nominal[index] + value if relative else value
+            base[index] = base_source[index]
+        self.points.append(Point(np.array(nominal, dtype=float), tuple(base), target, dict(slots),
+                                 relative=relative, units=target.modal.units))
+        self._set(range(len(nominal)), nominal, len(self.points) - 1)
+
+    def _on_define(self, target: Target, slots: dict[int, Slot]) -> None:
+        """Galil DP sets the counter; G-code G92/G52/G10 move the program's frame."""
+        if self.program.dialect is Dialect.GCODE:
+            self.frame_broken = (f"the work offset was changed by {target.command} at "
+                                 f"{target.line}:{target.column}; the rewriter cannot map program "
+                                 "coordinates to the robot after it")
+            return
+        if target.command.upper() == "DE":
+            return  # DE defines the auxiliary encoder; the commanded position is unchanged
+        defined = {}
+        for index, slot in slots.items():
+            if isinstance(slot.value, NumberLiteral) and index >= 0:
+                defined[index] = slot.value.value
+            else:
+                self._forget(f"the DP at {target.line}:{target.column}", {index: slot})
+        self._add_defined(set(defined), defined)
+
+    def _add_defined(self, indices: set[int], values: dict[int, float] | None = None) -> None:
+        values = values or {}
+        nominal = [values.get(i, 0.0) if i in indices else v for i, v in enumerate(self.nominal)]
+        known = [0.0 if v is None else v for v in nominal]
+        self.points.append(Point(np.array(known, dtype=float), tuple(self.source), defines=frozenset(indices)))
+        self._set(indices, nominal, len(self.points) - 1)
+
+    def _set(self, indices: object, nominal: list[float | None], point: int) -> None:
+        for index in indices:
+            self.nominal[index] = nominal[index]
+            self.source[index] = point
+
+    # --- events ------------------------------------------------------------
+
+    def on_event(self, event: Event) -> None:
+        command = event.command.upper()
+        if event.kind in _BARRIERS:
+            self._forget(f"{event.kind.value} {event.command} at {event.line}:{event.column}")
+        elif event.kind is EventKind.HOME:
+            axes = self._mask(event)
+            if command in _HOME_ZERO:
+                self._add_defined(axes)
+            else:
+                self._forget(f"{command} at {event.line}:{event.column}", {i: None for i in axes})
+        elif event.kind is EventKind.MODE and command == "VM":
+            self.origin = (list(self.nominal), list(self.source))
+        elif event.kind is EventKind.FRAME and command.startswith("G92."):
+            self.frame_broken = (f"{command} at {event.line}:{event.column} changed the work offset; "
+                                 "the rewriter cannot map program coordinates to the robot after it")
+
+    def _mask(self, event: Event) -> set[int]:
+        """Robot coordinates named by a Galil axis mask (none named: all axes)."""
+        text = event.text.strip()
+        mask = re.sub(r"^[A-Za-z]{2}\s*", "", text).split(";")[0].strip().upper()
+        robot = [i for i, letter in enumerate(self.binding.letters) if letter is not None]
+        if not mask:
+            return set(robot)
+        from rewriter.binding import GALIL_ALIASES
+
+        letters = {GALIL_ALIASES.get(ch, ch) for ch in mask}
+        return {i for i in robot if self.binding.letters[i] in letters}
+
+    def _forget(self, why: str, slots: dict[int, object] | None = None) -> None:
+        """Mark the coordinates of ``slots`` (all robot coordinates by default) as unknown.
+
+        A slot with a negative key is an axis variable or template: it may
+        have moved any axis, so everything is forgotten.
+        """
+        if slots is None or any(index < 0 for index in slots):
+            indices: object = range(len(self.nominal))
+        else:
+            indices = slots
+        for index in indices:
+            if self.binding.letters[index] is not None:
+                self.nominal[index] = None
+                self.unknown_why[index] = f"after {why}"
+
+    def _issue(self, kind: IssueKind, line: int, column: int, command: str, message: str) -> None:
+        self.issues.append(Issue(kind, line, column, command, message))
+
+
+def _plane_axes(plane: str) -> tuple[str, str]:
+    return (plane[0], plane[1]) if len(plane) == 2 else ("X", "Y")
+
+
+def track_program(program: Program, binding: Binding) -> Track:
+    """The :class:`Track` of a program under a binding."""
+    if binding.space is not Space.COUNTS and program.dialect is Dialect.GALIL:
+        raise ValueError("a Galil program is always bound in counts")
+    return Tracker(program, binding).run()

@@ -1,0 +1,220 @@
+"""`rewriter rewrite` on the command line: modes, exit codes, and every error path.
+
+Each error path checks the message's file:line:col, the exit code, and that
+no output file exists afterwards.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from rewriter.cli import EXIT_BAD_SIGNATURE, EXIT_CHECK_FINDINGS, EXIT_FAILED, main
+
+ROOT = Path(__file__).resolve().parents[1]
+PREXYT = str(ROOT / "signatures" / "prexyt-ets.toml")
+NOMINAL = str(ROOT / "signatures" / "prexyt-nominal.toml")
+GANTRY = str(ROOT / "signatures" / "cartesian-example.toml")
+PICK = ROOT / "examples" / "prexyt_pick.dmc"
+
+
+def write(tmp_path: Path, name: str, data: bytes) -> Path:
+    path = tmp_path / name
+    path.write_bytes(data)
+    return path
+
+
+def rewrite_fails(capsys, program: Path, *args: str, signature: str = PREXYT) -> str:
+    out = program.with_name("out" + program.suffix)
+    code = main(["rewrite", str(program), "-s", signature, "-o", str(out), *args])
+    assert code == EXIT_FAILED
+    assert not out.exists()
+    return capsys.readouterr().err
+
+
+def test_out_of_travel_is_an_error_naming_the_joint_and_limit(tmp_path, capsys):
+    program = write(tmp_path, "park.ngc", b"G21 G90\nG0 X1 Y1 Z30\nG0 X0 Y0\n")
+    err = rewrite_fails(capsys, program, signature=GANTRY)
+    assert f"{program}:3:1: compensation error" in err
+    assert "joint x (axis A)" in err and "outside its travel [0, 600] mm" in err
+
+
+def test_a_line_pushed_over_80_characters_is_an_error(tmp_path, capsys):
+    # On the identified robot, B at 99990 counts becomes a six-digit number: one character more.
+    head = b"PA 55118,99990,157480;BG ABC;AM ABC;'"
+    line = head + b"x" * (80 - len(head))
+    assert len(line) == 80
+    program = write(tmp_path, "long.dmc", b"DP 0,0,0\n" + line + b"\n")
+    err = rewrite_fails(capsys, program)
+    assert f"{program}:2:1: compensation error" in err
+    assert "would be 81 characters long, over the controller's limit of 80" in err
+    out = tmp_path / "wide.dmc"
+    assert main(["rewrite", str(program), "-s", PREXYT, "--line-length", "81", "-o", str(out), "-q"]) == 0
+    rewritten = out.read_bytes().split(b"\n")[2]
+    assert len(rewritten) == 81 and rewritten.startswith(b"PA 53569,1")
+
+
+def test_unresolved_targets_fail_by_default_and_are_listed(tmp_path, capsys):
+    program = write(tmp_path, "var.dmc", b"DP 0,0,0\nPA 55118,157480,157480\nPA x,157480,157480\n")
+    err = rewrite_fails(capsys, program)
+    assert f"{program}:3:1: unresolved target: PA" in err and "'x'" in err
+
+
+def test_unresolved_warn_leaves_the_target_as_written_and_says_so(tmp_path, capsys):
+    program = write(tmp_path, "var.dmc", b"DP 0,0,0\nPA 55118,157480,157480\nPA x,157480,157480\n")
+    out = tmp_path / "out.dmc"
+    assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(out), "--unresolved", "warn"]) == 0
+    assert b"\nPA x,157480,157480\n" in out.read_bytes()
+    assert b"PA 53569,157552,156427" in out.read_bytes()
+    assert f"{program}:3:1: warning: unresolved target left as written" in capsys.readouterr().err
+
+
+def test_arcs_are_refused_until_they_can_be_compensated(tmp_path, capsys):
+    program = write(tmp_path, "arc.ngc", b"G21 G90\nG0 X150 Y100 C0\nG2 X170 Y120 I10 J10\n")
+    err = rewrite_fails(capsys, program)
+    assert f"{program}:3:1: unsupported: G2: arcs are not compensated yet" in err
+
+
+def test_an_identity_signature_changes_nothing_and_is_never_an_error(tmp_path):
+    program = write(tmp_path, "arc.ngc", b"G21 G90\nG0 X150 Y100 C0\nG2 X170 Y120 I10 J10\nG1 X#1\n")
+    out = tmp_path / "out.ngc"
+    assert main(["rewrite", str(program), "-s", NOMINAL, "-o", str(out), "-q"]) == 0
+    assert out.read_bytes() == program.read_bytes()
+
+
+def test_an_already_compensated_program_is_refused_unless_forced(tmp_path, capsys):
+    once = tmp_path / "once.dmc"
+    assert main(["rewrite", str(PICK), "-s", PREXYT, "-o", str(once), "-q"]) == 0
+    err = rewrite_fails(capsys, once)
+    assert f"{once}:1:1: already compensated" in err
+    assert main(["rewrite", str(once), "-s", PREXYT, "-o", str(tmp_path / "twice.dmc"), "--force", "-q"]) == 0
+
+
+def test_a_bad_signature_exits_3_and_names_the_key(tmp_path, capsys):
+    bad = write(tmp_path, "bad.toml", Path(PREXYT).read_bytes().replace(b"d1 = 116.007", b"d1x = 116.007"))
+    assert main(["rewrite", str(PICK), "-s", str(bad)]) == EXIT_BAD_SIGNATURE
+    assert "d1x" in capsys.readouterr().err
+    assert not PICK.with_name("prexyt_pick.ETS-PREXYT-001.dmc").exists()
+
+
+def test_an_unreadable_file_and_an_unknown_dialect_fail_the_program(tmp_path, capsys):
+    assert main(["rewrite", str(tmp_path / "missing.dmc"), "-s", PREXYT]) == EXIT_FAILED
+    assert "missing.dmc: no such file" in capsys.readouterr().err
+    notes = write(tmp_path, "notes.txt", b"PA 1,2,3\n")
+    assert main(["rewrite", str(notes), "-s", PREXYT]) == EXIT_FAILED
+    assert "--dialect" in capsys.readouterr().err
+
+
+def test_default_output_goes_beside_the_input_and_never_modifies_it(tmp_path):
+    program = write(tmp_path, "pick.dmc", PICK.read_bytes())
+    assert main(["rewrite", str(program), "-s", PREXYT, "-q"]) == 0
+    assert program.read_bytes() == PICK.read_bytes()
+    assert (tmp_path / "pick.ETS-PREXYT-001.dmc").read_bytes().startswith(b"REM compensated")
+
+
+def test_check_writes_nothing_and_exits_1_when_a_program_would_change(tmp_path, capsys):
+    program = write(tmp_path, "pick.dmc", PICK.read_bytes())
+    assert main(["rewrite", str(program), "-s", PREXYT, "--check"]) == EXIT_CHECK_FINDINGS
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pick.dmc"]
+    assert "1 program would be rewritten, 0 unchanged, 0 failed" in capsys.readouterr().err
+    assert main(["rewrite", str(program), "-s", NOMINAL, "--check"]) == 0
+
+
+def test_diff_prints_labelled_unified_diffs_and_writes_nothing(tmp_path, capsysbinary):
+    program = write(tmp_path, "pick.dmc", PICK.read_bytes())
+    assert main(["rewrite", str(program), "-s", PREXYT, "--diff"]) == 0
+    out = capsysbinary.readouterr().out
+    assert f"--- {program}:before\n+++ {program}:after\n".encode() in out
+    assert b"-PA 55118,157480,157480;BG ABC;AM ABC\n+PA 53569,157552,156427;BG ABC;AM ABC\n" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pick.dmc"]
+
+
+def test_in_place_replaces_the_input(tmp_path):
+    program = write(tmp_path, "pick.dmc", PICK.read_bytes())
+    assert main(["rewrite", str(program), "-s", PREXYT, "--in-place", "-q"]) == 0
+    assert program.read_bytes().startswith(b"REM compensated")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pick.dmc"]  # no temporary left behind
+
+
+def test_output_dir_mirrors_a_tree_and_jobs_run_in_parallel(tmp_path, capsys):
+    tree = tmp_path / "in"
+    (tree / "cell1").mkdir(parents=True)
+    (tree / "cell1" / "pick.dmc").write_bytes(PICK.read_bytes())
+    (tree / "square.ngc").write_bytes((ROOT / "examples" / "prexyt_square.ngc").read_bytes())
+    (tree / "notes.txt").write_bytes(b"not a program\n")
+    out = tmp_path / "out"
+    assert main(["rewrite", str(tree), "-s", PREXYT, "-o", str(out), "--jobs", "2"]) == 0
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()) == [
+        "cell1/pick.dmc", "square.ngc"]
+    assert "2 programs rewritten, 0 unchanged, 0 failed" in capsys.readouterr().err
+
+
+def test_one_failing_program_does_not_stop_the_batch(tmp_path, capsys):
+    good = write(tmp_path, "good.dmc", PICK.read_bytes())
+    bad = write(tmp_path, "bad.dmc", b"DP 0,0,0\nPR 1000,0,0\nJP #A\n#A\nPR 1000,0,0\n")
+    out = tmp_path / "out"
+    assert main(["rewrite", str(good), str(bad), "-s", PREXYT, "-o", str(out)]) == EXIT_FAILED
+    err = capsys.readouterr().err
+    assert f"{bad}:5:1: unresolved target: PR" in err and "after label" in err
+    assert "1 program rewritten, 0 unchanged, 1 failed" in err
+    assert (out / "good.dmc").exists() and not (out / "bad.dmc").exists()
+
+
+def test_standard_input_to_standard_output(monkeypatch, capsysbinary):
+    data = (ROOT / "examples" / "prexyt_pick.ngc").read_bytes()
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(data)))
+    assert main(["rewrite", "-", "-s", PREXYT, "--dialect", "gcode"]) == 0
+    out = capsysbinary.readouterr().out
+    assert out.startswith(b"%\n(compensated by rewriter") and b"G0 X149.0165 Y99.7754 C-0.1038" in out
+
+
+@pytest.mark.parametrize("example", ["prexyt_pick.dmc", "prexyt_square.dmc"])
+def test_undo_gives_back_the_original_galil_program_byte_for_byte(tmp_path, example):
+    source = ROOT / "examples" / example
+    done, undone = tmp_path / ("done" + source.suffix), tmp_path / ("undone" + source.suffix)
+    assert main(["rewrite", str(source), "-s", PREXYT, "-o", str(done), "-q"]) == 0
+    assert main(["rewrite", str(done), "-s", PREXYT, "--undo", "-o", str(undone), "-q"]) == 0
+    assert undone.read_bytes() == source.read_bytes()
+
+
+def test_undo_of_gcode_gives_back_the_values_and_drops_the_marker(tmp_path):
+    source = ROOT / "examples" / "prexyt_pick.ngc"
+    done, undone = tmp_path / "done.ngc", tmp_path / "undone.ngc"
+    assert main(["rewrite", str(source), "-s", PREXYT, "-o", str(done), "-q"]) == 0
+    assert main(["rewrite", str(done), "-s", PREXYT, "--undo", "-o", str(undone), "-q"]) == 0
+    assert undone.read_bytes() == source.read_bytes()
+
+
+def test_undo_refuses_a_program_compensated_for_another_robot(tmp_path, capsys):
+    done = tmp_path / "done.ngc"
+    assert main(["rewrite", str(ROOT / "examples" / "gantry_pocket.ngc"), "-s", GANTRY, "-o", str(done)]) == 0
+    capsys.readouterr()
+    err = rewrite_fails(capsys, done, "--undo")
+    assert "compensated for EXAMPLE-GANTRY-3AX" in err
+
+
+def test_robot_serial_is_looked_up_in_signature_folders(tmp_path, monkeypatch):
+    folder = tmp_path / "sigs"
+    folder.mkdir()
+    (folder / "mine.toml").write_bytes(Path(PREXYT).read_bytes().replace(b"ETS-PREXYT-001", b"CELL-7"))
+    monkeypatch.setenv("REWRITER_SIGNATURES", str(folder))
+    out = tmp_path / "out.dmc"
+    assert main(["rewrite", str(PICK), "--robot", "CELL-7", "-o", str(out), "-q"]) == 0
+    assert b"for CELL-7" in out.read_bytes()
+
+
+def test_report_json_has_per_target_errors_before_and_after(tmp_path):
+    report = tmp_path / "report.json"
+    assert main(["rewrite", str(PICK), "-s", PREXYT, "--check", "--report", str(report)]) == 1
+    data = json.loads(report.read_text())
+    program = data["programs"][0]
+    assert len(program["targets"]) == 6
+    first = program["targets"][0]
+    assert (first["line"], first["column"], first["command"]) == (11, 1, "PA")
+    assert first["intended_pose"]["x"] == pytest.approx(150.0, abs=1e-3)
+    assert first["emitted"] == [53569, 157552, 156427]
+    assert 0.9 < program["error_before"]["max"] < 1.3 and program["error_after"]["max"] < 1e-3
