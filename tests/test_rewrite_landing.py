@@ -140,3 +140,70 @@ def test_output_differs_only_in_number_spans_and_the_marker_line(tmp_path):
     for old, new in zip(before, after[1:]):
         # With every signed run of digits replaced by a placeholder, the lines must be equal.
         assert re.sub(rb"-?\d+", b"#", old) == re.sub(rb"-?\d+", b"#", new)
+
+
+def _random_walk(rng: np.random.Generator, moves: int, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Absolute positions of a bounded random walk, shape (moves + 1, 3)."""
+    points = [(low + high) / 2]
+    for _ in range(moves):
+        step = rng.uniform(-1, 1, 3) * (high - low) / 20
+        points.append(np.clip(points[-1] + step, low, high))
+    return np.array(points)
+
+
+def test_ten_thousand_relative_galil_moves_do_not_drift(tmp_path):
+    c = prexyt_constants()
+    step = np.array(c["mm_per_count"])
+    counts = np.round(_random_walk(np.random.default_rng(41), 10_000, np.array([20, 100, 100]) / step,
+                                   np.array([150, 200, 200]) / step))
+    deltas = np.diff(counts, axis=0).astype(int)
+    lines = ["DP 0,0,0", "PA {},{},{}".format(*counts[0].astype(int))]
+    lines += ["PR {},{},{};BG ABC;AM ABC".format(*d) for d in deltas]
+    program = write_program(tmp_path / "walk.dmc", lines)
+    out = tmp_path / "out.dmc"
+    assert main(["rewrite", str(program), "-s", str(PREXYT), "-o", str(out), "-q"]) == 0
+    rewritten = galil_absolute_counts_pr(out)
+    intended = prexyt_forward(c["nominal"], counts * step)
+    exact = prexyt_inverse(c["identified"], intended) / (step * (1 + np.array(c["lead_error"])))
+    assert len(rewritten) == len(exact)
+    assert np.abs(rewritten - exact).max() <= 0.5 + 1e-6  # at the 10,000th move as at the first
+
+
+def test_ten_thousand_g91_moves_do_not_drift(tmp_path):
+    c = prexyt_constants()
+    poses = _random_walk(np.random.default_rng(42), 10_000, np.array([140, 100, -5]), np.array([260, 200, 5]))
+    poses = np.round(poses, 3)
+    deltas = np.round(np.diff(poses, axis=0), 3)
+    lines = ["G21", "G90 G1 X{:.3f} Y{:.3f} C{:.3f} F1000".format(*poses[0]), "G91"]
+    lines += ["X{:.3f} Y{:.3f} C{:.3f}".format(*d) for d in deltas]
+    program = write_program(tmp_path / "walk.ngc", lines)
+    out = tmp_path / "out.ngc"
+    assert main(["rewrite", str(program), "-s", str(PREXYT), "-o", str(out), "-q"]) == 0
+    commanded, decimals = gcode_absolute_poses(out)
+    intended = np.cumsum(np.vstack([poses[:1], deltas]), axis=0)
+    counts = prexyt_inverse(c["nominal"], commanded) / np.array(c["mm_per_count"])
+    landed = prexyt_forward(c["identified"], counts * np.array(c["mm_per_count"]) * (1 + np.array(c["lead_error"])))
+    last_digit = 10.0**-decimals
+    lever = c["nominal"]["s"] * math.radians(0.5 * last_digit)
+    assert np.abs(landed[:, :2] - intended[:, :2]).max() <= last_digit + lever  # no drift at the end
+
+
+def write_program(path: Path, lines: list[str]) -> Path:
+    path.write_bytes(("\n".join(lines) + "\n").encode())
+    return path
+
+
+def galil_absolute_counts_pr(path: Path) -> np.ndarray:
+    """Absolute counts after each PA/PR of a program, accumulated here from the output text."""
+    program = parse_program(SourceText.from_bytes(path.read_bytes(), str(path)), Dialect.GALIL)
+    position = np.zeros(3)
+    rows = []
+    for target in program.targets:
+        if target.command not in ("PA", "PR"):
+            continue
+        values = np.zeros(3)
+        for slot in target.positions():
+            values["ABC".index(slot.axis)] = slot.value.value
+        position = position + values if target.command == "PR" else values
+        rows.append(position.copy())
+    return np.array(rows)
