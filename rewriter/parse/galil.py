@@ -1,0 +1,364 @@
+"""Galil DMC program text to the :mod:`rewriter.ir` model.
+
+Each logical line is parsed on its own with ``grammars/galil.lark``; a line
+the grammar rejects is cut at its top-level ``;`` and each piece is tried
+again, so one malformed statement costs only itself (an ``UNPARSED`` event
+and a warning). The extractor then walks the trees in file order, keeps the
+``LM``/``VM``/``CM`` axes that ``LI``/``VP``/``CD`` refer to, and turns every
+position-carrying statement into a :class:`~rewriter.ir.Target`.
+
+The rules follow the Galil DMC-4103 command reference entries for each
+mnemonic (PA, PR, IP, LI, VP, CR, CD, PV, DP, DE) as summarised in
+``shared/reference/galil-dmc.md`` sections 2, 4 and 5.
+"""
+
+from __future__ import annotations
+
+import re
+
+from lark import Lark, Token, Tree
+from lark.exceptions import UnexpectedInput
+
+from rewriter.ir import (
+    Diagnostic,
+    Dialect,
+    Event,
+    EventKind,
+    Item,
+    Program,
+    Severity,
+)
+from rewriter.parse._galil_text import (
+    has_preprocessor_header,
+    logical_lines,
+    mask_continuations,
+    split_statements,
+)
+from rewriter.parse._galil_targets import (
+    POSITION_COMMANDS,
+    TargetBuilder,
+    axis_suffix,
+    parse_axes,
+)
+from rewriter.parse._galil_values import node_span
+from rewriter.parse._grammar import lark_parser
+from rewriter.source import SourceText, Span
+
+__all__ = ["build_parser", "parse_galil"]
+
+_EVENT_COMMANDS: dict[str, EventKind] = {
+    **dict.fromkeys(("JP", "JS", "XQ"), EventKind.JUMP),
+    **dict.fromkeys(("EN", "RE", "RI"), EventKind.RETURN),
+    **dict.fromkeys(("HM", "FI", "FE"), EventKind.HOME),
+    **dict.fromkeys(("LM", "VM", "CM", "LE", "VE", "CS", "BG"), EventKind.MODE),
+}
+# Two-character DMC-4103 mnemonics, to tell "DC=decel" (a command name used as
+# a variable) from "T1=5" (a variable that only looks like one).
+_COMMANDS = frozenset(
+    "AB AC AD AE AF AG AI AL AM AO AP AQ AR AS AT AU AV AW AZ BA BB BC BD BG BI BK BL BM BN"
+    " BO BP BQ BR BS BT BV BW BX BZ CA CB CC CD CE CF CI CM CN CO CP CR CS CW DA DC DE DH"
+    " DL DM DP DR DT DV EA EB EC ED EG EI EL EM EN EO EP EQ ER ES ET EY FA FE FI FL FV GA"
+    " GD GM GR GU HM HS HV HX IA ID IH II IK IL IN IP IT JG JP JS KD KI KP KS LA LB LC LD"
+    " LE LI LL LM LS LU LV LZ MB MC MF MG MO MR MT MU MW NB NF NO NZ OA OB OC OE OF OP OT"
+    " OV PA PF PL PR PT PV PW QD QH QR QS QU QZ RA RC RD RE RI RL RP RS SA SB SC SD SH SI"
+    " SL SM SP ST TB TC TD TE TH TI TK TL TM TN TP TR TS TT TV TW TZ UI UL VA VD VE VF VM"
+    " VP VR VS VV WH WT XQ YA YB YC YR YS ZA ZS".split()
+)
+_BRANCHES = {"if_stmt": "IF", "else_stmt": "ELSE", "endif_stmt": "ENDIF"}
+_MOTION_HEAD = re.compile(r"\s*(%s)" % "|".join(sorted(POSITION_COMMANDS)))
+_FIRST_WORD = re.compile(r"\s*([A-Za-z_#~^][A-Za-z0-9_]*)")
+
+
+def build_parser(strict: bool = False) -> Lark:
+    """The cached LALR parser for one Galil line (``grammars/galil.lark``).
+
+    ``strict=True`` makes lark refuse grammar conflicts and colliding
+    terminals (it needs ``interegular``); the tests build it that way.
+    """
+    return lark_parser(
+        "galil.lark",
+        strict=strict,
+        start="line",
+        lexer="contextual",
+        propagate_positions=True,
+        maybe_placeholders=True,
+    )
+
+
+def parse_galil(source: SourceText) -> Program:
+    """Parse a Galil DMC program into a :class:`~rewriter.ir.Program`.
+
+    Never raises on program text: what the grammar cannot read becomes an
+    ``UNPARSED`` event with an ``unparsed-line`` or ``unparsed-motion``
+    warning. Every :class:`~rewriter.ir.NumberLiteral` span indexes
+    ``source.text`` exactly.
+    """
+    return _Extractor(source).run()
+
+
+class _Extractor:
+    """One pass over a program: parse each line, collect items and diagnostics."""
+
+    def __init__(self, source: SourceText) -> None:
+        self.source = source
+        self.text = source.text
+        self.parser = build_parser()
+        self.items: list[Item] = []
+        self.diagnostics: list[Diagnostic] = []
+        self.preprocessor = has_preprocessor_header(source.text)
+        self.targets = TargetBuilder(source)
+
+    def run(self) -> Program:
+        """Parse every logical line and return the program."""
+        masked = mask_continuations(self.text)
+        for span in logical_lines(masked):
+            line = masked[span.start : span.end]
+            if line.strip():
+                self._line(line, span.start)
+        return Program(self.source, Dialect.GALIL, tuple(self.items), tuple(self.diagnostics))
+
+    # ---- lines and pieces -------------------------------------------------
+
+    def _line(self, line: str, base: int) -> None:
+        try:
+            tree = self.parser.parse(line)
+        except UnexpectedInput:
+            for piece in split_statements(line):
+                self._piece(line[piece.start : piece.end], base + piece.start)
+            return
+        self._walk_line(tree, base)
+
+    def _piece(self, piece: str, base: int) -> None:
+        try:
+            tree = self.parser.parse(piece)
+        except UnexpectedInput as error:
+            self._unparsed(piece, base, error)
+            return
+        self._walk_line(tree, base)
+
+    def _walk_line(self, tree: Tree, base: int) -> None:
+        for child in tree.children:
+            if isinstance(child, Token):
+                self._line_token(child, base)
+            elif isinstance(child, Tree):
+                for node in child.children:
+                    if isinstance(node, Token):
+                        self._comment(node, base)
+                    elif node is not None:
+                        self._statement(node, base)
+
+    def _line_token(self, token: Token, base: int) -> None:
+        if token.type == "HASHNAME":
+            self._event(token, node_span(token, base), EventKind.LABEL, str(token))
+        elif token.type == "COMMENT":
+            self._comment(token, base)
+        # REM_LINE and PREPROC_LINE are PC-side text: nothing to report.
+
+    # ---- statements ---------------------------------------------------------
+
+    def _statement(self, stmt: Tree, base: int) -> None:
+        span = node_span(stmt, base)
+        head = stmt.children[0]
+        assert isinstance(head, Token)
+        if stmt.data == "command":
+            self._command(stmt, head, span, base)
+        elif stmt.data == "assign":
+            self._assign(stmt, head, span, base)
+        elif stmt.data in _BRANCHES:
+            self._event(head, span, EventKind.BRANCH, _BRANCHES[stmt.data])
+        elif stmt.data == "no_stmt":
+            self._scan_comment(str(head), base + (head.start_pos or 0))
+        elif stmt.data == "backslash":
+            self._backslash(head, span)
+
+    def _command(self, stmt: Tree, head: Token, span: Span, base: int) -> None:
+        mnemonic = str(head)
+        args = _arglist(stmt.children[1])
+        if mnemonic in POSITION_COMMANDS:
+            self._add(self.targets.from_list(mnemonic, head, span, args, base))
+            return
+        kind = _EVENT_COMMANDS.get(mnemonic)
+        if kind is None:
+            return
+        if mnemonic in ("LM", "VM", "CM"):
+            self.targets.set_axes(mnemonic, parse_axes(args, self.text, base))
+        self._event(head, span, kind, mnemonic)
+
+    def _assign(self, stmt: Tree, head: Token, span: Span, base: int) -> None:
+        name = str(head)
+        mnemonic, suffix = name[:2], name[2:]
+        indexed = stmt.children[1] is not None
+        if mnemonic in POSITION_COMMANDS and not indexed and axis_suffix(suffix) is not None:
+            args = _arglist(stmt.children[2])
+            self._add(self.targets.from_axis_form(mnemonic, suffix, head, span, args, base))
+        elif name in _COMMANDS and not indexed:
+            self._command_as_variable(name, head, span, base)
+        elif mnemonic in POSITION_COMMANDS and suffix[:1].isdigit():
+            self._note(
+                head,
+                base,
+                "looks-like-command",
+                f"'{name}=' assigns the variable {name}, it is not a {mnemonic} command"
+                f" (write '{mnemonic} ...=...' with a space if a command was meant)",
+            )
+
+    def _command_as_variable(self, name: str, head: Token, span: Span, base: int) -> None:
+        """``DC=decel``: a two-character command name used with ``=`` and no axis."""
+        if name == "CD":
+            # "CD =0" ends contour mode like "CD 0,0=0" (DMC-4103 CD).
+            self._add(self.targets.from_list("CD", head, span, [], base, terminator=True))
+            return
+        if name in POSITION_COMMANDS:
+            text = self.text[span.start : span.end]
+            self._warn_unparsed(span.start, text, f"'{name}=' names no axis")
+            return
+        self._note(
+            head,
+            base,
+            "ambiguous-assignment",
+            f"'{name}=' uses the command name {name} as a variable; name the axis"
+            f" ('{name}A=') or rename the variable",
+        )
+
+    def _backslash(self, head: Token, span: Span) -> None:
+        line, column = self.source.line_col(span.start)
+        self.items.append(Event(line, column, span, EventKind.UNPARSED, "\\", "\\"))
+        self.diagnostics.append(
+            Diagnostic(
+                line,
+                column,
+                Severity.WARNING,
+                "stray-backslash",
+                "a '\\' ends a terminal download and is an error inside a program file;"
+                " delete this line",
+            )
+        )
+
+    # ---- comments -----------------------------------------------------------
+
+    def _comment(self, token: Token, base: int) -> None:
+        start = base + (token.start_pos or 0)
+        if token.startswith("//"):
+            if not self.preprocessor:
+                self._note(
+                    token,
+                    base,
+                    "slash-comment",
+                    "'//' comments need the gclib preprocessor (two '##' header lines);"
+                    " use ' or NO for the controller",
+                )
+            return
+        self._scan_comment(str(token), start)
+
+    def _scan_comment(self, comment: str, start: int) -> None:
+        """Warn about a downloaded comment whose text after a ';' is a motion command.
+
+        The controller ends ``'`` and ``NO`` comments at ``;`` (reference 1.1,
+        APO's checkGalilCode rejects them), so ``'PA 0;PR 500`` may move.
+        """
+        offset = comment.find(";")
+        while offset != -1:
+            end = comment.find(";", offset + 1)
+            piece = comment[offset + 1 : end if end != -1 else len(comment)]
+            if self._is_motion(piece):
+                at = start + offset + 1 + (len(piece) - len(piece.lstrip()))
+                line, column = self.source.line_col(at)
+                self.diagnostics.append(
+                    Diagnostic(
+                        line,
+                        column,
+                        Severity.WARNING,
+                        "comment-may-execute",
+                        f"the controller may end this comment at ';' and run"
+                        f" '{piece.strip()}'; remove the ';' from the comment",
+                    )
+                )
+            offset = end
+
+    def _is_motion(self, piece: str) -> bool:
+        """True when ``piece`` parses as one position-carrying statement."""
+        if not _MOTION_HEAD.match(piece):
+            return False
+        try:
+            tree = self.parser.parse(piece)
+        except UnexpectedInput:
+            return False
+        stmts = tree.children[0]
+        if not isinstance(stmts, Tree) or not isinstance(stmts.children[0], Tree):
+            return False
+        head = stmts.children[0].children[0]
+        return isinstance(head, Token) and head[:2] in POSITION_COMMANDS
+
+    # ---- items and diagnostics ----------------------------------------------
+
+    def _add(self, item: Item) -> None:
+        self.items.append(item)
+
+    def _event(self, head: Token, span: Span, kind: EventKind, command: str) -> None:
+        line, column = self.source.line_col(span.start)
+        text = self.text[span.start : span.end]
+        self.items.append(Event(line, column, span, kind, command, text))
+
+    def _note(self, token: Token, base: int, code: str, message: str) -> None:
+        line, column = self.source.line_col(base + (token.start_pos or 0))
+        self.diagnostics.append(Diagnostic(line, column, Severity.NOTE, code, message))
+
+    def _unparsed(self, piece: str, base: int, error: UnexpectedInput) -> None:
+        lead = len(piece) - len(piece.lstrip())
+        text = piece.strip()
+        self._warn_unparsed(base + lead, text, _why(text, self._error_column(error, base)))
+
+    def _error_column(self, error: UnexpectedInput, base: int) -> int:
+        """The 1-based column the grammar stopped at, or 0 at the end of the statement."""
+        token = getattr(error, "token", None)
+        if isinstance(token, Token) and token.type == "$END":
+            return 0
+        pos = getattr(error, "pos_in_stream", None)
+        return self.source.line_col(base + pos)[1] if isinstance(pos, int) and pos >= 0 else 0
+
+    def _warn_unparsed(self, start: int, text: str, why: str) -> None:
+        line, column = self.source.line_col(start)
+        motion = _MOTION_HEAD.match(text)
+        command = motion.group(1) if motion else _first_word(text)
+        span = Span(start, start + len(text))
+        self.items.append(Event(line, column, span, EventKind.UNPARSED, command, text))
+        if motion:
+            code = "unparsed-motion"
+            tail = (
+                f"its {command} positions are NOT compensated; rewrite it with plain"
+                " literals or fix the syntax"
+            )
+        else:
+            code = "unparsed-line"
+            tail = "it is kept unchanged; fix it if the controller should run it"
+        self.diagnostics.append(
+            Diagnostic(line, column, Severity.WARNING, code, f"cannot read {text!r}: {why}; {tail}")
+        )
+
+
+def _arglist(node: object) -> list[Tree | None]:
+    """The argument slots of an ``arglist`` node, ``None`` for an empty slot."""
+    assert isinstance(node, Tree) and node.data == "arglist"
+    return [child if isinstance(child, Tree) else None for child in node.children]
+
+
+def _first_word(text: str) -> str:
+    match = _FIRST_WORD.match(text)
+    return match.group(1) if match else ""
+
+
+def _why(text: str, column: int) -> str:
+    """A short cause for a statement the grammar rejected."""
+    if text.count('"') % 2:
+        return "unterminated string"
+    if text.count("(") != text.count(")"):
+        return "unbalanced parentheses"
+    if text.count("[") != text.count("]"):
+        return "unbalanced brackets"
+    if not text[:1].isascii():
+        return "this is not DMC text"
+    if text[:1].islower():
+        return "a lower-case statement head is not a DMC command"
+    if text.startswith("#"):
+        return "a label must stand alone or be followed by ';'"
+    return f"unexpected text at column {column}" if column else "the statement ends too early"
