@@ -1,0 +1,87 @@
+"""The validated, immutable signature of one physical robot."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from rewriter.drive import Actuator
+from rewriter.kinematics import KinematicModel, VectorParameters
+
+__all__ = ["GcodeMapping", "Signature"]
+
+
+@dataclass(frozen=True)
+class GcodeMapping:
+    """How G-code words map onto the model.
+
+    Attributes
+    ----------
+    words : mapping of str to str
+        Pose component (``space = "cartesian"``) or joint name (``"joint"``)
+        to its G-code word letter, e.g. ``{"x": "X", "y": "Y", "theta": "C"}``.
+    space : "cartesian" or "joint"
+        ``cartesian``: the words are tool poses and the controller runs the
+        nominal model; ``joint``: the words are joint values.
+    """
+
+    words: Mapping[str, str]
+    space: Literal["cartesian", "joint"]
+
+
+@dataclass(frozen=True)
+class Signature:
+    """What calibration found out about one robot, SI inside.
+
+    Built by :func:`rewriter.signature.load_signature`, which validates it;
+    its tables are read-only arrays and its mappings read-only proxies.
+
+    Attributes
+    ----------
+    path : str
+        The file it was loaded from.
+    serial, model, description : str
+    length_unit, angle_unit : str
+        The file's units (``mm``/``um``/``in``, ``deg``/``rad``).
+    length_scale, angle_scale : float
+        Metres per length unit and radians per angle unit.
+    provenance : mapping
+        Free-form: who identified it, when, how.
+    nominal, identified : the model's parameter dataclass (SI)
+        What the controller assumes and what the robot is.
+    actuators : tuple of Actuator
+        In the model's joint order, SI.
+    gcode : GcodeMapping or None
+    hash : str
+        SHA-256 (hex) of the resolved content: key order, comments, number
+        spelling and left-out defaults do not change it.
+    kinematics : KinematicModel
+        The model object for ``model`` (and the actuator count).
+    """
+
+    path: str
+    serial: str
+    model: str
+    description: str
+    length_unit: str
+    angle_unit: str
+    length_scale: float
+    angle_scale: float
+    provenance: Mapping[str, Any]
+    nominal: VectorParameters
+    identified: VectorParameters
+    actuators: tuple[Actuator, ...]
+    gcode: GcodeMapping | None
+    hash: str
+    kinematics: KinematicModel
+
+    @property
+    def is_identity(self) -> bool:
+        """Identified equals nominal and every drive is ideal: rewriting changes nothing."""
+        return self.identified == self.nominal and all(a.is_ideal for a in self.actuators)
+
+    @property
+    def short_hash(self) -> str:
+        """The first 12 hex digits of :attr:`hash`, for provenance markers."""
+        return self.hash[:12]
