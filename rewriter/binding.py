@@ -18,6 +18,7 @@ import numpy as np
 
 from rewriter.errors import InputError
 from rewriter.ir import Dialect
+from rewriter.signature import Signature
 
 #: Galil's X Y Z W are other names for A B C D (DMC user manual, ch. 5).
 GALIL_ALIASES = {"X": "A", "Y": "B", "Z": "C", "W": "D"}
@@ -75,11 +76,9 @@ class Binding:
         return np.array([self.angle_scale if r else length for r in self.revolute])
 
 
-def binding_for(signature: object, dialect: Dialect) -> Binding:
+def binding_for(signature: Signature, dialect: Dialect) -> Binding:
     """The binding of a signature's model to a program of the given dialect."""
-    from rewriter.kinematics import model_for
-
-    model = model_for(signature.model)
+    model = signature.kinematics
     revolute_joints = tuple(kind == "revolute" for kind in model.joint_kinds)
     if dialect is Dialect.GALIL:
         letters = tuple(GALIL_ALIASES.get(a.axis.upper(), a.axis.upper()) for a in signature.actuators)

@@ -19,7 +19,7 @@ import numpy as np
 
 from rewriter import compensate, drive
 from rewriter.binding import Binding, Space
-from rewriter.kinematics import model_for
+from rewriter.signature import Signature
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ def from_si(binding: Binding, values: np.ndarray, units: list[str | None]) -> np
     return values / scales
 
 
-def correct(binding: Binding, signature: object, values: np.ndarray,
+def correct(binding: Binding, signature: Signature, values: np.ndarray,
             units: list[str | None], undo: bool = False) -> Correction:
     """Correct k absolute targets, shape (k, n), given in program units."""
     si = to_si(binding, values, units)
@@ -86,8 +86,8 @@ def correct(binding: Binding, signature: object, values: np.ndarray,
     return Correction(from_si(binding, out, units), intended, joints, ok, residual)
 
 
-def _joint(signature: object, counts: np.ndarray, undo: bool):
-    model = model_for(signature.model)
+def _joint(signature: Signature, counts: np.ndarray, undo: bool):
+    model = signature.kinematics
     if undo:
         # The compensated counts land where the real robot goes; the nominal program names that pose.
         intended = compensate.landing_poses_from_counts(signature, counts, _directions(counts))
@@ -99,11 +99,10 @@ def _joint(signature: object, counts: np.ndarray, undo: bool):
     return fake.counts, intended, fake.real_joints, fake.converged, fake.residual
 
 
-def _cartesian(signature: object, poses: np.ndarray, undo: bool):
+def _cartesian(signature: Signature, poses: np.ndarray, undo: bool):
     if undo:
         intended = compensate.landing_poses_from_commanded_poses(signature, poses)
-        model = model_for(signature.model)
-        inverse = model.inverse(signature.identified, intended)
+        inverse = signature.kinematics.inverse(signature.identified, intended)
         return intended, intended, inverse.joints, inverse.converged, inverse.residual
     fake = compensate.fake_targets(signature, poses)
     direction = _directions(fake.real_joints)
@@ -112,7 +111,7 @@ def _cartesian(signature: object, poses: np.ndarray, undo: bool):
     return fake.fake_poses, poses, fake.real_joints, fake.converged, fake.residual
 
 
-def landing_error(binding: Binding, signature: object, values: np.ndarray,
+def landing_error(binding: Binding, signature: Signature, values: np.ndarray,
                   units: list[str | None], intended: np.ndarray) -> np.ndarray:
     """Where the identified robot lands for commands ``values`` (k, n), minus ``intended``.
 

@@ -58,7 +58,9 @@ def quantize(value: float, decimals: int) -> Decimal:
     return Decimal(repr(value)).quantize(Decimal(1).scaleb(-decimals), rounding=ROUND_HALF_EVEN)
 
 
-def format_like(value: float, original: str, *, min_decimals: int = 0, integer: bool = False) -> str:
+def format_like(
+    value: float, original: str, *, min_decimals: int = 0, integer: bool = False, pad_decimals: int | None = None
+) -> str:
     """Write ``value`` in the style of ``original``.
 
     Parameters
@@ -75,6 +77,11 @@ def format_like(value: float, original: str, *, min_decimals: int = 0, integer: 
         Quantise to an integer (Galil counts) while keeping the original's
         decimal places, so ``2.0`` stays ``3.0`` and ``2`` stays ``3``.
 
+    pad_decimals : int, optional
+        Keep at least this many decimals when dropping trailing zeros
+        (default: the original's). ``--undo`` passes 0, so a value that was
+        ``10`` before compensation is ``10`` again after it.
+
     Returns the original text unchanged when the quantised value equals the
     original's value, so an unchanged number never produces a noise diff.
     """
@@ -83,17 +90,17 @@ def format_like(value: float, original: str, *, min_decimals: int = 0, integer: 
     number = quantize(round(float(value)) if integer else value, places)
     if number == Decimal(original.replace(" ", "").replace("\t", "")):
         return original
-    return _spell(number, style)
+    return _spell(number, style, style.decimals if pad_decimals is None else pad_decimals)
 
 
-def _spell(number: Decimal, style: NumberStyle) -> str:
+def _spell(number: Decimal, style: NumberStyle, pad: int) -> str:
     """Spell a quantised Decimal with the style's sign, zero and dot habits."""
     if number.is_zero():
         number = abs(number)  # never write "-0" for a value that rounded to zero
     text = f"{abs(number):f}"
     if "." in text:
         whole, fraction = text.split(".")
-        fraction = fraction.rstrip("0").ljust(style.decimals, "0")
+        fraction = fraction.rstrip("0").ljust(pad, "0")
     else:
         whole, fraction = text, ""
     if not style.leading_zero and whole == "0" and fraction:

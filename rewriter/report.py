@@ -14,6 +14,7 @@ from enum import Enum
 import numpy as np
 
 from rewriter.rewrite import TargetReport
+from rewriter.signature import Signature
 
 
 class Status(str, Enum):
@@ -84,7 +85,7 @@ def unified_diff(path: str, before: str, after: str) -> str:
     return "".join(out)
 
 
-def pose_units(signature: object, pose_names: tuple[str, ...]) -> tuple[np.ndarray, tuple[str, ...]]:
+def pose_units(signature: Signature, pose_names: tuple[str, ...]) -> tuple[np.ndarray, tuple[str, ...]]:
     """Scale from SI to the signature's units per pose component, and the unit names."""
     angle = tuple(name == "theta" for name in pose_names)
     scales = np.array([signature.angle_scale if a else signature.length_scale for a in angle])
@@ -106,7 +107,7 @@ def statistics(values: np.ndarray) -> dict[str, float]:
             "rms": float(np.sqrt(np.mean(values**2)))}
 
 
-def target_report(signature: object, pose_names: tuple[str, ...],
+def target_report(signature: Signature, pose_names: tuple[str, ...],
                   targets: tuple[TargetReport, ...]) -> dict:
     """The ``--report`` JSON of one program, in the signature's units."""
     scales, units = pose_units(signature, pose_names)

@@ -7,6 +7,7 @@ command line and :mod:`rewriter.files` touch the file system.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
 import numpy as np
 
 from rewriter.binding import Binding, binding_for
@@ -25,6 +26,7 @@ from rewriter.ir import Diagnostic, Dialect, Program
 from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
 from rewriter.plan import PlannedTarget, plan_edits
+from rewriter.signature import Signature
 from rewriter.source import SourceText
 from rewriter.track import Issue, IssueKind, Point, track_program
 
@@ -75,7 +77,7 @@ class RewriteResult:
         return self.text != self.source.text
 
 
-def rewrite_text(source: SourceText, dialect: Dialect, signature: object,
+def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
                  options: RewriteOptions = RewriteOptions()) -> RewriteResult:
     """Rewrite one program's text for a signature; raises a located error on failure."""
     program = parse_program(source, dialect)
@@ -114,7 +116,7 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: object,
                          tuple(warnings), program.diagnostics, binding)
 
 
-def _marker_edits(program: Program, signature: object, options: RewriteOptions) -> list[Edit]:
+def _marker_edits(program: Program, signature: Signature, options: RewriteOptions) -> list[Edit]:
     source = program.source
     marker = find_marker(source)
     if options.undo:
@@ -154,7 +156,7 @@ def _issue_errors(program: Program, issues: list[Issue], options: RewriteOptions
     return errors, notes
 
 
-def _limit_errors(program: Program, signature: object, points: list[Point],
+def _limit_errors(program: Program, signature: Signature, points: list[Point],
                   correction: Correction) -> list[LocatedError]:
     """Targets the identified robot cannot reach: no convergence, or out of an actuator's travel."""
     errors: list[LocatedError] = []
@@ -210,7 +212,7 @@ def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
                 f"planned {expected.tolist()}")
 
 
-def _reports(binding: Binding, signature: object, planned: list[PlannedTarget],
+def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget],
              correction: Correction, units: list[str | None]) -> tuple[TargetReport, ...]:
     original = np.array([p.nominal for p in planned])
     emitted = np.array([[float(v) for v in p.commanded] for p in planned])

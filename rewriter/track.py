@@ -31,7 +31,6 @@ from rewriter.ir import (
     NumberLiteral,
     Program,
     Reference,
-    Role,
     Slot,
     Target,
     Unresolvable,

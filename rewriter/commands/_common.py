@@ -10,6 +10,7 @@ from pathlib import Path
 from rewriter.errors import InputError, RewriterError
 from rewriter.ir import Dialect
 from rewriter.parse import dialect_for_path
+from rewriter.signature import Signature
 
 #: The signatures shipped with the project (a checkout or an installed wheel).
 _SHIPPED = (Path(__file__).resolve().parents[2] / "signatures",
@@ -35,8 +36,8 @@ def signature_folders() -> list[Path]:
 
 
 @functools.cache
-def load_signature_cached(path: str) -> object:
-    from rewriter.signature import load_signature
+def load_signature_cached(path: str) -> Signature:
+    from rewriter.signature import load_signature  # imported late: the CLI starts faster
 
     return load_signature(path)
 

@@ -130,9 +130,7 @@ def process(job: Job) -> FileOutcome:
         return FileOutcome(job.path, Status.FAILED, message=str(error), exit_code=error.exit_code)
     report = None
     if job.report and result.binding is not None:
-        from rewriter.kinematics import model_for
-
-        report = target_report(signature, tuple(model_for(signature.model).pose_names), result.targets)
+        report = target_report(signature, tuple(signature.kinematics.pose_names), result.targets)
     return FileOutcome(
         job.path, Status.CHANGED if result.changed else Status.UNCHANGED, output=job.output or "",
         diff=unified_diff(job.path, source.text, result.text) if job.diff else "",

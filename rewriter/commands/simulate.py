@@ -13,9 +13,9 @@ from rewriter.commands._common import (
     signature_path,
 )
 from rewriter.files import read_program
-from rewriter.kinematics import model_for
 from rewriter.report import target_report
 from rewriter.rewrite import RewriteOptions, rewrite_text
+from rewriter.signature import Signature
 from rewriter.source import SourceText
 
 
@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     # Even for an identity signature, simulate wants the per-target table.
     options = RewriteOptions(unresolved=args.unresolved, identity_shortcut=False)
     result = rewrite_text(source, dialect_of(args.program, args.dialect), signature, options)
-    pose_names = tuple(model_for(signature.model).pose_names)
+    pose_names = tuple(signature.kinematics.pose_names)
     print(simulation_table(args.program, signature, pose_names, target_report(signature, pose_names,
                                                                               result.targets)))
     for warning in result.warnings:
@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def simulation_table(path: str, signature: object, pose_names: tuple[str, ...], report: dict) -> str:
+def simulation_table(path: str, signature: Signature, pose_names: tuple[str, ...], report: dict) -> str:
     """The reviewer's table: per target, intended pose and landing error before/after."""
     unit = report["error_unit"]
     header = ["target", "command"] + [f"{n} [{report['units'][n]}]" for n in pose_names] + [
