@@ -1,0 +1,141 @@
+"""What G-code words mean: modal groups, motion kinds and which words are slots.
+
+The tables follow LinuxCNC's G-code reference (``docs/src/gcode/g-code.adoc``,
+"Modal Groups" in ``overview.adoc``) and the project's notes in
+``reference/gcode-and-missions.md`` section 8.
+"""
+
+from __future__ import annotations
+
+from rewriter.ir import MotionKind, Reference, Role
+
+#: Letters whose numbers are axis positions (E is the Marlin extruder).
+AXES = frozenset("XYZABCUVWE")
+#: LinuxCNC polar words: @ radius, ^ angle (measured from the XY zero).
+POLAR_WORDS = frozenset("@^")
+
+#: Modal group 1 (motion), with the motion kind each code gives.
+MOTION: dict[str, MotionKind] = {
+    "G0": MotionKind.RAPID,
+    "G1": MotionKind.LINEAR,
+    "G2": MotionKind.ARC_CW,
+    "G3": MotionKind.ARC_CCW,
+    "G5": MotionKind.SPLINE,
+    "G5.1": MotionKind.SPLINE,
+    "G5.2": MotionKind.SPLINE,
+    # Spindle-synchronised motion moves in a line (g-code.adoc G33, G33.1).
+    "G33": MotionKind.LINEAR,
+    "G33.1": MotionKind.LINEAR,
+    "G38.2": MotionKind.PROBE,
+    "G38.3": MotionKind.PROBE,
+    "G38.4": MotionKind.PROBE,
+    "G38.5": MotionKind.PROBE,
+    "G73": MotionKind.CANNED,
+    "G76": MotionKind.CANNED,
+    **{f"G{n}": MotionKind.CANNED for n in range(81, 90)},
+}
+#: Codes that end the motion mode: axis words after them have no motion.
+MOTION_CANCEL = frozenset({"G80", "G5.3"})
+
+UNITS = {"G20": "in", "G21": "mm"}
+PLANES = {
+    "G17": "XY",
+    "G18": "ZX",
+    "G19": "YZ",
+    "G17.1": "UV",
+    "G18.1": "WU",
+    "G19.1": "VW",
+}
+DISTANCE = {"G90": Reference.ABSOLUTE, "G91": Reference.RELATIVE}
+ARC_DISTANCE = {"G90.1": Reference.ABSOLUTE, "G91.1": Reference.RELATIVE}
+COORDINATE_SYSTEMS = frozenset(
+    {"G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3"}
+)
+#: Codes after which what a number means changes, reported as FRAME events:
+#: offset resets, tool length offsets, lathe diameter/radius mode.
+FRAME_CODES = frozenset(
+    {"G92.1", "G92.2", "G92.3", "G43", "G43.1", "G43.2", "G49", "G7", "G8"}
+)
+HOME_CODES = frozenset({"G28", "G30"})
+#: M codes whose X Y Z ... E words are settings, not targets: Marlin machine
+#: limits and offsets (M92 steps, M201-M205 limits, M206 home offset, M290
+#: babystep, M851 probe offset, ...), LinuxCNC M66-M68 (E is an I/O index).
+AXIS_WORD_M_CODES = frozenset(
+    f"M{n}"
+    for n in (
+        66,
+        67,
+        68,
+        92,
+        200,
+        201,
+        203,
+        204,
+        205,
+        206,
+        207,
+        208,
+        218,
+        290,
+        425,
+        428,
+    )
+    + (665, 666, 851, 906, 907, 913, 914)
+)
+#: Of those, the ones that move what later positions mean (FRAME events).
+FRAME_M_CODES = frozenset({"M206", "M290", "M428", "M851"})
+#: M codes that end the program (RETURN events); M99 returns from a subprogram.
+RETURN_CODES = frozenset({"M2", "M30", "M99"})
+
+
+def code_name(letter: str, value: float) -> str:
+    """``G`` 1.0 -> ``G1``, 38.2 -> ``G38.2``: codes are read to one decimal (LinuxCNC)."""
+    tenths = round(value * 10)
+    whole, fraction = divmod(tenths, 10)
+    return f"{letter}{whole}" if fraction == 0 else f"{letter}{whole}.{fraction}"
+
+
+def slot_role(letter: str, motion: str, kind: MotionKind) -> Role | None:
+    """The role a word's number plays in a target of this motion, or ``None``.
+
+    Positions are the axis letters, except E on G76, which is a taper
+    (g-code.adoc G76). Arcs add I J K centre, R radius and P turns; canned
+    cycles add R, the retract level on the plane's depth axis. Other letters
+    (F S T P-dwell Q L D H, the spline offsets of G5) are not slots.
+    """
+    if letter in AXES:
+        if motion == "G76" and letter == "E":
+            return None
+        return Role.POSITION
+    if letter in POLAR_WORDS:
+        return Role.POSITION
+    if kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW):
+        return _ARC_ROLES.get(letter)
+    if kind is MotionKind.CANNED and letter == "R" and motion != "G76":
+        return Role.RETRACT
+    return None
+
+
+_ARC_ROLES = {
+    "I": Role.CENTRE,
+    "J": Role.CENTRE,
+    "K": Role.CENTRE,
+    "R": Role.RADIUS,
+    "P": Role.TURNS,
+}
+
+
+def oword_event_kind(keyword: str) -> str:
+    """The :class:`~rewriter.ir.EventKind` value of an O-code keyword.
+
+    Calls, subroutine heads, gotos and loop statements are jumps (control
+    arrives or leaves other than by falling through), conditionals are
+    branches, ``endsub``/``return`` are returns, a bare program number is a label.
+    """
+    if keyword in ("if", "elseif", "else", "endif"):
+        return "branch"
+    if keyword in ("endsub", "return"):
+        return "return"
+    if keyword == "":
+        return "label"
+    return "jump"

@@ -1,0 +1,498 @@
+"""G-code programs to the :mod:`rewriter.ir` model.
+
+Each line is read into a :class:`~rewriter.parse._gcode_block.Block` (lark
+LALR with ``grammars/gcode.lark``, or the fast reader for plain lines whose
+shape lark has vouched for), then interpreted in file order with LinuxCNC's
+modal rules: one line's units, plane, coordinate system and distance mode
+apply before its motion (``overview.adoc``, "G-code Order of Execution").
+
+A line the grammar cannot read is kept as an ``UNPARSED`` event with a
+warning; parsing never raises for program text.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from dataclasses import replace
+
+from rewriter.ir import (
+    Diagnostic,
+    Dialect,
+    Event,
+    EventKind,
+    Item,
+    ModalState,
+    MotionKind,
+    Program,
+    Reference,
+    Role,
+    Severity,
+    Slot,
+    Target,
+    Unresolvable,
+    UnresolvedValue,
+    Value,
+)
+from rewriter.parse import _gcode_modal as gm
+from rewriter.parse._gcode_block import (
+    Block,
+    BlockKind,
+    BlockReader,
+    LineSyntaxError,
+    Word,
+    build_parser,
+    shape_of,
+)
+from rewriter.source import SourceText, Span
+
+__all__ = ["build_parser", "line_spans", "parse_gcode"]
+
+_LINE_BREAK = re.compile(r"\r\n|\r|\n")
+# Axis words in a line the grammar could not read (comments removed first):
+# such a line is reported as an unparsed *motion*, the louder warning.
+_AXIS_WORD = re.compile(
+    r"(?<![a-z])[xyzabcuvwe@^][ \t]*(?:[-+.\d#\[]|$)", re.IGNORECASE
+)
+_COMMENTS = re.compile(r"\([^)\r\n]*\)?|;.*")
+
+#: One reader for every file: plain line shapes vouched for by lark are shared.
+_READER = BlockReader()
+
+
+def parse_gcode(source: SourceText, *, fast_path: bool = True) -> Program:
+    """Parse a G-code program; never raises for program text.
+
+    ``fast_path=False`` reads every line with lark (the reference the fast
+    reader is tested against).
+    """
+    reader = _READER if fast_path else BlockReader(use_fast_path=False)
+    extractor = _Extractor(source.text, use_plans=fast_path)
+    for number, span in enumerate(line_spans(source.text), start=1):
+        try:
+            block = reader.read(source.text, span)
+        except LineSyntaxError as error:
+            extractor.unparsed(number, span, error.offset, error.message)
+            continue
+        extractor.block(number, block)
+    return Program(
+        source, Dialect.GCODE, tuple(extractor.items), tuple(extractor.diagnostics)
+    )
+
+
+def line_spans(text: str) -> Iterator[Span]:
+    """The span of every line without its break; CRLF, lone CR and LF all end a line."""
+    start = 0
+    for match in _LINE_BREAK.finditer(text):
+        yield Span(start, match.start())
+        start = match.end()
+    if start < len(text):
+        yield Span(start, len(text))
+
+
+class _Extractor:
+    """Interprets blocks in file order, tracking LinuxCNC's modal state."""
+
+    def __init__(self, text: str, use_plans: bool = True) -> None:
+        self.text = text
+        # (shape, modal state) -> what such a line gives; see :meth:`planned`.
+        self.plans: dict[tuple[object, ...], _Plan] | None = {} if use_plans else None
+        # LinuxCNC starts in G90, G91.1 (IJK relative), G17; units depend
+        # on the machine's configuration, so they are unknown until set.
+        self.modal = ModalState()
+        self.items: list[Item] = []
+        self.diagnostics: list[Diagnostic] = []
+        self.line = 0
+        self.line_start = 0
+
+    # -- reporting ----------------------------------------------------------------
+
+    def column(self, offset: int) -> int:
+        return offset - self.line_start + 1
+
+    def warn(
+        self,
+        offset: int,
+        code: str,
+        message: str,
+        severity: Severity = Severity.WARNING,
+    ) -> None:
+        self.diagnostics.append(
+            Diagnostic(self.line, self.column(offset), severity, code, message)
+        )
+
+    def event(
+        self, kind: EventKind, offset: int, span: Span, command: str, text: str = ""
+    ) -> None:
+        self.items.append(
+            Event(self.line, self.column(offset), span, kind, command, text)
+        )
+
+    def unparsed(self, number: int, span: Span, offset: int, reason: str) -> None:
+        """Keep a line the grammar cannot read as opaque text, with a warning."""
+        self.line, self.line_start = number, span.start
+        line = self.text[span.start : span.end]
+        self.keep_unparsed(
+            span, offset, f"cannot read this line: {reason}", _has_axis_words(line)
+        )
+
+    def keep_unparsed(
+        self, span: Span, offset: int, message: str, motion: bool
+    ) -> None:
+        line = self.text[span.start : span.end]
+        code = "unparsed-motion" if motion else "unparsed-line"
+        self.warn(offset, code, f"{message}; the line is kept unchanged")
+        first = span.start + len(line) - len(line.lstrip(" \t"))
+        self.event(EventKind.UNPARSED, first, span, "", line)
+
+    # -- blocks ---------------------------------------------------------------------
+
+    def block(self, number: int, block: Block) -> None:
+        """Interpret one read line."""
+        self.line, self.line_start = number, block.span.start
+        if block.block_delete:
+            self.warn(
+                block.first,
+                "block-delete",
+                "block delete '/': this line runs only when block delete is off;"
+                " its modal settings are assumed to apply",
+                Severity.NOTE,
+            )
+        if block.checksum:
+            self.warn(
+                block.first,
+                "checksum",
+                "this line carries a Marlin checksum, which must be recomputed after an edit",
+                Severity.NOTE,
+            )
+        if (
+            block.kind is BlockKind.WORDS
+            and self.plans is not None
+            and not block.block_delete
+        ):
+            self.planned(block)
+        elif block.kind is BlockKind.WORDS or block.kind is BlockKind.JOG:
+            self.words(block)
+        elif block.kind is BlockKind.OWORD:
+            self.oword(block)
+        elif block.kind is BlockKind.SETTING and block.setting[:2].upper() == "$H":
+            self.event(EventKind.HOME, block.first, block.span, "$H")
+
+    def planned(self, block: Block) -> None:
+        """Interpret a word line, reusing what the last line of its shape gave.
+
+        A line's result depends only on its shape (letters and G/M codes)
+        and the modal state before it, up to the numbers. When a shape's
+        first line gave one target (or nothing) and no diagnostic, later
+        lines of that shape in that state are built from the recorded plan.
+        """
+        assert self.plans is not None
+        key = (shape_of(block), block.checksum, self.modal)
+        plan = self.plans.get(key)
+        if plan is not None:
+            self.apply(plan, block)
+            return
+        items, diagnostics = len(self.items), len(self.diagnostics)
+        self.words(block)
+        if len(self.diagnostics) != diagnostics:
+            return
+        if len(self.items) == items:
+            self.plans[key] = _Plan(None, self.modal)
+        elif len(self.items) == items + 1 and isinstance(self.items[-1], Target):
+            self.plans[key] = _Plan.of(self.items[-1], block, self.modal)
+
+    def apply(self, plan: _Plan, block: Block) -> None:
+        self.modal = plan.modal_after
+        target = plan.target
+        if target is None:
+            return
+        words = block.words
+        slots = tuple(
+            Slot(axis, role, _polar(w) if polar else w.value, None, w.written)
+            for w, axis, role, polar in (
+                (words[i], a, r, p) for i, a, r, p in plan.slots
+            )
+        )
+        column = words[plan.at].offset - self.line_start + 1
+        self.items.append(replace_target(target, self.line, column, block.span, slots))
+
+    def oword(self, block: Block) -> None:
+        assert block.oword is not None
+        name, keyword = block.oword
+        kind = EventKind(gm.oword_event_kind(keyword))
+        command = f"O{name} {keyword}".rstrip()
+        self.event(
+            kind,
+            block.first,
+            block.span,
+            command,
+            self.text[block.span.start : block.span.end],
+        )
+
+    def words(self, block: Block) -> None:
+        codes = _codes(block)
+        if codes is None:
+            bad = next(
+                w for w in block.words if w.letter in "GM" and w.unresolved is not None
+            )
+            message = f"the {bad.written} word has a computed value ({bad.text})"
+            self.keep_unparsed(block.span, bad.offset, message, _has_axes(block))
+            return
+        line = _LineCodes(codes, block)
+        if len([n for n, _ in line.motions if n != "G80"]) > 1:
+            second = line.motions[1][1]
+            self.warn(
+                second.offset,
+                "modal-conflict",
+                "two motion codes on one line; the last one is used",
+            )
+        modal = self.apply_modal(line, block)
+        self.frame_events(line, block)
+        self.motion(block, line, modal)
+        for name, word in codes:
+            if name in gm.RETURN_CODES:
+                self.event(EventKind.RETURN, word.offset, block.span, name)
+
+    def apply_modal(self, line: _LineCodes, block: Block) -> ModalState:
+        """The modal state for this line's motion; kept for later lines unless a jog."""
+        changes: dict[str, object] = {}
+        for name, _word in line.codes:
+            if name in gm.UNITS:
+                changes["units"] = gm.UNITS[name]
+            elif name in gm.PLANES:
+                changes["plane"] = gm.PLANES[name]
+            elif name in gm.DISTANCE:
+                changes["distance"] = gm.DISTANCE[name]
+            elif name in gm.ARC_DISTANCE:
+                changes["arc_distance"] = gm.ARC_DISTANCE[name]
+            elif name in gm.COORDINATE_SYSTEMS:
+                changes["coordinate_system"] = name
+        if line.motions:
+            name = line.motions[-1][0]
+            changes["motion_mode"] = None if name == "G5.3" else name
+        current = self.modal
+        # Most lines restate what is in force (G1 on every CAM line): no new state.
+        if all(getattr(current, key) == value for key, value in changes.items()):
+            return current
+        modal = replace(current, **changes)  # type: ignore[arg-type]
+        # Grbl jogs do not change the parser state ($J= in Grbl's jogging docs).
+        if block.kind is not BlockKind.JOG:
+            self.modal = modal
+        return modal
+
+    def frame_events(self, line: _LineCodes, block: Block) -> None:
+        if block.kind is BlockKind.JOG:
+            return
+        for name, word in line.codes:
+            if (
+                name in gm.UNITS
+                or name in gm.COORDINATE_SYSTEMS
+                or name in gm.FRAME_CODES
+            ):
+                self.event(EventKind.FRAME, word.offset, block.span, name)
+
+    def motion(self, block: Block, line: _LineCodes, modal: ModalState) -> None:
+        """The target (or event) the line's axis words make, if any."""
+        has_axes = _has_axes(block)
+        if line.axis_user is not None:
+            self.axis_user(block, line, modal, has_axes)
+            return
+        if block.kind is BlockKind.JOG:
+            if has_axes:
+                reference = Reference.MACHINE if line.g53 else modal.distance
+                self.target(
+                    block, "$J", MotionKind.LINEAR, reference, block.first, modal
+                )
+            return
+        if not has_axes:
+            return
+        code = line.motions[-1][0] if line.motions else modal.motion_mode
+        if code is None or code not in gm.MOTION:
+            where = next(
+                w
+                for w in block.words
+                if w.letter in gm.AXES or w.letter in gm.POLAR_WORDS
+            )
+            mode = code or "none set"
+            self.keep_unparsed(
+                block.span,
+                where.offset,
+                f"axis words but no motion mode is in force ({mode})",
+                True,
+            )
+            return
+        at = line.motions[-1][1] if line.motions else _first_axis(block)
+        reference = Reference.MACHINE if line.g53 else modal.distance
+        self.target(block, code, gm.MOTION[code], reference, at.offset, modal)
+
+    def axis_user(
+        self, block: Block, line: _LineCodes, modal: ModalState, has_axes: bool
+    ) -> None:
+        """G92, G52, G10, G28/G30, G43.1: axis words that are not a motion target."""
+        assert line.axis_user is not None
+        name, word = line.axis_user
+        if name in gm.HOME_CODES:
+            if has_axes:
+                self.target(
+                    block, name, MotionKind.HOME_VIA, modal.distance, word.offset, modal
+                )
+            else:
+                self.event(EventKind.HOME, word.offset, block.span, name)
+            return
+        if name in gm.AXIS_WORD_M_CODES:
+            if name in gm.FRAME_M_CODES:
+                self.event(EventKind.FRAME, word.offset, block.span, name)
+            return
+        if name == "G10":
+            name = f"G10 L{line.l_number}" if line.l_number is not None else "G10"
+        if has_axes and name in ("G92", "G52", "G10 L2", "G10 L20"):
+            kind = MotionKind.DEFINE if name == "G92" else MotionKind.OFFSET
+            # G10 L2 offsets are machine coordinates; the others are given in
+            # the current work coordinates and ignore G91 (coordinates.adoc).
+            reference = Reference.MACHINE if name == "G10 L2" else Reference.ABSOLUTE
+            self.target(block, name, kind, reference, word.offset, modal)
+        else:
+            self.event(EventKind.FRAME, word.offset, block.span, name)
+
+    def target(
+        self,
+        block: Block,
+        command: str,
+        kind: MotionKind,
+        reference: Reference,
+        offset: int,
+        modal: ModalState,
+    ) -> None:
+        slots = tuple(_slots(block.words, command, kind))
+        self.items.append(
+            Target(
+                self.line,
+                self.column(offset),
+                block.span,
+                command,
+                kind,
+                reference,
+                slots,
+                modal,
+            )
+        )
+
+
+def replace_target(
+    target: Target, line: int, column: int, span: Span, slots: tuple[Slot, ...]
+) -> Target:
+    """``target`` with a new place and new slots (everything else is the plan's)."""
+    return Target(
+        line,
+        column,
+        span,
+        target.command,
+        target.kind,
+        target.reference,
+        slots,
+        target.modal,
+    )
+
+
+class _Plan:
+    """What a line of one shape gives in one modal state: a target template, slot words."""
+
+    __slots__ = ("at", "modal_after", "slots", "target")
+
+    def __init__(self, target: Target | None, modal_after: ModalState) -> None:
+        self.target = target
+        self.modal_after = modal_after
+        self.slots: tuple[tuple[int, str, Role, bool], ...] = ()
+        self.at = 0
+
+    @classmethod
+    def of(cls, target: Target, block: Block, modal_after: ModalState) -> _Plan:
+        plan = cls(target, modal_after)
+        index = {w.start: i for i, w in enumerate(block.words)}
+        plan.slots = tuple(
+            (index[s.value.span.start], s.axis, s.role, s.axis in gm.POLAR_WORDS)
+            for s in target.slots
+        )
+        offset = block.span.start + target.column - 1
+        plan.at = next(i for i, w in enumerate(block.words) if w.offset == offset)
+        return plan
+
+
+class _LineCodes:
+    """One line's G and M codes, sorted into what the extractor needs."""
+
+    __slots__ = ("axis_user", "codes", "g53", "l_number", "motions")
+
+    def __init__(self, codes: list[tuple[str, Word]], block: Block) -> None:
+        self.codes = codes
+        self.motions = [
+            (n, w) for n, w in codes if n in gm.MOTION or n in gm.MOTION_CANCEL
+        ]
+        self.g53 = any(n == "G53" for n, _ in codes)
+        users = [
+            (n, w) for n, w in codes if n in _AXIS_USERS or n in gm.AXIS_WORD_M_CODES
+        ]
+        self.axis_user = users[-1] if users else None
+        # G10's L selects what it writes (L2 offsets, L20 offsets from here, L1 tools).
+        self.l_number: int | None = None
+        for word in block.words:
+            if word.letter == "L" and word.number is not None:
+                self.l_number = round(word.number)
+
+
+# Non-modal codes that take the line's axis words for themselves.
+_AXIS_USERS = frozenset({"G92", "G52", "G10", "G28", "G30", "G43.1"})
+
+
+def _codes(block: Block) -> list[tuple[str, Word]] | None:
+    """The line's G and M codes with their words, or ``None`` if one is computed."""
+    codes: list[tuple[str, Word]] = []
+    for word in block.words:
+        if word.letter == "G" or word.letter == "M":
+            number = word.number
+            if number is None:
+                return None
+            codes.append((gm.code_name(word.letter, number), word))
+    return codes
+
+
+def _has_axes(block: Block) -> bool:
+    return any(w.letter in gm.AXES or w.letter in gm.POLAR_WORDS for w in block.words)
+
+
+def _first_axis(block: Block) -> Word:
+    return next(
+        w for w in block.words if w.letter in gm.AXES or w.letter in gm.POLAR_WORDS
+    )
+
+
+def _has_axis_words(line: str) -> bool:
+    return _AXIS_WORD.search(_COMMENTS.sub("", line)) is not None
+
+
+def _slots(words: tuple[Word, ...], command: str, kind: MotionKind) -> Iterator[Slot]:
+    if kind in (MotionKind.DEFINE, MotionKind.OFFSET, MotionKind.HOME_VIA):
+        # Only the axis words: R of G10 L2 is a rotation, P a system number.
+        for word in words:
+            if word.letter in gm.AXES:
+                yield Slot(word.letter, Role.POSITION, word.value, None, word.written)
+        return
+    for word in words:
+        role = gm.slot_role(word.letter, command, kind)
+        if role is not None:
+            yield Slot(
+                word.letter,
+                role,
+                _polar(word) if word.letter in gm.POLAR_WORDS else word.value,
+                None,
+                word.written,
+            )
+
+
+def _polar(word: Word) -> Value:
+    """A polar word's value: unresolved, since a translation must rewrite it to X/Y."""
+    value = word.value
+    detail = "radius" if word.letter == "@" else "angle"
+    if isinstance(value, UnresolvedValue):
+        detail = f"{detail}, {value.reason.value}"
+    return UnresolvedValue(value.text, value.span, Unresolvable.POLAR, detail)

@@ -1,0 +1,3 @@
+; cafÃ© Â°C
+G1 X1 (° latin-1 degree)
+(été)G1 Y2

@@ -1,0 +1,4 @@
+N1 G28*18
+N2 G1 X10 Y5 E0.4*71
+M117 Printing X10 (part 1)
+G92 E0
