@@ -7,6 +7,11 @@ absolute positions, so rounding errors never add up along a program. A
 robot coordinate the statement does not carry must stay where it was: in
 G-code a word is added when it must move, in Galil that is an error (adding
 an axis to ``PA`` would not make ``BG A`` start it).
+
+A target split for path fidelity becomes *pieces*: the original statement
+commands the first piece, and new statements after it (new lines in G-code,
+``LI``/``VP`` statements in Galil) command the others, each with only the
+words it needs; the modal state of the original line carries over to them.
 """
 
 from __future__ import annotations
@@ -19,23 +24,58 @@ import numpy as np
 from rewriter.binding import Binding, Space
 from rewriter.emit import Edit
 from rewriter.errors import CompensationError, LocatedError
-from rewriter.ir import MotionKind, NumberLiteral, Program, Target
+from rewriter.interior import Interior
+from rewriter.ir import Dialect, MotionKind, NumberLiteral, Program, Reference, Role, Target
 from rewriter.numbers import GALIL_MAX, GALIL_MIN, format_like, quantize, style_of
 from rewriter.source import Span
-from rewriter.track import Point
+from rewriter.track import ARC_KINDS, Point
+from rewriter.words import (
+    block_delete_prefix,
+    delete_word,
+    has_motion_code,
+    line_end,
+    motion_code_edit,
+    statement_is_last_on_line,
+    word_style,
+)
 
 #: Galil LI segments are limited to this many counts per axis (DMC-4103 ref., LI).
 GALIL_SEGMENT_MAX = 8_388_607
+_CENTRE_WORD = {"X": "I", "Y": "J", "Z": "K"}
 
 
 @dataclass(frozen=True)
 class PlannedTarget:
-    """One compensated target: where it is and what it now commands (absolute, program units)."""
+    """One compensated target: what it now commands (absolute, program units) and its edits.
 
-    target: Target
-    nominal: np.ndarray
-    commanded: tuple[Decimal, ...]
+    ``pieces`` are the commanded end points of the statements that now carry
+    the move, in order (one unless the move was split); ``centre`` is the
+    commanded centre of a kept arc.
+    """
+
+    point: Point
+    pieces: tuple[tuple[Decimal, ...], ...]
     edits: tuple[Edit, ...]
+    start: tuple[Decimal, ...] | None = None
+    centre: tuple[Decimal, Decimal] | None = None
+    interior: Interior | None = None
+
+    @property
+    def target(self) -> Target:
+        return self.point.target
+
+    @property
+    def nominal(self) -> np.ndarray:
+        return self.point.nominal
+
+    @property
+    def commanded(self) -> tuple[Decimal, ...]:
+        """Where the target's statements leave the robot (the last piece)."""
+        return self.pieces[-1]
+
+    @property
+    def lines_added(self) -> int:
+        return len(self.pieces) - 1
 
 
 def decimals_for(binding: Binding, index: int, units: str | None) -> int:
@@ -50,15 +90,21 @@ def decimals_for(binding: Binding, index: int, units: str | None) -> int:
 class Planner:
     """Quantises corrected values along a track and produces the edits."""
 
-    def __init__(self, program: Program, binding: Binding, points: list[Point],
-                 corrected: np.ndarray, undo: bool = False) -> None:
+    def __init__(self, program: Program, binding: Binding, points: list[Point], corrected: np.ndarray,
+                 vias: dict[int, np.ndarray], interiors: dict[int, Interior], undo: bool = False) -> None:
         self.program = program
+        self.source = program.source
         self.binding = binding
         self.points = points
         self.corrected = corrected  # (len(points), n): targets' corrected values, defined points' nominal
+        self.vias = vias  # point index -> (k, n) corrected values of the split points
+        self.interiors = interiors
         self.undo = undo
         self.commanded: list[tuple[Decimal, ...]] = []
         self.errors: list[LocatedError] = []
+        # The G-code motion mode the rewritten program has where it differs from the original's.
+        self.override: str | None = None
+        self.override_end = 0
 
     def run(self) -> list[PlannedTarget]:
         planned = []
@@ -66,9 +112,9 @@ class Planner:
             if point.target is None:
                 self.commanded.append(self._defined(point))
                 continue
-            edits, commanded = self._target(point, self.corrected[index])
-            self.commanded.append(commanded)
-            planned.append(PlannedTarget(point.target, point.nominal, commanded, tuple(edits)))
+            plan = self._target(point, self.corrected[index], self.vias.get(index), self.interiors.get(index))
+            self.commanded.append(plan.commanded)
+            planned.append(plan)
         return planned
 
     def _base(self, point: Point, index: int) -> Decimal:
@@ -80,7 +126,30 @@ class Planner:
             for i in range(len(point.nominal))
         )
 
-    def _target(self, point: Point, values: np.ndarray) -> tuple[list[Edit], tuple[Decimal, ...]]:
+    # --- one target ----------------------------------------------------------
+
+    def _target(self, point: Point, values: np.ndarray, via: np.ndarray | None,
+                interior: Interior | None) -> PlannedTarget:
+        ends = [*(via if via is not None else []), values]
+        start = tuple(self._base(point, i) for i in range(len(values)))
+        edits, first = self._first_piece(point, ends[0])
+        pieces = [first]
+        for end in ends[1:]:
+            pieces.append(self._quantised(point, end, pieces[-1]))
+        if len(pieces) > 1:
+            edits.append(self._insert_pieces(point, pieces))
+        centre = None
+        if point.target.kind in ARC_KINDS and self.program.dialect is Dialect.GCODE:
+            keep = interior is not None and interior.keep_arc
+            centre, arc_edits = self._arc_words(point, start, interior) if keep else (None, [])
+            edits += arc_edits + self._motion_mode(point, keep)
+        elif self.program.dialect is Dialect.GCODE:
+            edits += self._motion_mode(point, keep=True)
+        edits = _merge_insertions(edits)
+        return PlannedTarget(point, tuple(pieces), tuple(edits), start, centre, interior)
+
+    def _first_piece(self, point: Point, values: np.ndarray) -> tuple[list[Edit], tuple[Decimal, ...]]:
+        """Edits of the statement's own numbers, and where it now leaves the robot."""
         edits: list[Edit] = []
         commanded = []
         missing: list[tuple[int, Decimal]] = []
@@ -97,22 +166,29 @@ class Planner:
                 continue
             literal = slot.value
             assert isinstance(literal, NumberLiteral)
-            places = self._places(literal, index, point.units)
+            places = self._places(literal.text, index, point.units)
             quantised = quantize(value, places)
             written = quantised - base if point.relative else quantised
-            self._check_range(point.target, slot.word or slot.axis, literal, written)
+            self._check_range(point.target, slot.word or slot.axis, literal.span.start, written)
             text = format_like(float(written), literal.text, **self._style(places))
             edits.append(Edit(literal.span, literal.text, text))
             # What the controller will really execute is what the text says.
             commanded.append((base if point.relative else 0) + Decimal(text.replace(" ", "")))
         if missing:
-            edits.extend(self._insert(point, missing))
+            edits.extend(self._insert_words(point, missing))
         return edits, tuple(commanded)
 
-    def _places(self, literal: NumberLiteral, index: int, units: str | None) -> int:
+    def _quantised(self, point: Point, values: np.ndarray, previous: tuple[Decimal, ...]) -> tuple[Decimal, ...]:
+        """A split point's commanded position, quantised like the statement's own numbers."""
+        return tuple(
+            quantize(value, self._places(point.given[i].value.text if i in point.given else "0", i, point.units))
+            for i, value in enumerate(values)
+        )
+
+    def _places(self, text: str, index: int, units: str | None) -> int:
         if self.binding.space is Space.COUNTS:
             return 0
-        return max(style_of(literal.text).decimals, decimals_for(self.binding, index, units))
+        return max(style_of(text).decimals, decimals_for(self.binding, index, units))
 
     def _style(self, places: int) -> dict[str, object]:
         if self.binding.space is Space.COUNTS:
@@ -120,48 +196,199 @@ class Planner:
         # Undoing drops the decimals compensation added, as far as the value allows.
         return {"min_decimals": places, "pad_decimals": 0 if self.undo else None}
 
-    def _check_range(self, target: Target, word: str, literal: NumberLiteral, written: Decimal) -> None:
-        if self.program.dialect.value != "galil":
+    def _check_range(self, target: Target, word: str, offset: int, written: Decimal) -> None:
+        if self.program.dialect is not Dialect.GALIL:
             return
-        limit = GALIL_SEGMENT_MAX if target.kind is MotionKind.SEGMENT else GALIL_MAX
-        low = -limit if target.kind is MotionKind.SEGMENT else GALIL_MIN
-        if not low <= written <= limit:
+        segment = target.kind is MotionKind.SEGMENT
+        low, high = (-GALIL_SEGMENT_MAX, GALIL_SEGMENT_MAX) if segment else (GALIL_MIN, GALIL_MAX)
+        if not low <= written <= high:
             self.errors.append(CompensationError(
-                self.program.source.location(literal.span.start),
+                self.source.location(offset),
                 f"{target.command} {word}: the compensated value {written} is outside the controller's "
-                f"range {low}..{limit}",
+                f"range {low}..{high}",
                 "the program's targets are too close to the range limit for this robot",
             ))
 
-    def _insert(self, point: Point, missing: list[tuple[int, Decimal]]) -> list[Edit]:
+    # --- words and statements that are not there yet --------------------------
+
+    def _insert_words(self, point: Point, missing: list[tuple[int, Decimal]]) -> list[Edit]:
         """G-code: add the words of robot coordinates that must move; Galil: refuse."""
         target = point.target
-        letters = ", ".join(self.binding.letters[i] or "?" for i, _ in missing)
         if self.binding.space is Space.COUNTS:
+            letters = ", ".join(self.binding.letters[i] or "?" for i, _ in missing)
             self.errors.append(CompensationError(
-                self.program.source.location(target.span.start),
+                self.source.location(target.span.start),
                 f"{target.command} moves only some of the robot's axes, but on the identified robot "
                 f"axes {letters} must move as well",
                 "write the robot's axes together in one statement (PA a,b,c), started by one BG",
             ))
             return []
-        last = max((s.value.span for s in point.given.values()), key=lambda span: span.end)
-        text = self.program.source.text
-        glued = last.start >= 1 and text[last.start - 1].isalpha() and (
-            last.start < 2 or not text[last.start - 2].isspace())
-        lower = text[last.start - 1].islower() if last.start >= 1 else False
+        last = max(point.given.values(), key=lambda s: s.value.span.end)
+        glued, lower = word_style(self.source, last)
         words = []
         for index, value in missing:
             letter = self.binding.letters[index]
-            letter = letter.lower() if lower else letter
             number = format_like(float(value), "0", min_decimals=decimals_for(self.binding, index, point.units))
-            words.append(("" if glued else " ") + letter + number)
-        return [Edit(Span(last.end, last.end), "", "".join(words))]
+            words.append(("" if glued else " ") + (letter.lower() if lower else letter) + number)
+        end = last.value.span.end
+        return [Edit(Span(end, end), "", "".join(words))]
+
+    def _insert_pieces(self, point: Point, pieces: list[tuple[Decimal, ...]]) -> Edit:
+        """The statements that carry the pieces after the first, placed after the original."""
+        target = point.target
+        texts = []
+        for previous, piece in zip(pieces, pieces[1:]):
+            origin = self._origin(point) if point.target.reference is Reference.SEQUENCE else previous
+            relative = point.relative
+            values = [piece[i] - origin[i] if relative else piece[i] for i in range(len(piece))]
+            texts.append(self._statement(point, values, [piece[i] != previous[i] for i in range(len(piece))]))
+        if self.program.dialect is Dialect.GALIL and not statement_is_last_on_line(self.source, target):
+            return Edit(Span(target.span.end, target.span.end), "", "".join(";" + t for t in texts))
+        newline = self.source.dominant_newline()
+        prefix = block_delete_prefix(self.source, target.line) if self.program.dialect is Dialect.GCODE else ""
+        at = line_end(self.source, target.line)
+        return Edit(Span(at, at), "", "".join(newline + prefix + t for t in texts))
+
+    def _origin(self, point: Point) -> tuple[Decimal, ...]:
+        return tuple(self._base(point, i) for i in range(len(point.nominal)))
+
+    def _statement(self, point: Point, values: list[Decimal], moved: list[bool]) -> str:
+        """One inserted statement: Galil ``LI``/``VP`` with its slots, or G-code axis words."""
+        if self.program.dialect is Dialect.GALIL:
+            return self._galil_statement(point, values)
+        words = []
+        lower = any(s.word[:1].islower() for s in point.given.values())
+        for index, value in enumerate(values):
+            letter = self.binding.letters[index]
+            if letter is None or not (index in point.given or moved[index]):
+                continue
+            slot = point.given.get(index)
+            template = slot.value.text if slot is not None else "0"
+            places = self._places(template, index, point.units)
+            number = format_like(float(value), template, **self._style(places))
+            words.append((letter.lower() if lower else letter) + number)
+        return " ".join(words)
+
+    def _galil_statement(self, point: Point, values: list[Decimal]) -> str:
+        target = point.target
+        if target.kind is MotionKind.VECTOR:
+            order = list(target.modal.motion_axes[:2])
+        else:
+            order = list("ABCDEFGH")
+        slots = [""] * (max(order.index(a) for a in self.binding.axes if a in order) + 1)
+        for index, letter in enumerate(self.binding.letters):
+            if letter in order:
+                slots[order.index(letter)] = str(int(values[index]))
+        return f"{target.command} " + ",".join(slots)
+
+    # --- arcs ------------------------------------------------------------------
+
+    def _arc_words(self, point: Point, start: tuple[Decimal, ...],
+                   interior: Interior) -> tuple[tuple[Decimal, Decimal], list[Edit]]:
+        """Centre words of a kept arc, written from the quantised start (G91.1) or absolute (G90.1)."""
+        words = point.arc
+        edits: list[Edit] = []
+        plane = words.plane
+        places = [self._places("0", i, point.units) for i in plane]
+        centre = tuple(quantize(float(c), p) for c, p in zip(interior.centre, places))
+        if words.radius is not None:
+            radius = np.hypot(*[float(centre[k] - start[plane[k]]) for k in (0, 1)])
+            signed = -radius if words.radius.value.value < 0 else radius
+            literal = words.radius.value
+            text = format_like(signed, literal.text, **self._style(max(places)))
+            edits.append(Edit(literal.span, literal.text, text))
+            return centre, edits
+        missing = []
+        for k in (0, 1):
+            value = centre[k] if words.absolute_centre else centre[k] - start[plane[k]]
+            slot = words.centre_slots.get(k)
+            if slot is None:
+                if value != 0:
+                    missing.append((_CENTRE_WORD[words.letters[k]], value, places[k]))
+                continue
+            literal = slot.value
+            style = self._style(self._places(literal.text, plane[k], point.units))
+            text = format_like(float(value), literal.text, **style)
+            edits.append(Edit(literal.span, literal.text, text))
+        if missing:
+            last = max([*point.given.values(), *words.centre_slots.values()], key=lambda s: s.value.span.end)
+            glued, lower = word_style(self.source, last)
+            text = "".join(("" if glued else " ") + (w.lower() if lower else w) + format_like(float(v), "0",
+                                                                                              min_decimals=p)
+                           for w, v, p in missing)
+            edits.append(Edit(Span(last.value.span.end, last.value.span.end), "", text))
+        return centre, edits
+
+    def _motion_mode(self, point: Point, keep: bool) -> list[Edit]:
+        """Keep the rewritten program's G-code motion mode right around linearized arcs.
+
+        A linearized arc's line says G1 instead of G2/G3 and loses its centre
+        words. From there until the next line that writes a motion code, the
+        rewritten program is in G1 where the original was in an arc mode, so
+        a modal line in between that stays what it was gets its code written.
+        """
+        target = point.target
+        line = self.source.line_span(target.line)
+        if self.override is not None and has_motion_code(self.source, self.override_end, line.start):
+            self.override = None
+        explicit = has_motion_code(self.source, line.start, line.end)
+        edits: list[Edit] = []
+        if target.kind in ARC_KINDS and not keep:
+            edits += self._linearized_words(point, explicit)
+            self.override, self.override_end = "G1", line.end
+        elif self.override is not None and not explicit:
+            if target.command != self.override:
+                at = self._offset(target)
+                edits.append(Edit(Span(at, at), "", f"{target.command} "))
+            self.override = None
+        elif explicit:
+            self.override = None
+        return edits
+
+    def _linearized_words(self, point: Point, explicit: bool) -> list[Edit]:
+        """G2/G3 becomes G1 (written where the line had no code) and the centre words go."""
+        target = point.target
+        edits = []
+        if explicit:
+            change = motion_code_edit(self.source, target, "G1")
+            if change is not None:
+                edits.append(change)
+        elif self.override is None:
+            at = self._offset(target)
+            edits.append(Edit(Span(at, at), "", "G1 "))
+        words = point.arc
+        doomed = [*words.centre_slots.values(), *([words.radius] if words.radius else [])]
+        doomed += [s for s in target.slots if s.role is Role.TURNS]
+        edits += [delete_word(self.source, slot) for slot in doomed]
+        return edits
+
+    def _offset(self, target: Target) -> int:
+        return self.source.line_span(target.line).start + target.column - 1
 
 
-def plan_edits(program: Program, binding: Binding, points: list[Point],
-               corrected: np.ndarray, undo: bool = False) -> tuple[list[PlannedTarget], list[LocatedError]]:
+def _merge_insertions(edits: list[Edit]) -> list[Edit]:
+    """Join insertions at the same offset into one, in the order they were planned.
+
+    Added words and added lines can meet at a line's end; the emitter
+    rightly refuses two edits at one place, so the planner says which comes first.
+    """
+    merged: dict[int, Edit] = {}
+    out = []
+    for edit in edits:
+        if len(edit.span) == 0 and edit.span.start in merged:
+            first = merged[edit.span.start]
+            out[out.index(first)] = merged[edit.span.start] = Edit(first.span, "", first.new_text + edit.new_text)
+        else:
+            if len(edit.span) == 0:
+                merged[edit.span.start] = edit
+            out.append(edit)
+    return out
+
+
+def plan_edits(program: Program, binding: Binding, points: list[Point], corrected: np.ndarray,
+               vias: dict[int, np.ndarray] | None = None, interiors: dict[int, Interior] | None = None,
+               undo: bool = False) -> tuple[list[PlannedTarget], list[LocatedError]]:
     """The planned targets (with their edits) and the errors of a program."""
-    planner = Planner(program, binding, points, corrected, undo)
+    planner = Planner(program, binding, points, corrected, vias or {}, interiors or {}, undo)
     planned = planner.run()
     return planned, planner.errors

@@ -121,6 +121,10 @@ def target_report(signature: Signature, pose_names: tuple[str, ...],
             "intended_pose": dict(zip(pose_names, (np.array(t.intended) / scales).tolist())),
             "original": list(t.original), "emitted": list(t.emitted),
             "error_before": float(b / length), "error_after": float(a / length),
+            "interior": t.interior,
+            "path_deviation_before": None if t.deviation_before is None else t.deviation_before / length,
+            "path_deviation_after": None if t.deviation_after is None else t.deviation_after / length,
+            "lines_added": t.lines_added,
         })
     return {
         "units": dict(zip(pose_names, units)),
@@ -128,4 +132,12 @@ def target_report(signature: Signature, pose_names: tuple[str, ...],
         "targets": rows,
         "error_before": {k: v / length for k, v in statistics(position_errors(before, pose_names)).items()},
         "error_after": {k: v / length for k, v in statistics(position_errors(after, pose_names)).items()},
+        "path_deviation_before": _largest(t.deviation_before for t in targets) / length,
+        "path_deviation_after": _largest(t.deviation_after for t in targets) / length,
+        "lines_added": sum(t.lines_added for t in targets),
     }
+
+
+def _largest(values) -> float:
+    """The largest of the values that are not None (0 when there are none)."""
+    return max((v for v in values if v is not None), default=0.0)

@@ -12,6 +12,7 @@ import numpy as np
 
 from rewriter.binding import Binding, binding_for
 from rewriter.correction import Correction, correct, landing_error
+from rewriter.interior import PathMaps, commanded_deviation, plan_interiors
 from rewriter.emit import Edit, apply_edits, effective_edits
 from rewriter.errors import (
     AlreadyCompensated,
@@ -32,6 +33,9 @@ from rewriter.track import Issue, IssueKind, Point, track_program
 
 #: Galil controllers take at most 80 characters a line (DMC-40x0/41x3; error 60 otherwise).
 GALIL_LINE_LENGTH = 80
+#: The default largest deviation of a rewritten path from the intended one: 5 µm, below the
+#: repeatability of the machines the papers measure (PreXYT: 30 µm multidirectional, §4).
+DEFAULT_MAX_DEVIATION = 5e-6
 
 
 @dataclass(frozen=True)
@@ -42,6 +46,8 @@ class RewriteOptions:
     force: bool = False
     undo: bool = False
     line_length: int = GALIL_LINE_LENGTH
+    max_deviation: float | None = DEFAULT_MAX_DEVIATION  # SI; None: end points only, no splitting
+    arcs: str = "keep"  # "keep" | "linearize"
     identity_shortcut: bool = True  # an identity signature returns the program untouched, never an error
 
 
@@ -57,6 +63,10 @@ class TargetReport:
     emitted: tuple[float, ...]  # absolute program values after rewriting
     error_before: tuple[float, ...]  # landing pose error of the original command, SI
     error_after: tuple[float, ...]  # landing pose error of the rewritten command, SI
+    interior: str = "none"  # "line", "arc kept", "arc linearized", or "none" (rapid, independent axes)
+    deviation_before: float | None = None  # largest distance from the intended path, as written, SI
+    deviation_after: float | None = None  # the same, rewritten
+    lines_added: int = 0
 
 
 @dataclass(frozen=True)
@@ -89,17 +99,13 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     track = track_program(program, binding)
     errors, notes = _issue_errors(program, track.issues, options)
     warnings += notes
-    targets = [i for i, p in enumerate(track.points) if p.target is not None]
-    corrected = np.array([p.nominal for p in track.points], dtype=float)
-    correction = None
-    if targets:
-        values = corrected[targets]
-        units = [track.points[i].units for i in targets]
-        correction = correct(binding, signature, values, units, undo=options.undo)
-        corrected[targets] = correction.values
-        if not options.undo:
-            errors += _limit_errors(program, signature, [track.points[i] for i in targets], correction)
-    planned, plan_errors = plan_edits(program, binding, track.points, corrected, undo=options.undo)
+    interiors = {} if options.undo else plan_interiors(
+        track.points, binding, signature, options.max_deviation, options.arcs)
+    corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
+    if batch is not None and not options.undo:
+        errors += _limit_errors(program, signature, batch)
+    planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
+                                      undo=options.undo)
     errors += plan_errors
     edits = [e for p in planned for e in p.edits]
     if dialect is Dialect.GALIL:
@@ -110,10 +116,44 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
         edits += marker_edits
     text = apply_edits(source.text, edits)
     _verify(source, dialect, binding, text, planned)
-    reports = () if options.undo or correction is None else _reports(
-        binding, signature, planned, correction, [track.points[i].units for i in targets])
+    reports = () if options.undo or batch is None else _reports(binding, signature, planned, batch)
     return RewriteResult(source, dialect, text, tuple(effective_edits(edits)), reports,
                          tuple(warnings), program.diagnostics, binding)
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """Every corrected row of a program: each target's split points, then its end point."""
+
+    points: list[Point]  # the target point of each row
+    is_end: np.ndarray  # bool per row: the target's own end point (not a split point)
+    units: list[str | None]
+    correction: Correction
+
+
+def _correct_all(points: list[Point], interiors: dict, binding: Binding, signature: Signature, undo: bool):
+    """Correct all targets and split points of a program in one batch."""
+    rows, owners, is_end = [], [], []
+    for index, point in enumerate(points):
+        if point.target is None:
+            continue
+        interior = interiors.get(index)
+        for via in (interior.via if interior is not None and interior.via is not None else []):
+            rows.append(via), owners.append(index), is_end.append(False)
+        rows.append(point.nominal), owners.append(index), is_end.append(True)
+    corrected = np.array([p.nominal for p in points], dtype=float)
+    if not rows:
+        return corrected, {}, None
+    units = [points[i].units for i in owners]
+    correction = correct(binding, signature, np.array(rows), units, undo=undo)
+    vias: dict[int, list[np.ndarray]] = {}
+    for row, (owner, end) in enumerate(zip(owners, is_end)):
+        if end:
+            corrected[owner] = correction.values[row]
+        else:
+            vias.setdefault(owner, []).append(correction.values[row])
+    batch = _Batch([points[i] for i in owners], np.array(is_end), units, correction)
+    return corrected, {k: np.array(v) for k, v in vias.items()}, batch
 
 
 def _marker_edits(program: Program, signature: Signature, options: RewriteOptions) -> list[Edit]:
@@ -156,28 +196,35 @@ def _issue_errors(program: Program, issues: list[Issue], options: RewriteOptions
     return errors, notes
 
 
-def _limit_errors(program: Program, signature: Signature, points: list[Point],
-                  correction: Correction) -> list[LocatedError]:
-    """Targets the identified robot cannot reach: no convergence, or out of an actuator's travel."""
-    errors: list[LocatedError] = []
+def _limit_errors(program: Program, signature: Signature, batch: _Batch) -> list[LocatedError]:
+    """Targets the identified robot cannot reach: no convergence, or out of an actuator's travel.
+
+    Split points are checked like end points; one error per target is enough.
+    """
+    errors: dict[int, LocatedError] = {}
     scale = signature.length_scale
-    for point, ok, joints in zip(points, correction.converged, correction.real_joints):
+    correction = batch.correction
+    for point, ok, joints in zip(batch.points, correction.converged, correction.real_joints):
         target = point.target
+        if target.span.start in errors:
+            continue
         location = program.source.location(target.span.start)
         if not ok:
-            errors.append(CompensationError(location, f"{target.command}: the inverse kinematics did "
-                                            "not converge for this target", "check that it is reachable"))
+            errors[target.span.start] = CompensationError(
+                location, f"{target.command}: the inverse kinematics did not converge for this target",
+                "check that it is reachable")
             continue
         for actuator, joint in zip(signature.actuators, joints):
             low, high = actuator.travel
             if not low - 1e-12 <= joint <= high + 1e-12:
-                errors.append(CompensationError(
+                errors[target.span.start] = CompensationError(
                     location,
                     f"{target.command}: joint {actuator.joint} (axis {actuator.axis}) would go to "
                     f"{joint / scale:.6g} {signature.length_unit}, outside its travel "
                     f"[{low / scale:g}, {high / scale:g}] {signature.length_unit}",
-                    "the target is outside the identified robot's workspace"))
-    return errors
+                    "the target is outside the identified robot's workspace")
+                break
+    return list(errors.values())
 
 
 def _line_length_errors(source: SourceText, edits: list[Edit], limit: int) -> list[LocatedError]:
@@ -197,31 +244,73 @@ def _line_length_errors(source: SourceText, edits: list[Edit], limit: int) -> li
     return errors
 
 
+#: A controller's radius check for arcs (LinuxCNC: start and end radius within 0.002 mm / 0.0002 in).
+ARC_RADIUS_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002}
+
+
 def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
             planned: list[PlannedTarget]) -> None:
-    """Re-read the output and check it commands exactly the planned positions."""
+    """Re-read the output and check it commands exactly the planned positions.
+
+    Every statement's end point must be what was planned (split pieces
+    included), and every arc must pass a controller's radius check.
+    """
     program = parse_program(SourceText(text, source.path), dialect)
-    again = [p for p in track_program(program, binding).points if p.target is not None]
-    if len(again) != len(planned):
-        raise VerificationError(source.path, f"{len(planned)} targets planned, {len(again)} read back")
-    for point, plan in zip(again, planned):
-        expected = np.array([float(v) for v in plan.commanded])
+    track = track_program(program, binding)
+    again = [p for p in track.points if p.target is not None]
+    pieces = [(plan.target, piece) for plan in planned for piece in plan.pieces]
+    if len(again) != len(pieces):
+        raise VerificationError(source.path, f"{len(pieces)} statements planned, {len(again)} read back")
+    for point, (target, piece) in zip(again, pieces):
+        expected = np.array([float(v) for v in piece])
         if not np.allclose(point.nominal, expected, rtol=0, atol=1e-9 * max(1.0, np.abs(expected).max())):
             raise VerificationError(
-                source.path, f"line {plan.target.line}: read back {point.nominal.tolist()}, "
-                f"planned {expected.tolist()}")
+                source.path, f"line {target.line}: read back {point.nominal.tolist()}, planned {expected.tolist()}")
+        if point.arc is not None:
+            _check_arc_radius(source.path, point)
+
+
+def _check_arc_radius(path: str, point: Point) -> None:
+    plane = list(point.arc.plane)
+    r0 = float(np.hypot(*(point.start[plane] - point.arc.centre)))
+    r1 = float(np.hypot(*(point.nominal[plane] - point.arc.centre)))
+    if abs(r0 - r1) > ARC_RADIUS_TOLERANCE.get(point.units, 0.002):
+        raise VerificationError(path, f"line {point.target.line}: the arc's start and end radii differ by "
+                                      f"{abs(r0 - r1):.6g}, more than a controller accepts")
 
 
 def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget],
-             correction: Correction, units: list[str | None]) -> tuple[TargetReport, ...]:
+             batch: _Batch, interiors: dict | None = None) -> tuple[TargetReport, ...]:
+    ends = batch.is_end
+    intended = batch.correction.intended[ends]
+    units = [u for u, end in zip(batch.units, ends) if end]
     original = np.array([p.nominal for p in planned])
     emitted = np.array([[float(v) for v in p.commanded] for p in planned])
-    before = landing_error(binding, signature, original, units, correction.intended)
-    after = landing_error(binding, signature, emitted, units, correction.intended)
-    return tuple(
-        TargetReport(p.target.line, p.target.column, p.target.command, tuple(correction.intended[i]),
-                     tuple(original[i]), tuple(emitted[i]), tuple(before[i]), tuple(after[i]))
-        for i, p in enumerate(planned))
+    before = landing_error(binding, signature, original, units, intended)
+    after = landing_error(binding, signature, emitted, units, intended)
+    maps = PathMaps(binding, signature)
+    reports = []
+    for i, plan in enumerate(planned):
+        kind, deviation_before, deviation_after = _interior_figures(plan, maps)
+        reports.append(TargetReport(
+            plan.target.line, plan.target.column, plan.target.command, tuple(intended[i]), tuple(original[i]),
+            tuple(emitted[i]), tuple(before[i]), tuple(after[i]), kind, deviation_before, deviation_after,
+            plan.lines_added))
+    return tuple(reports)
+
+
+def _interior_figures(plan: PlannedTarget, maps: PathMaps) -> tuple[str, float | None, float | None]:
+    """What kind of interior a target has, and its largest deviation as written and rewritten (SI)."""
+    interior = plan.interior
+    if interior is None:
+        return "none", None, None
+    kind = "line" if interior.arc is None else ("arc kept" if interior.keep_arc else "arc linearized")
+    commands = np.array([[float(v) for v in piece] for piece in plan.pieces])
+    start = np.array([float(v) for v in plan.start])
+    centre = None if plan.centre is None else np.array([float(c) for c in plan.centre])
+    point = plan.point
+    after = commanded_deviation(start, commands, point, interior, centre, maps)
+    return kind, interior.deviation_before, after
 
 
 def _diagnostic_text(source: SourceText, diagnostic: Diagnostic) -> str:

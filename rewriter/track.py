@@ -31,6 +31,7 @@ from rewriter.ir import (
     NumberLiteral,
     Program,
     Reference,
+    Role,
     Slot,
     Target,
     Unresolvable,
@@ -44,12 +45,16 @@ _COMPENSATED = {
     MotionKind.VECTOR,
     MotionKind.RAPID,
     MotionKind.LINEAR,
+    MotionKind.ARC_CW,
+    MotionKind.ARC_CCW,
 }
+#: Motions whose interior the controller interpolates (a line in its own space);
+#: rapids and Galil's independent PA/PR moves have no defined path between end points.
+LINE_KINDS = {MotionKind.LINEAR, MotionKind.SEGMENT, MotionKind.VECTOR}
+ARC_KINDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW}
+_PLANE_AXES = {"XY": ("X", "Y"), "ZX": ("Z", "X"), "YZ": ("Y", "Z")}
+_CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}
 _UNSUPPORTED = {
-    MotionKind.ARC_CW: "arcs are not compensated yet: compensating only the end point would give "
-    "the controller an inconsistent arc; replace the arc by line segments",
-    MotionKind.ARC_CCW: "arcs are not compensated yet: compensating only the end point would give "
-    "the controller an inconsistent arc; replace the arc by line segments",
     MotionKind.CIRCLE: "Galil CR arcs are not compensated yet; replace the arc by VP segments",
     MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
@@ -81,6 +86,26 @@ class Issue:
     message: str
 
 
+@dataclass(frozen=True)
+class ArcWords:
+    """An arc target's geometry as the program gives it, absolute, in program units.
+
+    ``plane`` are the model coordinates of the arc plane (oriented, see
+    :class:`rewriter.path.Arc`); ``centre`` is absolute in that plane;
+    ``centre_slots`` maps a plane coordinate (0 or 1) to its I/J/K slot;
+    ``radius`` is the R slot of an R-form arc.
+    """
+
+    plane: tuple[int, int]
+    letters: tuple[str, str]
+    centre: np.ndarray
+    clockwise: bool
+    turns: int
+    centre_slots: dict[int, Slot]
+    radius: Slot | None
+    absolute_centre: bool  # G90.1
+
+
 @dataclass
 class Point:
     """A robot position the program reaches or defines, in program units.
@@ -101,6 +126,8 @@ class Point:
     defines: frozenset[int] = frozenset()
     relative: bool = False
     units: str | None = None
+    arc: ArcWords | None = None
+    start: np.ndarray | None = None  # the position before the move, if every coordinate is known
 
 
 @dataclass
@@ -162,6 +189,12 @@ class Tracker:
                         f"{target.kind.value} motions are not compensated")
             self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
             return
+        if target.kind in ARC_KINDS and not self._arc_in_robot_plane(target):
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
+                        f"the arc's plane {target.modal.plane} is not the robot's: "
+                        "an arc whose plane has an axis outside the signature cannot be compensated")
+            self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
+            return
         why = self._why_unresolved(target, robot_slots)
         if why:
             self._issue(IssueKind.UNRESOLVED, target.line, target.column, target.command, why)
@@ -206,7 +239,8 @@ class Tracker:
 
     def _why_unresolved(self, target: Target, slots: dict[int, Slot]) -> str:
         """Why a compensable target's absolute position is unknown, or ''."""
-        for slot in slots.values():
+        geometry = [t for t in target.slots if t.role in (Role.CENTRE, Role.RADIUS, Role.TURNS)]
+        for slot in [*slots.values(), *geometry]:
             if isinstance(slot.value, UnresolvedValue):
                 detail = f" ({slot.value.detail})" if slot.value.detail else ""
                 return f"{slot.word or slot.axis} is {slot.value.reason.value} {slot.value.text!r}{detail}"
@@ -222,6 +256,11 @@ class Tracker:
             elif system != self.first_coordinate_system:
                 return (f"the coordinate system changed to {system} from {self.first_coordinate_system}; "
                         "its offset from the robot's frame is unknown")
+        if target.kind in ARC_KINDS:
+            unknown = [i for i, v in enumerate(self.nominal) if v is None]
+            if unknown:
+                return (f"the arc starts where axis {self.binding.letters[unknown[0]]} is unknown "
+                        f"({self.unknown_why[unknown[0]]}), so its centre is unknown")
         if target.reference is Reference.SEQUENCE and self.origin is None:
             return "VP without a VM before it: the start of the vector sequence is unknown"
         base_nominal = self.origin[0] if target.reference is Reference.SEQUENCE else self.nominal
@@ -243,9 +282,45 @@ class Tracker:
             value = slot.value.value  # resolved: checked by _why_unresolved
             nominal[index] = base_nominal[index] + value if relative else value
             base[index] = base_source[index]
+        arc = None
+        if target.kind in ARC_KINDS:  # _why_unresolved made sure the start is known
+            arc = self._arc_words(target, np.array(self.nominal, dtype=float), np.array(nominal, dtype=float))
+            if arc is None:
+                return
+        start = None if any(v is None for v in self.nominal) else np.array(self.nominal, dtype=float)
         self.points.append(Point(np.array(nominal, dtype=float), tuple(base), target, dict(slots),
-                                 relative=relative, units=target.modal.units))
+                                 relative=relative, units=target.modal.units, arc=arc, start=start))
         self._set(range(len(nominal)), nominal, len(self.points) - 1)
+
+    def _arc_in_robot_plane(self, target: Target) -> bool:
+        letters = _PLANE_AXES.get(target.modal.plane)
+        return letters is not None and all(self.binding.index(a) is not None for a in letters)
+
+    def _arc_words(self, target: Target, start: np.ndarray, end: np.ndarray) -> ArcWords | None:
+        """The arc's absolute geometry (G90.1/G91.1 centres, R form, P turns), or None after an issue."""
+        from rewriter.path import centre_from_radius
+
+        letters = _PLANE_AXES[target.modal.plane]
+        plane = (self.binding.index(letters[0]), self.binding.index(letters[1]))
+        absolute = target.modal.arc_distance is Reference.ABSOLUTE
+        words = {s.axis.upper(): s for s in target.slots}
+        centre_slots = {k: words[w] for w, a in _CENTRE_AXIS.items() if w in words
+                        for k, letter in enumerate(letters) if letter == a}
+        turns = int(words["P"].value.value) if "P" in words else 1
+        clockwise = target.kind is MotionKind.ARC_CW
+        radius = words.get("R")
+        p0, p1 = start[list(plane)], end[list(plane)]
+        try:
+            if radius is not None:
+                centre = centre_from_radius(p0, p1, radius.value.value, clockwise)
+            else:
+                offsets = np.array([centre_slots[k].value.value if k in centre_slots else 0.0 for k in (0, 1)])
+                centre = offsets if absolute else p0 + offsets
+        except ValueError as error:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, str(error))
+            self._forget(f"the {target.command} at {target.line}:{target.column}")
+            return None
+        return ArcWords(plane, letters, centre, clockwise, max(turns, 1), centre_slots, radius, absolute)
 
     def _on_define(self, target: Target, slots: dict[int, Slot]) -> None:
         """Galil DP sets the counter; G-code G92/G52/G10 move the program's frame."""

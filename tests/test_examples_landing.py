@@ -12,47 +12,17 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
+from independent import ROOT, absolute_words, gantry_landing
 
 from rewriter.cli import main
-from rewriter.ir import Dialect, Reference
-from rewriter.parse import parse_program
-from rewriter.source import SourceText
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def absolute_words(path: Path, letters: str) -> tuple[np.ndarray, int]:
-    """Absolute values of the given words after each move, and the most decimals printed."""
-    program = parse_program(SourceText.from_bytes(path.read_bytes(), str(path)), Dialect.GCODE)
-    position = np.full(len(letters), np.nan)
-    rows, decimals = [], 0
-    for target in program.targets:
-        for slot in target.positions():
-            if slot.axis in letters:
-                i = letters.index(slot.axis)
-                relative = target.reference is Reference.RELATIVE
-                position[i] = position[i] + slot.value.value if relative else slot.value.value
-                decimals = max(decimals, len(slot.value.text.partition(".")[2]))
-        rows.append(position.copy())
-    return np.array(rows), decimals
 
 
 def rewrite(tmp_path: Path, example: str, signature: str) -> Path:
     out = tmp_path / example
+    # End points only: the interiors are test_path_fidelity.py's subject.
     assert main(["rewrite", str(ROOT / "examples" / example), "-s", str(ROOT / "signatures" / signature),
-                 "-o", str(out), "-q"]) == 0
+                 "-o", str(out), "-q", "--max-deviation", "none"]) == 0
     return out
-
-
-def gantry_axes(xy: float, xz: float, yz: float) -> np.ndarray:
-    """Unit axis directions with the angle X-Y = 90° + xy (X-Z, Y-Z likewise); X along x, Y in xy."""
-    xy, xz, yz = np.radians([xy, xz, yz])
-    ex = np.array([1.0, 0.0, 0.0])
-    ey = np.array([-np.sin(xy), np.cos(xy), 0.0])
-    a = -np.sin(xz)  # ex . ez = cos(90° + xz)
-    b = (-np.sin(yz) - ey[0] * a) / ey[1]  # ey . ez = cos(90° + yz)
-    ez = np.array([a, b, np.sqrt(1 - a * a - b * b)])
-    return np.stack([ex, ey, ez])
 
 
 def test_gantry_pocket_lands_within_the_last_printed_digit(tmp_path):
@@ -60,12 +30,9 @@ def test_gantry_pocket_lands_within_the_last_printed_digit(tmp_path):
     out = rewrite(tmp_path, "gantry_pocket.ngc", "cartesian-example.toml")
     intended, _ = absolute_words(ROOT / "examples" / "gantry_pocket.ngc", "XYZ")
     commanded, decimals = absolute_words(out, "XYZ")
-    scale = 1 + np.array([a["lead_error"] for a in data["actuator"]])
-    ident = data["identified"]
 
     def landed(command: np.ndarray) -> np.ndarray:
-        # The controller's nominal model is the identity; the real drive stretches each axis.
-        return np.array(ident["origin"]) + (command * scale) @ gantry_axes(ident["xy"], ident["xz"], ident["yz"])
+        return gantry_landing(data, command)
 
     assert decimals == 4
     assert np.abs(landed(commanded) - intended).max() <= 10.0**-decimals

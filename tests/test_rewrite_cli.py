@@ -73,10 +73,10 @@ def test_unresolved_warn_leaves_the_target_as_written_and_says_so(tmp_path, caps
     assert f"{program}:3:1: warning: unresolved target left as written" in capsys.readouterr().err
 
 
-def test_arcs_are_refused_until_they_can_be_compensated(tmp_path, capsys):
-    program = write(tmp_path, "arc.ngc", b"G21 G90\nG0 X150 Y100 C0\nG2 X170 Y120 I10 J10\n")
+def test_galil_circular_segments_are_refused_until_they_can_be_compensated(tmp_path, capsys):
+    program = write(tmp_path, "arc.dmc", b"DP 0,0,0\nPA 55118,157480,157480\nVM AB\nCR 1000,0,90\nVE\n")
     err = rewrite_fails(capsys, program)
-    assert f"{program}:3:1: unsupported: G2: arcs are not compensated yet" in err
+    assert f"{program}:4:1: unsupported: CR: Galil CR arcs are not compensated yet" in err
 
 
 def test_an_identity_signature_changes_nothing_and_is_never_an_error(tmp_path):
@@ -184,9 +184,24 @@ def test_undo_gives_back_the_original_galil_program_byte_for_byte(tmp_path, exam
 def test_undo_of_gcode_gives_back_the_values_and_drops_the_marker(tmp_path):
     source = ROOT / "examples" / "prexyt_pick.ngc"
     done, undone = tmp_path / "done.ngc", tmp_path / "undone.ngc"
-    assert main(["rewrite", str(source), "-s", PREXYT, "-o", str(done), "-q"]) == 0
+    assert main(["rewrite", str(source), "-s", PREXYT, "-o", str(done), "-q", "--max-deviation", "none"]) == 0
     assert main(["rewrite", str(done), "-s", PREXYT, "--undo", "-o", str(undone), "-q"]) == 0
     assert undone.read_bytes() == source.read_bytes()
+
+
+def test_undo_of_a_split_program_keeps_the_added_lines_on_the_intended_path(tmp_path):
+    source = write(tmp_path, "long.ngc", b"G21 G90\nG0 X130 Y120 C-10\nG1 X280 Y200 C12 F600\n")
+    done, undone = tmp_path / "done.ngc", tmp_path / "undone.ngc"
+    assert main(["rewrite", str(source), "-s", PREXYT, "-o", str(done), "-q", "--max-deviation", "0.002"]) == 0
+    assert main(["rewrite", str(done), "-s", PREXYT, "--undo", "-o", str(undone), "-q"]) == 0
+    lines = undone.read_bytes().split(b"\n")
+    assert lines[:3] == [b"G21 G90", b"G0 X130 Y120 C-10", lines[2]] and lines[2].startswith(b"G1 X")
+    # Every added point lies on the programmed line from (130, 120, -10) to (280, 200, 12).
+    for line in lines[2:-2]:
+        x, y, c = (float(w[1:]) for w in line.split() if w[:1] in (b"X", b"Y", b"C"))
+        s = (x - 130) / 150
+        assert abs(y - (120 + 80 * s)) < 2e-4 and abs(c - (-10 + 22 * s)) < 2e-4
+    assert lines[-2] == b"X280 Y200 C12"
 
 
 def test_undo_refuses_a_program_compensated_for_another_robot(tmp_path, capsys):

@@ -29,6 +29,33 @@ def add_dialect_argument(parser: argparse.ArgumentParser) -> None:
                         help="the program language (default: from the file extension)")
 
 
+def add_path_arguments(parser: argparse.ArgumentParser) -> None:
+    """--max-deviation and --arcs, shared by rewrite and simulate."""
+    parser.add_argument(
+        "--max-deviation", metavar="LENGTH", default=None,
+        help="largest distance the rewritten path may stray from the intended one, in the signature's "
+             "length unit (default: 5 um); lines are split where needed; 'none' checks end points only")
+    parser.add_argument("--arcs", choices=["keep", "linearize"], default="keep",
+                        help="keep arcs as arcs where the correction allows (default), or turn them into chords")
+
+
+def max_deviation(args: argparse.Namespace, signature: Signature) -> float | None:
+    """The --max-deviation in SI (metres), None for 'none'."""
+    from rewriter.rewrite import DEFAULT_MAX_DEVIATION
+
+    if args.max_deviation is None:
+        return DEFAULT_MAX_DEVIATION
+    if args.max_deviation.lower() == "none":
+        return None
+    try:
+        value = float(args.max_deviation)
+    except ValueError:
+        raise InputError(f"--max-deviation takes a length or 'none', not {args.max_deviation!r}") from None
+    if not value > 0:
+        raise InputError("--max-deviation must be a positive length")
+    return value * signature.length_scale
+
+
 def signature_folders() -> list[Path]:
     """Where ``--robot`` looks: the REWRITER_SIGNATURES folders, then the shipped ones."""
     extra = [Path(p) for p in os.environ.get("REWRITER_SIGNATURES", "").split(os.pathsep) if p]

@@ -11,9 +11,11 @@ from pathlib import Path
 
 from rewriter.commands._common import (
     add_dialect_argument,
+    add_path_arguments,
     add_signature_arguments,
     dialect_of,
     load_signature_cached,
+    max_deviation,
     signature_path,
 )
 from rewriter.errors import InputError, RewriterError
@@ -45,6 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="unresolved targets fail the program (default) or are left as written")
     parser.add_argument("--line-length", type=int, default=GALIL_LINE_LENGTH, metavar="N",
                         help=f"Galil controller line length (default {GALIL_LINE_LENGTH})")
+    add_path_arguments(parser)
     parser.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="programs processed in parallel")
     parser.add_argument("-q", "--quiet", action="store_true", help="only errors and the summary")
     add_dialect_argument(parser)
@@ -66,9 +69,10 @@ class Job:
 
 def run(args: argparse.Namespace) -> int:
     signature = signature_path(args)
-    load_signature_cached(signature)  # a bad signature fails once, before any program
+    loaded = load_signature_cached(signature)  # a bad signature fails once, before any program
     options = RewriteOptions(unresolved=args.unresolved, force=args.force, undo=args.undo,
-                             line_length=args.line_length)
+                             line_length=args.line_length, max_deviation=max_deviation(args, loaded),
+                             arcs=args.arcs)
     if args.programs == ["-"]:
         return _run_stdio(args, signature, options)
     jobs = _jobs(args, signature, options)

@@ -1,0 +1,190 @@
+"""Segment interiors: the path a move means, the path the robot follows, splitting.
+
+A controller interpolates between the commands it is given: straight lines
+(or arcs) in its own space, Cartesian for a G-code program on a Cartesian
+controller, joint space for Galil ``LI``/``VP`` and joint-space G-code. Fake
+targets make the end points exact, but between them the identified robot
+still bends away from the intended path (ROSY, Beyer and Wulfsberg §4.3: a
+600 mm circle improved only from 440 to 210 µm although poses improved by
+90%). This module measures that deviation and chooses where to split a
+segment so that it stays within a tolerance.
+
+Everything is in program units on the command side, so that linear
+interpolation of commands is what the controller does; the caller supplies
+the maps to poses (SI) as functions over batches.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Samples per piece when measuring a deviation; the deviation of a compensated
+#: move is smooth (a bulge), so this finds its peak to well under a percent.
+SAMPLES = 24
+#: Depth of bisection: 2**12 pieces per segment at the most.
+MAX_DEPTH = 12
+
+PoseMap = Callable[[np.ndarray], np.ndarray]  # (k, n) program values -> (k, p) SI poses
+
+
+@dataclass(frozen=True)
+class Arc:
+    """A circular (or helical) move in program coordinates.
+
+    ``plane`` holds the two coordinate indices of the arc plane, oriented so
+    that a positive sweep is counterclockwise seen from the plane's normal
+    (G17 X,Y; G18 Z,X; G19 Y,Z). ``centre`` is absolute, in those two
+    coordinates. ``sweep`` is signed, in radians, full turns included; other
+    coordinates move linearly (a helix).
+    """
+
+    plane: tuple[int, int]
+    centre: np.ndarray
+    sweep: float
+
+
+def arc_sweep(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise: bool, turns: int = 1) -> float:
+    """The signed sweep of an arc from ``start`` to ``end`` about ``centre`` (plane points).
+
+    Coincident start and end mean a full circle, as in RS-274/NGC; ``turns``
+    is the G2/G3 ``P`` word.
+    """
+    a0 = np.arctan2(*(start - centre)[::-1])
+    a1 = np.arctan2(*(end - centre)[::-1])
+    delta = (a1 - a0) % (2 * np.pi)
+    if clockwise:
+        delta = delta - 2 * np.pi if delta > 0 else -2 * np.pi
+        return delta - 2 * np.pi * (turns - 1)
+    delta = delta if delta > 1e-12 else 2 * np.pi
+    return delta + 2 * np.pi * (turns - 1)
+
+
+def centre_from_radius(start: np.ndarray, end: np.ndarray, radius: float, clockwise: bool) -> np.ndarray:
+    """The centre of an R-form arc; a negative R asks for the arc over 180° (RS-274/NGC §3.5.3)."""
+    chord = end - start
+    length = float(np.hypot(*chord))
+    half = length / 2
+    if length == 0 or abs(radius) < half - 1e-9:
+        raise ValueError(f"no arc of radius {abs(radius):g} joins points {length:g} apart")
+    offset = np.sqrt(max(radius * radius - half * half, 0.0))
+    normal = np.array([-chord[1], chord[0]]) / length  # left of the chord
+    # A small counterclockwise arc has its centre on the left of the chord.
+    side = 1.0 if (radius > 0) != clockwise else -1.0
+    return start + chord / 2 + side * offset * normal
+
+
+def points_on(start: np.ndarray, end: np.ndarray, arc: Arc | None, s: np.ndarray) -> np.ndarray:
+    """Program values at parameters ``s`` (m,) of a line or arc: shape (m, n)."""
+    values = start + np.outer(s, end - start)
+    if arc is None:
+        return values
+    i, j = arc.plane
+    radius = float(np.hypot(*(start[[i, j]] - arc.centre)))
+    a0 = np.arctan2(start[j] - arc.centre[1], start[i] - arc.centre[0])
+    angle = a0 + arc.sweep * s
+    values[:, i] = arc.centre[0] + radius * np.cos(angle)
+    values[:, j] = arc.centre[1] + radius * np.sin(angle)
+    return values
+
+
+@dataclass(frozen=True)
+class Piece:
+    """The part ``[s0, s1]`` of segment ``segment``."""
+
+    segment: int
+    s0: float
+    s1: float
+
+
+def deviations(pieces: list[Piece], starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None],
+               intended: PoseMap, command: PoseMap, landing: PoseMap, lengths: list[int],
+               samples: int = SAMPLES) -> tuple[np.ndarray, np.ndarray]:
+    """Largest deviation of each piece when its compensated end points are commanded.
+
+    For every piece, the controller interpolates linearly between the
+    commands of its two end points; the robot lands at ``landing`` of that;
+    the deviation is the distance (position components ``lengths``) from
+    where the program meant the robot to be at the same parameter.
+    Returns the max deviation (SI) and the parameter where it occurs, both (len(pieces),).
+    """
+    if not pieces:
+        return np.zeros(0), np.zeros(0)
+    u = np.linspace(0.0, 1.0, samples + 1)
+    wanted, ends_cmd = [], []
+    for piece in pieces:
+        s = piece.s0 + (piece.s1 - piece.s0) * u
+        seg = piece.segment
+        wanted.append(points_on(starts[seg], ends[seg], arcs[seg], s))
+        ends_cmd.append(points_on(starts[seg], ends[seg], arcs[seg], np.array([piece.s0, piece.s1])))
+    wanted = np.concatenate(wanted)
+    commands = command(np.concatenate(ends_cmd)).reshape(len(pieces), 2, -1)
+    interpolated = commands[:, :1] + u[None, :, None] * (commands[:, 1:] - commands[:, :1])
+    real = landing(interpolated.reshape(-1, interpolated.shape[-1]))
+    error = (real - intended(wanted))[:, lengths]
+    distance = np.linalg.norm(error, axis=1).reshape(len(pieces), -1)
+    worst = distance.argmax(axis=1)
+    s_worst = np.array([p.s0 + (p.s1 - p.s0) * u[w] for p, w in zip(pieces, worst)])
+    return distance.max(axis=1), s_worst
+
+
+def subdivide(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], tolerance: float,
+              intended: PoseMap, command: PoseMap, landing: PoseMap, lengths: list[int]) -> list[list[float]]:
+    """Split points (parameters in (0, 1)) per segment that keep it within ``tolerance``.
+
+    Greedy bisection at the worst point: a piece whose deviation exceeds the
+    tolerance is split where its deviation peaks, which is where a split
+    removes the most deviation; all pieces of all segments are measured in
+    one batch per level.
+    """
+    splits: list[list[float]] = [[] for _ in range(len(starts))]
+    pieces = [Piece(i, 0.0, 1.0) for i in range(len(starts))]
+    for _ in range(MAX_DEPTH):
+        worst, at = deviations(pieces, starts, ends, arcs, intended, command, landing, lengths)
+        over = [(p, s) for p, w, s in zip(pieces, worst, at) if w > tolerance]
+        if not over:
+            break
+        pieces = []
+        for piece, s in over:
+            # Keep the split away from the ends so both halves shrink.
+            s = float(np.clip(s, piece.s0 + 0.2 * (piece.s1 - piece.s0), piece.s1 - 0.2 * (piece.s1 - piece.s0)))
+            splits[piece.segment].append(s)
+            pieces += [Piece(piece.segment, piece.s0, s), Piece(piece.segment, s, piece.s1)]
+    return [sorted(s) for s in splits]
+
+
+def similarity_fit(source: np.ndarray, target: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, float]:
+    """The rotation, uniform scale and translation that best map 2-D ``source`` onto ``target``.
+
+    Umeyama's closed form (reflection excluded). Returns ``(scale, rotation
+    (2, 2), translation (2,), worst residual)``.
+    """
+    mu_s, mu_t = source.mean(axis=0), target.mean(axis=0)
+    a, b = source - mu_s, target - mu_t
+    u, sigma, vt = np.linalg.svd(b.T @ a / len(a))
+    d = np.diag([1.0, np.sign(np.linalg.det(u @ vt))])
+    rotation = u @ d @ vt
+    variance = (a**2).sum() / len(a)
+    scale = float((sigma * np.diag(d)).sum() / variance) if variance > 0 else 1.0
+    translation = mu_t - scale * rotation @ mu_s
+    residual = target - (scale * source @ rotation.T + translation)
+    return scale, rotation, translation, float(np.linalg.norm(residual, axis=1).max())
+
+
+def bisector_centre(start: np.ndarray, end: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """The point nearest ``centre`` that is equally far from ``start`` and ``end``.
+
+    A controller checks that an arc's start and end radii agree (LinuxCNC:
+    within 0.002 mm); moving the centre onto the chord's perpendicular
+    bisector makes them agree exactly. For a full circle (start == end) the
+    centre is kept.
+    """
+    chord = end - start
+    length = float(np.hypot(*chord))
+    if length < 1e-12:
+        return centre
+    direction = chord / length
+    middle = (start + end) / 2
+    return centre - direction * float(np.dot(centre - middle, direction))

@@ -1,0 +1,240 @@
+"""Independent judges for the rewriter's output, shared by the end-to-end tests.
+
+Nothing here uses ``rewriter.kinematics``, ``rewriter.compensate``,
+``rewriter.track`` or ``rewriter.path``: the machines are written out from
+their definitions (the papers' equations, the gantry's stated convention),
+and the output files are followed from the parser's word list with the
+RS-274/NGC and DMC rules written again here. The signatures are read with
+``tomllib``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rewriter.ir import Dialect, MotionKind, NumberLiteral, Reference
+from rewriter.parse import parse_program
+from rewriter.source import SourceText
+
+ROOT = Path(__file__).resolve().parents[1]
+SIGNATURES = ROOT / "signatures"
+
+
+def parsed(path: Path, dialect: Dialect):
+    return parse_program(SourceText.from_bytes(path.read_bytes(), str(path)), dialect)
+
+
+# --- PreXYT (Bonev et al. 2011) -------------------------------------------------------------
+
+
+def prexyt_constants(name: str = "prexyt-ets.toml") -> dict:
+    data = tomllib.loads((SIGNATURES / name).read_text())
+    return {
+        "nominal": data["nominal"], "identified": {**data["nominal"], **data["identified"]},
+        "mm_per_count": np.array([a["lead"] / a["counts_per_rev"] for a in data["actuator"]]),
+        "lead_error": np.array([a["lead_error"] for a in data["actuator"]]),
+    }
+
+
+def prexyt_forward(p: dict, rho: np.ndarray) -> np.ndarray:
+    """§2.1: theta = atan((rho3+d3-rho2)/s), x = rho1+d1, y = rho2+x*tan(theta); theta in degrees."""
+    r1, r2, r3 = np.asarray(rho).T
+    slope = (r3 + p["d3"] - r2) / p["s"]
+    x = r1 + p["d1"]
+    return np.stack([x, r2 + x * slope, np.degrees(np.arctan(slope))], axis=-1)
+
+
+def prexyt_inverse(p: dict, pose: np.ndarray) -> np.ndarray:
+    """§2.1 eq. 4-6: rho1 = x-d1, rho2 = y-x tan(theta), rho3 = y+(s-x) tan(theta)-d3."""
+    x, y, theta = np.asarray(pose).T
+    t = np.tan(np.radians(theta))
+    return np.stack([x - p["d1"], y - x * t, y + (p["s"] - x) * t - p["d3"]], axis=-1)
+
+
+def prexyt_landing_of_poses(c: dict, commanded: np.ndarray) -> np.ndarray:
+    """A Cartesian controller: nominal inverse to counts; then the real drive and the identified robot."""
+    counts = prexyt_inverse(c["nominal"], commanded) / c["mm_per_count"]
+    return prexyt_forward(c["identified"], counts * c["mm_per_count"] * (1 + c["lead_error"]))
+
+
+def prexyt_landing_of_counts(c: dict, counts: np.ndarray) -> np.ndarray:
+    return prexyt_forward(c["identified"], counts * c["mm_per_count"] * (1 + c["lead_error"]))
+
+
+def prexyt_meaning_of_counts(c: dict, counts: np.ndarray) -> np.ndarray:
+    return prexyt_forward(c["nominal"], counts * c["mm_per_count"])
+
+
+def prexyt_fake_poses(c: dict, intended: np.ndarray) -> np.ndarray:
+    """The fake target, computed here from the equations: what to command so the robot lands on ``intended``."""
+    counts = prexyt_inverse(c["identified"], intended) / (c["mm_per_count"] * (1 + c["lead_error"]))
+    return prexyt_forward(c["nominal"], counts * c["mm_per_count"])
+
+
+# --- The example gantry ---------------------------------------------------------------------
+
+
+def gantry_axes(xy: float, xz: float, yz: float) -> np.ndarray:
+    """Unit axis directions with the angle X-Y = 90° + xy (X-Z, Y-Z likewise); X along x, Y in xy."""
+    xy, xz, yz = np.radians([xy, xz, yz])
+    ex = np.array([1.0, 0.0, 0.0])
+    ey = np.array([-np.sin(xy), np.cos(xy), 0.0])
+    a = -np.sin(xz)  # ex . ez = cos(90° + xz)
+    b = (-np.sin(yz) - ey[0] * a) / ey[1]  # ey . ez = cos(90° + yz)
+    return np.stack([ex, ey, np.array([a, b, np.sqrt(1 - a * a - b * b)])])
+
+
+def gantry_landing(data: dict, command_mm: np.ndarray) -> np.ndarray:
+    """Where the identified gantry goes for commands in mm (the controller's model is the identity)."""
+    ident = data["identified"]
+    scale = 1 + np.array([a["lead_error"] for a in data["actuator"]])
+    return np.array(ident["origin"]) + (np.asarray(command_mm) * scale) @ gantry_axes(
+        ident["xy"], ident["xz"], ident["yz"])
+
+
+# --- Following programs ----------------------------------------------------------------------
+
+
+def absolute_words(path: Path, letters: str) -> tuple[np.ndarray, int]:
+    """Absolute values of the given G-code words after each move, and the most decimals printed."""
+    position = np.full(len(letters), np.nan)
+    rows, decimals = [], 0
+    for target in parsed(path, Dialect.GCODE).targets:
+        for slot in target.positions():
+            if slot.axis in letters:
+                i = letters.index(slot.axis)
+                relative = target.reference is Reference.RELATIVE
+                position[i] = position[i] + slot.value.value if relative else slot.value.value
+                decimals = max(decimals, len(slot.value.text.partition(".")[2]))
+        rows.append(position.copy())
+    return np.array(rows), decimals
+
+
+def galil_absolute_counts(path: Path) -> np.ndarray:
+    """Absolute A/B/C counts after every PA/PR/LI (DP 0 at the start), followed by hand."""
+    position = np.zeros(3)
+    rows = []
+    for target in parsed(path, Dialect.GALIL).targets:
+        if target.command not in ("PA", "PR", "LI"):
+            continue
+        values = position.copy()
+        for slot in target.positions():
+            assert isinstance(slot.value, NumberLiteral)
+            axis = "ABC".index(slot.axis)
+            values[axis] = position[axis] + slot.value.value if target.reference is Reference.RELATIVE \
+                else slot.value.value
+        position = values
+        rows.append(position.copy())
+    return np.array(rows)
+
+
+@dataclass(frozen=True)
+class Move:
+    """One G-code move as a controller runs it, in program units (mm or inch as written)."""
+
+    line: int
+    kind: str  # "rapid", "line", "arc"
+    start: np.ndarray  # X Y Z (other letters as asked)
+    end: np.ndarray
+    centre: np.ndarray | None = None  # absolute, full vector (only the plane's two entries matter)
+    plane: tuple[int, int] = (0, 1)
+    clockwise: bool = False
+    turns: int = 1
+    units: str = "mm"
+
+
+_PLANES = {"XY": ("X", "Y"), "ZX": ("Z", "X"), "YZ": ("Y", "Z")}
+_CENTRE_OF = {"X": "I", "Y": "J", "Z": "K"}
+
+
+def gcode_moves(path: Path, letters: str = "XYZ", start: np.ndarray | None = None) -> list[Move]:
+    """The moves of a G-code program, followed with RS-274/NGC rules (G90/G91, G90.1/G91.1, R, P)."""
+    position = np.array(start, dtype=float) if start is not None else np.full(len(letters), np.nan)
+    moves = []
+    for target in parsed(path, Dialect.GCODE).targets:
+        words = {s.axis: s.value.value for s in target.slots}
+        end = position.copy()
+        for i, letter in enumerate(letters):
+            if letter in words and target.kind is not MotionKind.OTHER:
+                relative = target.reference is Reference.RELATIVE
+                end[i] = position[i] + words[letter] if relative else words[letter]
+        units = target.modal.units or "mm"
+        if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW):
+            a, b = _PLANES[target.modal.plane]
+            plane = (letters.index(a), letters.index(b))
+            centre = position.copy()
+            if "R" in words:
+                centre[list(plane)] = _centre_from_r(position[list(plane)], end[list(plane)], words["R"],
+                                                     target.kind is MotionKind.ARC_CW)
+            else:
+                absolute = target.modal.arc_distance is Reference.ABSOLUTE
+                for k, axis in zip(plane, (a, b)):
+                    offset = words.get(_CENTRE_OF[axis], 0.0)
+                    centre[k] = offset if absolute else position[k] + offset
+            moves.append(Move(target.line, "arc", position.copy(), end, centre, plane,
+                              target.kind is MotionKind.ARC_CW, int(words.get("P", 1)), units))
+        elif target.kind in (MotionKind.LINEAR, MotionKind.RAPID):
+            kind = "line" if target.kind is MotionKind.LINEAR else "rapid"
+            moves.append(Move(target.line, kind, position.copy(), end, units=units))
+        position = end
+    return moves
+
+
+def _centre_from_r(p0: np.ndarray, p1: np.ndarray, r: float, clockwise: bool) -> np.ndarray:
+    chord = p1 - p0
+    d = math.hypot(*chord)
+    h = math.sqrt(max(r * r - d * d / 4, 0.0))
+    left = np.array([-chord[1], chord[0]]) / d
+    side = 1.0 if (r > 0) != clockwise else -1.0
+    return p0 + chord / 2 + side * h * left
+
+
+def sweep_of(move: Move) -> float:
+    i, j = move.plane
+    a0 = math.atan2(move.start[j] - move.centre[j], move.start[i] - move.centre[i])
+    a1 = math.atan2(move.end[j] - move.centre[j], move.end[i] - move.centre[i])
+    delta = (a1 - a0) % (2 * math.pi)
+    if move.clockwise:
+        delta = (delta - 2 * math.pi) if delta > 1e-12 else -2 * math.pi
+        return delta - 2 * math.pi * (move.turns - 1)
+    return (delta if delta > 1e-12 else 2 * math.pi) + 2 * math.pi * (move.turns - 1)
+
+
+def sample(move: Move, count: int) -> np.ndarray:
+    """Points along a move as the controller interpolates it, shape (count, n)."""
+    u = np.linspace(0.0, 1.0, count)
+    points = move.start + np.outer(u, move.end - move.start)
+    if move.kind == "arc":
+        i, j = move.plane
+        radius = math.hypot(move.start[i] - move.centre[i], move.start[j] - move.centre[j])
+        a0 = math.atan2(move.start[j] - move.centre[j], move.start[i] - move.centre[i])
+        angles = a0 + sweep_of(move) * u
+        points[:, i] = move.centre[i] + radius * np.cos(angles)
+        points[:, j] = move.centre[j] + radius * np.sin(angles)
+    return points
+
+
+def radius_mismatch(move: Move) -> float:
+    """|start radius - end radius| of an arc, in program units."""
+    i, j = move.plane
+    r0 = math.hypot(move.start[i] - move.centre[i], move.start[j] - move.centre[j])
+    r1 = math.hypot(move.end[i] - move.centre[i], move.end[j] - move.centre[j])
+    return abs(r0 - r1)
+
+
+def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance of each point (k, d) to a densely sampled path (m, d), exactly to its segments."""
+    a, b = polyline[:-1], polyline[1:]
+    ab = b - a
+    length2 = np.maximum((ab**2).sum(axis=1), 1e-300)
+    out = np.empty(len(points))
+    for n, p in enumerate(points):  # a test-side loop: clarity over speed
+        t = np.clip(((p - a) * ab).sum(axis=1) / length2, 0.0, 1.0)
+        out[n] = np.sqrt(((a + t[:, None] * ab - p) ** 2).sum(axis=1)).min()
+    return out
+
