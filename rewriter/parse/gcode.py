@@ -304,9 +304,9 @@ class _Extractor:
                     block, "$J", MotionKind.LINEAR, reference, block.first, modal
                 )
             return
-        if not has_axes:
-            return
         code = line.motions[-1][0] if line.motions else modal.motion_mode
+        if not has_axes and not _is_full_circle(block, code):
+            return
         if code is None or code not in gm.MOTION:
             where = next(
                 w
@@ -321,7 +321,7 @@ class _Extractor:
                 True,
             )
             return
-        at = line.motions[-1][1] if line.motions else _first_axis(block)
+        at = line.motions[-1][1] if line.motions else _first_word(block)
         reference = Reference.MACHINE if line.g53 else modal.distance
         self.target(block, code, gm.MOTION[code], reference, at.offset, modal)
 
@@ -460,9 +460,15 @@ def _has_axes(block: Block) -> bool:
     return any(w.letter in gm.AXES or w.letter in gm.POLAR_WORDS for w in block.words)
 
 
-def _first_axis(block: Block) -> Word:
+def _is_full_circle(block: Block, code: str | None) -> bool:
+    """G2/G3 with centre words and no axis words: a full circle from where the tool is."""
+    return code in ("G2", "G3") and any(w.letter in "IJK" for w in block.words)
+
+
+def _first_word(block: Block) -> Word:
+    """The first axis word, or for a full circle its first centre word."""
     return next(
-        w for w in block.words if w.letter in gm.AXES or w.letter in gm.POLAR_WORDS
+        w for w in block.words if w.letter in gm.AXES or w.letter in gm.POLAR_WORDS or w.letter in "IJK"
     )
 
 
