@@ -11,6 +11,7 @@ robot's and passes through untouched.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from enum import Enum
 
@@ -63,6 +64,7 @@ class Binding:
         except ValueError:
             return None
 
+    @functools.cache  # noqa: B019 - bindings are few and immutable
     def si_scale(self, units: str | None) -> np.ndarray:
         """SI units per program unit for each coordinate, shape (n,).
 
@@ -71,9 +73,12 @@ class Binding:
         units is read in millimetres, LinuxCNC's usual default.
         """
         if self.space is Space.COUNTS:
-            return np.ones(len(self.letters))
-        length = PROGRAM_LENGTH_SCALE[units or "mm"]
-        return np.array([self.angle_scale if r else length for r in self.revolute])
+            scale = np.ones(len(self.letters))
+        else:
+            length = PROGRAM_LENGTH_SCALE[units or "mm"]
+            scale = np.array([self.angle_scale if r else length for r in self.revolute])
+        scale.flags.writeable = False  # cached: shared by every caller
+        return scale
 
 
 def binding_for(signature: Signature, dialect: Dialect) -> Binding:

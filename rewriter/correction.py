@@ -59,16 +59,22 @@ def _directions(joints: np.ndarray) -> np.ndarray:
     return signs
 
 
+def _scales(binding: Binding, units: list[str | None], shape: tuple[int, ...]) -> np.ndarray:
+    """SI per program unit for each row's units: one lookup per distinct unit system."""
+    distinct = {u: binding.si_scale(u) for u in set(units)}
+    if len(distinct) == 1:
+        return next(iter(distinct.values()))
+    return np.array([distinct[u] for u in units]).reshape(shape)
+
+
 def to_si(binding: Binding, values: np.ndarray, units: list[str | None]) -> np.ndarray:
     """Program values (k, n) to SI (counts stay counts)."""
-    scales = np.array([binding.si_scale(u) for u in units]).reshape(values.shape)
-    return values * scales
+    return values * _scales(binding, units, values.shape)
 
 
 def from_si(binding: Binding, values: np.ndarray, units: list[str | None]) -> np.ndarray:
     """SI values (k, n) back to program units."""
-    scales = np.array([binding.si_scale(u) for u in units]).reshape(values.shape)
-    return values / scales
+    return values / _scales(binding, units, values.shape)
 
 
 def correct(binding: Binding, signature: Signature, values: np.ndarray,

@@ -25,13 +25,16 @@ import numpy as np
 
 from rewriter import compensate
 from rewriter.binding import Binding, Space
-from rewriter.correction import correct, from_si, to_si
-from rewriter.path import Arc, arc_sweep, bisector_centre, points_on, similarity_fit, subdivide
+from rewriter.correction import correct, to_si
+from rewriter.path import Arc, arc_sweep, bisector_centre, points_on, sample_paths, similarity_fit, subdivide
 from rewriter.signature import Signature
 from rewriter.track import ARC_KINDS, LINE_KINDS, Point
 
 #: Points per arc for the similarity fit and the check of a kept arc.
 ARC_SAMPLES = 33
+#: How well a kept arc's start and end radii must agree, in program units: half of
+#: LinuxCNC's check (0.002 mm / 0.0002 in), leaving room for the printed digits.
+RADIUS_AGREEMENT = {"mm": 0.001, "in": 0.0001, None: 0.001}
 
 
 @dataclass
@@ -43,6 +46,7 @@ class Interior:
     arc: Arc | None = None  # the intended arc, in program values
     keep_arc: bool = False
     centre: np.ndarray | None = None  # compensated centre (program values, the arc plane) of a kept arc
+    turns: int = 1  # the P word of a kept arc (full turns the controller adds)
     deviation_before: float = 0.0  # SI: the program as written, run on the identified robot
 
 
@@ -72,6 +76,11 @@ class PathMaps:
         if self.binding.space is Space.CARTESIAN:
             return compensate.landing_poses_from_commanded_poses(self.signature, si)
         return compensate.landing_poses_from_counts(self.signature, self._counts(si))
+
+    def deviation(self, commands: np.ndarray, wanted: np.ndarray, units: str | None) -> np.ndarray:
+        """Distance (SI, position components) from where ``commands`` land to where ``wanted`` means."""
+        error = self.landing(commands, units) - self.intended(wanted, units)
+        return np.linalg.norm(error[:, self.lengths], axis=1)
 
     def _counts(self, si: np.ndarray) -> np.ndarray:
         if self.binding.space is Space.COUNTS:
@@ -121,13 +130,17 @@ def plan_interiors(points: list[Point], binding: Binding, signature: Signature, 
 def _plan_group(points: list[Point], indices: list[int], units: str | None, maps: PathMaps,
                 tolerance: float | None, arcs: str) -> dict[int, Interior]:
     interiors = {i: Interior(arc=arc_of(points[i])) for i in indices}
-    for index, interior in interiors.items():
-        interior.deviation_before = _as_written(points[index], interior.arc, units, maps)
-        if interior.arc is not None and arcs == "keep":
-            _try_keep(points[index], interior, units, maps, tolerance)
+    before = _as_written([points[i] for i in indices], [interiors[i].arc for i in indices], units, maps)
+    for index, deviation in zip(indices, before):
+        interiors[index].deviation_before = float(deviation)
+    if arcs == "keep":
+        _try_keep([points[i] for i in indices if interiors[i].arc is not None],
+                  [interiors[i] for i in indices if interiors[i].arc is not None], units, maps, tolerance)
     if tolerance is None:
         return interiors
     open_ = [i for i in indices if not interiors[i].keep_arc]
+    if not open_:
+        return interiors
     starts = np.array([points[i].start for i in open_]).reshape(len(open_), -1)
     ends = np.array([points[i].nominal for i in open_]).reshape(len(open_), -1)
     splits = subdivide(starts, ends, [interiors[i].arc for i in open_], tolerance,
@@ -141,64 +154,145 @@ def _plan_group(points: list[Point], indices: list[int], units: str | None, maps
     return interiors
 
 
-def _as_written(point: Point, arc: Arc | None, units: str | None, maps: PathMaps) -> float:
-    """Largest deviation from the intended path when the program runs as written."""
-    s = np.linspace(0.0, 1.0, ARC_SAMPLES)
-    wanted = points_on(point.start, point.nominal, arc, s)
-    error = (maps.landing(wanted, units) - maps.intended(wanted, units))[:, maps.lengths]
-    return float(np.linalg.norm(error, axis=1).max())
+def _as_written(points: list[Point], arcs: list[Arc | None], units: str | None, maps: PathMaps) -> np.ndarray:
+    """Largest deviation of each segment from its intended path when the program runs as written."""
+    starts = np.array([p.start for p in points])
+    ends = np.array([p.nominal for p in points])
+    s = np.broadcast_to(np.linspace(0.0, 1.0, ARC_SAMPLES), (len(points), ARC_SAMPLES))
+    wanted = sample_paths(starts, ends, arcs, s).reshape(-1, starts.shape[1])
+    return maps.deviation(wanted, wanted, units).reshape(len(points), -1).max(axis=1)
 
 
-def _try_keep(point: Point, interior: Interior, units: str | None, maps: PathMaps,
+def _try_keep(points: list[Point], interiors: list[Interior], units: str | None, maps: PathMaps,
               tolerance: float | None) -> None:
-    """Keep an arc when its correction is a similarity within tolerance, and the kept arc stays on path."""
-    arc = interior.arc
-    s = np.linspace(0.0, 1.0, ARC_SAMPLES)
-    wanted = points_on(point.start, point.nominal, arc, s)
-    commanded = maps.command(wanted, units)
+    """Keep arcs whose correction is a similarity within tolerance and whose kept path stays on path.
+
+    All arcs of a unit system go through the kinematics in two batches: the
+    corrected samples for the fits, then the real paths of the kept arcs.
+    """
+    if not points:
+        return
+    s = np.broadcast_to(np.linspace(0.0, 1.0, ARC_SAMPLES), (len(points), ARC_SAMPLES))
+    starts, ends = np.array([p.start for p in points]), np.array([p.nominal for p in points])
+    wanted = sample_paths(starts, ends, [i.arc for i in interiors], s)
+    n = starts.shape[1]
+    commanded = maps.command(wanted.reshape(-1, n), units).reshape(wanted.shape)
+    limit = maps.in_program_units(tolerance, units) if tolerance is not None else np.inf
+    candidates = []
+    for k, (point, interior) in enumerate(zip(points, interiors)):
+        kept = _kept_arc(point, interior.arc, wanted[k], commanded[k], units, limit)
+        if kept is not None:
+            candidates.append((k, *kept))
+    if not candidates:
+        return
+    paths = np.concatenate([points_on(commanded[k, 0], commanded[k, -1], arc, s[0]) for k, arc, _ in candidates])
+    wanted_kept = np.concatenate([wanted[k] for k, _, _ in candidates])
+    deviation = maps.deviation(paths, wanted_kept, units).reshape(len(candidates), -1).max(axis=1)
+    for (k, arc, turns), worst in zip(candidates, deviation):
+        if tolerance is None or worst <= tolerance:
+            interiors[k].keep_arc = True
+            interiors[k].centre = arc.centre
+            interiors[k].turns = turns
+
+
+def _kept_arc(point: Point, arc: Arc, wanted: np.ndarray, commanded: np.ndarray, units: str | None,
+              limit: float) -> tuple[Arc, int] | None:
+    """The arc a controller would run for the corrected samples, if the correction is a similarity."""
     plane = list(arc.plane)
     scale, rotation, translation, residual = similarity_fit(wanted[:, plane], commanded[:, plane])
-    limit = maps.in_program_units(tolerance, units) if tolerance is not None else np.inf
     if residual > limit:
-        return
+        return None
     start, end = commanded[0], commanded[-1]
-    centre = bisector_centre(start[plane], end[plane], scale * rotation @ arc.centre + translation)
-    kept = Arc(arc.plane, centre, arc_sweep(start[plane], end[plane], centre, point.arc.clockwise,
-                                            point.arc.turns))
-    real = maps.landing(points_on(start, end, kept, s), units)
-    deviation = np.linalg.norm((real - maps.intended(wanted, units))[:, maps.lengths], axis=1).max()
-    if tolerance is None or deviation <= tolerance:
-        interior.keep_arc = True
-        interior.centre = centre
+    centre = consistent_centre(start[plane], end[plane], scale * rotation @ arc.centre + translation,
+                               RADIUS_AGREEMENT[units], limit)
+    if centre is None:
+        return None
+    turns = turns_for(start[plane], end[plane], centre, point.arc.clockwise, arc.sweep)
+    if turns < 1:
+        return None
+    return Arc(arc.plane, centre, arc_sweep(start[plane], end[plane], centre, point.arc.clockwise, turns)), turns
 
 
-def commanded_deviation(start: np.ndarray, commands: np.ndarray, point: Point, interior: Interior,
-                        centre: np.ndarray | None, maps: PathMaps) -> float:
-    """Largest deviation of the path the rewritten commands make the identified robot follow.
+def consistent_centre(start: np.ndarray, end: np.ndarray, centre: np.ndarray, agreement: float,
+                      limit: float) -> np.ndarray | None:
+    """A centre whose start and end radii agree, near the corrected one, or None.
 
-    ``start`` is the commanded position before the move and ``commands`` the
-    commanded end points of the pieces in order (program values, as written
-    in the output); a kept arc is one piece interpolated around ``centre``.
+    The corrected centre is kept when its radii already agree; otherwise it
+    moves onto the chord's perpendicular bisector, if that is a move of at
+    most ``limit``. (For a nearly full circle the chord is tiny and the
+    bisector far away: such an arc is linearized rather than bent.)
     """
-    units = point.units
-    cuts = [0.0, *interior.splits, 1.0]
-    worst = 0.0
+    mismatch = abs(np.hypot(*(start - centre)) - np.hypot(*(end - centre)))
+    if mismatch <= agreement:
+        return centre
+    moved = bisector_centre(start, end, centre)
+    return moved if np.hypot(*(moved - centre)) <= limit else None
+
+
+def turns_for(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise: bool, sweep: float) -> int:
+    """The P word that makes a controller sweep closest to ``sweep`` from ``start`` to ``end``.
+
+    A full circle whose corrected end no longer meets its start (a helix on a
+    machine with a tilted Z, say) is read by a controller as a short arc plus
+    P-1 turns: without a new P it would lose a turn.
+    """
+    one = arc_sweep(start, end, centre, clockwise, 1)
+    return int(round((abs(sweep) - abs(one)) / (2 * np.pi))) + 1
+
+
+@dataclass(frozen=True)
+class Commanded:
+    """What the rewritten program commands for one segment, as written in the output."""
+
+    point: Point
+    interior: Interior
+    start: np.ndarray  # commanded position before the move (program values)
+    pieces: np.ndarray  # (j, n) commanded end points of its statements, in order
+    centre: np.ndarray | None  # a kept arc's commanded centre
+
+
+def commanded_deviations(segments: list[Commanded], maps: PathMaps) -> list[float]:
+    """Largest deviation (SI) of the path the rewritten commands make the identified robot follow.
+
+    Each statement is interpolated as the controller does (a line, or the
+    kept arc around its commanded centre) and compared, parameter by
+    parameter, with the intended path; all segments of one unit system are
+    evaluated in one batch.
+    """
+    worst = [0.0] * len(segments)
+    by_units: dict[str | None, list[int]] = {}
+    for k, segment in enumerate(segments):
+        by_units.setdefault(segment.point.units, []).append(k)
     u = np.linspace(0.0, 1.0, ARC_SAMPLES)
-    previous = start
-    for k, command in enumerate(commands):
-        s = cuts[k] + (cuts[k + 1] - cuts[k]) * u
-        wanted = points_on(point.start, point.nominal, interior.arc, s)
-        if interior.keep_arc:
-            plane = list(interior.arc.plane)
-            kept = Arc(interior.arc.plane, centre, arc_sweep(previous[plane], command[plane], centre,
-                                                             point.arc.clockwise, point.arc.turns))
-            path = points_on(previous, command, kept, u)
-        else:
-            path = previous + np.outer(u, command - previous)
-        error = (maps.landing(path, units) - maps.intended(wanted, units))[:, maps.lengths]
-        worst = max(worst, float(np.linalg.norm(error, axis=1).max()))
-        previous = command
+    for units, members in by_units.items():
+        owners, wanted_s, paths = [], [], []
+        for k in members:
+            segment = segments[k]
+            cuts = [0.0, *segment.interior.splits, 1.0]
+            previous = segment.start
+            for j, command in enumerate(segment.pieces):
+                owners.append(k)
+                wanted_s.append(cuts[j] + (cuts[j + 1] - cuts[j]) * u)
+                paths.append(_controller_path(segment, previous, command, u))
+                previous = command
+        points = [segments[k].point for k in owners]
+        starts = np.array([p.start for p in points])
+        ends = np.array([p.nominal for p in points])
+        wanted = sample_paths(starts, ends, [segments[k].interior.arc for k in owners], np.array(wanted_s))
+        n = starts.shape[1]
+        distance = maps.deviation(np.concatenate(paths), wanted.reshape(-1, n), units).reshape(len(owners), -1)
+        for k, d in zip(owners, distance.max(axis=1)):
+            worst[k] = max(worst[k], float(d))
     return worst
 
 
-__all__ = ["Interior", "PathMaps", "commanded_deviation", "from_si", "plan_interiors"]
+def _controller_path(segment: Commanded, previous: np.ndarray, command: np.ndarray, u: np.ndarray) -> np.ndarray:
+    interior = segment.interior
+    if not interior.keep_arc:
+        return previous + np.outer(u, command - previous)
+    plane = list(interior.arc.plane)
+    sweep = arc_sweep(previous[plane], command[plane], segment.centre, segment.point.arc.clockwise, interior.turns)
+    return points_on(previous, command, Arc(interior.arc.plane, segment.centre, sweep), u)
+
+
+__all__ = ["Commanded", "Interior", "PathMaps", "commanded_deviations", "plan_interiors"]

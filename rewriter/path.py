@@ -90,6 +90,18 @@ def points_on(start: np.ndarray, end: np.ndarray, arc: Arc | None, s: np.ndarray
     return values
 
 
+def sample_paths(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], s: np.ndarray) -> np.ndarray:
+    """Points of many lines and arcs at parameters ``s`` (k, m): shape (k, m, n).
+
+    Lines are computed together; arcs (a few percent of CAM moves) one by one.
+    """
+    values = starts[:, None, :] + s[:, :, None] * (ends - starts)[:, None, :]
+    for k, arc in enumerate(arcs):
+        if arc is not None:
+            values[k] = points_on(starts[k], ends[k], arc, s[k])
+    return values
+
+
 @dataclass(frozen=True)
 class Piece:
     """The part ``[s0, s1]`` of segment ``segment``."""

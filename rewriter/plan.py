@@ -223,7 +223,8 @@ class Planner:
                 "write the robot's axes together in one statement (PA a,b,c), started by one BG",
             ))
             return []
-        last = max(point.given.values(), key=lambda s: s.value.span.end)
+        # After the block's last number (a full circle has only centre words).
+        last = max(target.slots, key=lambda s: s.value.span.end)
         glued, lower = word_style(self.source, last)
         words = []
         for index, value in missing:
@@ -291,6 +292,7 @@ class Planner:
         plane = words.plane
         places = [self._places("0", i, point.units) for i in plane]
         centre = tuple(quantize(float(c), p) for c, p in zip(interior.centre, places))
+        edits += self._turns_word(point, interior.turns)
         if words.radius is not None:
             radius = np.hypot(*[float(centre[k] - start[plane[k]]) for k in (0, 1)])
             signed = -radius if words.radius.value.value < 0 else radius
@@ -318,6 +320,18 @@ class Planner:
                            for w, v, p in missing)
             edits.append(Edit(Span(last.value.span.end, last.value.span.end), "", text))
         return centre, edits
+
+    def _turns_word(self, point: Point, turns: int) -> list[Edit]:
+        """Write the kept arc's P when its full turns changed (see interior.turns_for)."""
+        if turns == point.arc.turns:
+            return []
+        slot = next((s for s in point.target.slots if s.role is Role.TURNS), None)
+        if slot is not None:
+            return [Edit(slot.value.span, slot.value.text, str(turns))]
+        last = max(point.target.slots, key=lambda s: s.value.span.end)
+        glued, lower = word_style(self.source, last)
+        end = last.value.span.end
+        return [Edit(Span(end, end), "", ("" if glued else " ") + ("p" if lower else "P") + str(turns))]
 
     def _motion_mode(self, point: Point, keep: bool) -> list[Edit]:
         """Keep the rewritten program's G-code motion mode right around linearized arcs.

@@ -6,13 +6,14 @@ command line and :mod:`rewriter.files` touch the file system.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from rewriter.binding import Binding, binding_for
 from rewriter.correction import Correction, correct, landing_error
-from rewriter.interior import PathMaps, commanded_deviation, plan_interiors
+from rewriter.interior import Commanded, PathMaps, arc_of, commanded_deviations, plan_interiors
 from rewriter.emit import Edit, apply_edits, effective_edits
 from rewriter.errors import (
     AlreadyCompensated,
@@ -28,7 +29,7 @@ from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
 from rewriter.plan import PlannedTarget, plan_edits
 from rewriter.signature import Signature
-from rewriter.source import SourceText
+from rewriter.source import SourceText, Span
 from rewriter.track import Issue, IssueKind, Point, track_program
 
 #: Galil controllers take at most 80 characters a line (DMC-40x0/41x3; error 60 otherwise).
@@ -184,11 +185,13 @@ def _issue_errors(program: Program, issues: list[Issue], options: RewriteOptions
     notes: list[str] = []
     for issue in issues:
         location = program.source.location(program.source.line_span(issue.line).start + issue.column - 1)
-        if issue.kind is IssueKind.UNSUPPORTED:
-            errors.append(UnsupportedConstruct(location, f"{issue.command}: {issue.message}"))
-        elif options.unresolved == "warn":
-            notes.append(f"{location}: warning: unresolved target left as written: {issue.command}: "
-                         f"{issue.message}")
+        if options.unresolved == "warn":
+            what = "unresolved target" if issue.kind is IssueKind.UNRESOLVED else "not compensated"
+            notes.append(f"{location}: warning: {what}, left as written: {issue.command}: {issue.message}")
+        elif issue.kind is IssueKind.UNSUPPORTED:
+            errors.append(UnsupportedConstruct(
+                location, f"{issue.command}: {issue.message}",
+                "or pass --unresolved warn to leave it as written (uncompensated) and be told"))
         else:
             errors.append(UnresolvedTarget(
                 location, f"{issue.command}: {issue.message}",
@@ -228,19 +231,30 @@ def _limit_errors(program: Program, signature: Signature, batch: _Batch) -> list
 
 
 def _line_length_errors(source: SourceText, edits: list[Edit], limit: int) -> list[LocatedError]:
-    errors: list[LocatedError] = []
-    growth: dict[int, int] = {}
+    """Galil lines the rewrite makes longer than the controller takes.
+
+    Each input line is rewritten on its own with the edits that fall in it
+    (numbers, added words, added statements and lines after it); every line
+    that results is checked. A line that was already long and did not grow
+    is left to the user, as it was.
+    """
+    by_line: dict[int, list[Edit]] = {}
     for edit in effective_edits(edits):
-        line, _ = source.line_col(edit.span.start)
-        growth[line] = growth.get(line, 0) + len(edit.new_text) - len(edit.old_text)
-    for line, extra in sorted(growth.items()):
-        old = len(source.line_text(line))
-        if extra > 0 and old + extra > limit:
-            errors.append(CompensationError(
-                source.location(source.line_span(line).start),
-                f"the compensated line would be {old + extra} characters long, over the controller's "
-                f"limit of {limit}",
-                "split the line at a ';', or pass --line-length for a controller that takes more"))
+        by_line.setdefault(source.line_col(edit.span.start)[0], []).append(edit)
+    errors: list[LocatedError] = []
+    for line, line_edits in sorted(by_line.items()):
+        span = source.line_span(line)
+        shifted = [Edit(Span(e.span.start - span.start, e.span.end - span.start), e.old_text, e.new_text)
+                   for e in line_edits]
+        old = span.end - span.start
+        for piece in re.split(r"\r\n|\r|\n", apply_edits(source.text[span.start:span.end], shifted)):
+            if len(piece) > limit and len(piece) > old:
+                errors.append(CompensationError(
+                    source.location(span.start),
+                    f"the compensated line would be {len(piece)} characters long, over the controller's "
+                    f"limit of {limit}",
+                    "split the line at a ';', or pass --line-length for a controller that takes more"))
+                break
     return errors
 
 
@@ -268,6 +282,17 @@ def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
                 source.path, f"line {target.line}: read back {point.nominal.tolist()}, planned {expected.tolist()}")
         if point.arc is not None:
             _check_arc_radius(source.path, point)
+    for point, plan in zip([p for p in again if p.arc is not None],
+                           [p for p in planned if p.interior is not None and p.interior.keep_arc]):
+        _check_arc_sweep(source.path, point, plan)
+
+
+def _check_arc_sweep(path: str, point: Point, plan: PlannedTarget) -> None:
+    """A kept arc must turn as far as the intended one (no full turn gained or lost)."""
+    read = arc_of(point).sweep
+    if abs(read - plan.interior.arc.sweep) > np.pi / 2:
+        raise VerificationError(path, f"line {plan.target.line}: the kept arc would turn {np.degrees(read):.1f}°, "
+                                      f"the program means {np.degrees(plan.interior.arc.sweep):.1f}°")
 
 
 def _check_arc_radius(path: str, point: Point) -> None:
@@ -288,29 +313,25 @@ def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget
     emitted = np.array([[float(v) for v in p.commanded] for p in planned])
     before = landing_error(binding, signature, original, units, intended)
     after = landing_error(binding, signature, emitted, units, intended)
-    maps = PathMaps(binding, signature)
+    segments = [Commanded(plan.point, plan.interior, _floats(plan.start), np.array([_floats(p) for p in plan.pieces]),
+                          None if plan.centre is None else _floats(plan.centre))
+                for plan in planned if plan.interior is not None]
+    deviations = iter(commanded_deviations(segments, PathMaps(binding, signature)))
     reports = []
     for i, plan in enumerate(planned):
-        kind, deviation_before, deviation_after = _interior_figures(plan, maps)
+        interior = plan.interior
+        kind, before_path, after_path = "none", None, None
+        if interior is not None:
+            kind = "line" if interior.arc is None else ("arc kept" if interior.keep_arc else "arc linearized")
+            before_path, after_path = interior.deviation_before, next(deviations)
         reports.append(TargetReport(
             plan.target.line, plan.target.column, plan.target.command, tuple(intended[i]), tuple(original[i]),
-            tuple(emitted[i]), tuple(before[i]), tuple(after[i]), kind, deviation_before, deviation_after,
-            plan.lines_added))
+            tuple(emitted[i]), tuple(before[i]), tuple(after[i]), kind, before_path, after_path, plan.lines_added))
     return tuple(reports)
 
 
-def _interior_figures(plan: PlannedTarget, maps: PathMaps) -> tuple[str, float | None, float | None]:
-    """What kind of interior a target has, and its largest deviation as written and rewritten (SI)."""
-    interior = plan.interior
-    if interior is None:
-        return "none", None, None
-    kind = "line" if interior.arc is None else ("arc kept" if interior.keep_arc else "arc linearized")
-    commands = np.array([[float(v) for v in piece] for piece in plan.pieces])
-    start = np.array([float(v) for v in plan.start])
-    centre = None if plan.centre is None else np.array([float(c) for c in plan.centre])
-    point = plan.point
-    after = commanded_deviation(start, commands, point, interior, centre, maps)
-    return kind, interior.deviation_before, after
+def _floats(values) -> np.ndarray:
+    return np.array([float(v) for v in values])
 
 
 def _diagnostic_text(source: SourceText, diagnostic: Diagnostic) -> str:

@@ -91,7 +91,12 @@ class SourceText:
 
     def dominant_newline(self) -> str:
         """The line break the file uses most (``\\n`` for a file with none)."""
-        counts: dict[str, int] = {}
-        for match in _LINE_BREAK.finditer(self.text):
-            counts[match.group()] = counts.get(match.group(), 0) + 1
-        return max(counts, key=counts.__getitem__) if counts else "\n"
+        return self._dominant_newline
+
+    @cached_property
+    def _dominant_newline(self) -> str:
+        counts = {"\r\n": self.text.count("\r\n")}
+        counts["\r"] = self.text.count("\r") - counts["\r\n"]
+        counts["\n"] = self.text.count("\n") - counts["\r\n"]
+        best = max(counts, key=counts.__getitem__)
+        return best if counts[best] else "\n"

@@ -227,14 +227,14 @@ def radius_mismatch(move: Move) -> float:
     return abs(r0 - r1)
 
 
-def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    """Distance of each point (k, d) to a densely sampled path (m, d), exactly to its segments."""
+def distance_to_polyline(points: np.ndarray, polyline: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Distance of each point (k, d) to a path (m, d), exactly to its straight pieces."""
     a, b = polyline[:-1], polyline[1:]
     ab = b - a
     length2 = np.maximum((ab**2).sum(axis=1), 1e-300)
-    out = np.empty(len(points))
-    for n, p in enumerate(points):  # a test-side loop: clarity over speed
-        t = np.clip(((p - a) * ab).sum(axis=1) / length2, 0.0, 1.0)
-        out[n] = np.sqrt(((a + t[:, None] * ab - p) ** 2).sum(axis=1)).min()
-    return out
-
+    out = []
+    for first in range(0, len(points), chunk):
+        p = points[first : first + chunk, None, :]
+        t = np.clip(((p - a) * ab).sum(axis=2) / length2, 0.0, 1.0)
+        out.append(np.sqrt(((a + t[..., None] * ab - p) ** 2).sum(axis=2)).min(axis=1))
+    return np.concatenate(out)

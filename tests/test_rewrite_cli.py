@@ -70,7 +70,7 @@ def test_unresolved_warn_leaves_the_target_as_written_and_says_so(tmp_path, caps
     assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(out), "--unresolved", "warn"]) == 0
     assert b"\nPA x,157480,157480\n" in out.read_bytes()
     assert b"PA 53569,157552,156427" in out.read_bytes()
-    assert f"{program}:3:1: warning: unresolved target left as written" in capsys.readouterr().err
+    assert f"{program}:3:1: warning: unresolved target, left as written" in capsys.readouterr().err
 
 
 def test_galil_circular_segments_are_refused_until_they_can_be_compensated(tmp_path, capsys):
