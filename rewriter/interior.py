@@ -106,12 +106,13 @@ def arc_of(point: Point) -> Arc | None:
 
 
 def plan_interiors(points: list[Point], binding: Binding, signature: Signature, tolerance: float | None,
-                   arcs: str = "keep") -> dict[int, Interior]:
+                   arcs: str = "keep", measure: bool = False) -> dict[int, Interior]:
     """The interior of every line and arc target whose start is known, by point index.
 
     ``tolerance`` is the largest deviation (SI) the rewritten path may have
     from the intended one; ``None`` checks nothing and splits nothing (arcs
-    are then kept whenever the fit allows, or refused by the caller).
+    are then kept whenever the fit allows). ``measure`` also records each
+    segment's deviation as written, for a report.
     """
     maps = PathMaps(binding, signature)
     interiors: dict[int, Interior] = {}
@@ -123,16 +124,17 @@ def plan_interiors(points: list[Point], binding: Binding, signature: Signature, 
         if target.kind in LINE_KINDS or target.kind in ARC_KINDS:
             by_units.setdefault(point.units, []).append(index)
     for units, indices in by_units.items():
-        interiors.update(_plan_group(points, indices, units, maps, tolerance, arcs))
+        interiors.update(_plan_group(points, indices, units, maps, tolerance, arcs, measure))
     return interiors
 
 
 def _plan_group(points: list[Point], indices: list[int], units: str | None, maps: PathMaps,
-                tolerance: float | None, arcs: str) -> dict[int, Interior]:
+                tolerance: float | None, arcs: str, measure: bool) -> dict[int, Interior]:
     interiors = {i: Interior(arc=arc_of(points[i])) for i in indices}
-    before = _as_written([points[i] for i in indices], [interiors[i].arc for i in indices], units, maps)
-    for index, deviation in zip(indices, before):
-        interiors[index].deviation_before = float(deviation)
+    if measure:
+        before = _as_written([points[i] for i in indices], [interiors[i].arc for i in indices], units, maps)
+        for index, deviation in zip(indices, before):
+            interiors[index].deviation_before = float(deviation)
     if arcs == "keep":
         _try_keep([points[i] for i in indices if interiors[i].arc is not None],
                   [interiors[i] for i in indices if interiors[i].arc is not None], units, maps, tolerance)

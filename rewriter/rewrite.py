@@ -50,6 +50,7 @@ class RewriteOptions:
     max_deviation: float | None = DEFAULT_MAX_DEVIATION  # SI; None: end points only, no splitting
     arcs: str = "keep"  # "keep" | "linearize"
     identity_shortcut: bool = True  # an identity signature returns the program untouched, never an error
+    report: bool = False  # predict landing errors and path deviations per target (--report, simulate)
 
 
 @dataclass(frozen=True)
@@ -101,7 +102,7 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     errors, notes = _issue_errors(program, track.issues, options)
     warnings += notes
     interiors = {} if options.undo else plan_interiors(
-        track.points, binding, signature, options.max_deviation, options.arcs)
+        track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
     corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
     if batch is not None and not options.undo:
         errors += _limit_errors(program, signature, batch)
@@ -117,7 +118,8 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
         edits += marker_edits
     text = apply_edits(source.text, edits)
     _verify(source, dialect, binding, text, planned)
-    reports = () if options.undo or batch is None else _reports(binding, signature, planned, batch)
+    reports = () if options.undo or batch is None or not options.report else _reports(
+        binding, signature, planned, batch)
     return RewriteResult(source, dialect, text, tuple(effective_edits(edits)), reports,
                          tuple(warnings), program.diagnostics, binding)
 
