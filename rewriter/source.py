@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import bisect
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -18,7 +19,20 @@ from rewriter.errors import Location
 ENCODING = "latin-1"
 
 # A line ends at CRLF, a lone CR or a lone LF (Galil controllers use CR).
-_LINE_BREAK = re.compile(r"\r\n|\r|\n")
+LINE_BREAK = re.compile(r"\r\n|\r|\n")
+
+
+def line_spans(text: str) -> Iterator[Span]:
+    """The span of every line of ``text`` without its break; CRLF, lone CR and LF all end a line.
+
+    A final line break does not start another line; a last line without one is still a line.
+    """
+    start = 0
+    for match in LINE_BREAK.finditer(text):
+        yield Span(start, match.start())
+        start = match.end()
+    if start < len(text):
+        yield Span(start, len(text))
 
 
 @dataclass(frozen=True, order=True)
@@ -49,7 +63,7 @@ class SourceText:
     _line_starts: tuple[int, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        starts = [0] + [m.end() for m in _LINE_BREAK.finditer(self.text)]
+        starts = [0] + [m.end() for m in LINE_BREAK.finditer(self.text)]
         object.__setattr__(self, "_line_starts", tuple(starts))
 
     @classmethod
@@ -70,7 +84,7 @@ class SourceText:
         """Span of a 1-based line, without its line break."""
         start = self._line_starts[line - 1]
         end = self._line_starts[line] if line < len(self._line_starts) else len(self.text)
-        match = _LINE_BREAK.search(self.text, start, end)
+        match = LINE_BREAK.search(self.text, start, end)
         return Span(start, match.start() if match else end)
 
     def line_text(self, line: int) -> str:

@@ -12,12 +12,11 @@ from __future__ import annotations
 import re
 from collections.abc import Iterator
 
-from rewriter.source import Span
+from rewriter.source import LINE_BREAK, Span, line_spans
 
 # A backtick right before a line break joins the next line to this one
 # (DMC-40x0 command reference, "` Line Continuation Character"; gclib level 4).
 _CONTINUATION = re.compile(r"`(?:\r\n|\r|\n)")
-_LINE_BREAK = re.compile(r"\r\n|\r|\n")
 
 
 def mask_continuations(text: str) -> str:
@@ -27,17 +26,12 @@ def mask_continuations(text: str) -> str:
 
 def logical_lines(masked: str) -> Iterator[Span]:
     """Spans of the lines of ``masked`` (continuations already masked), without breaks."""
-    start = 0
-    for match in _LINE_BREAK.finditer(masked):
-        yield Span(start, match.start())
-        start = match.end()
-    if start < len(masked):
-        yield Span(start, len(masked))
+    return line_spans(masked)
 
 
 def has_preprocessor_header(text: str) -> bool:
     """True when the first two lines start with ``##`` (gclib "quad hash", enabling ``//``)."""
-    lines = _LINE_BREAK.split(text, maxsplit=2)
+    lines = LINE_BREAK.split(text, maxsplit=2)
     return len(lines) >= 2 and lines[0].startswith("##") and lines[1].startswith("##")
 
 

@@ -44,11 +44,10 @@ from rewriter.parse._gcode_block import (
     build_parser,
     shape_of,
 )
-from rewriter.source import SourceText, Span
+from rewriter.source import SourceText, Span, line_spans
 
 __all__ = ["build_parser", "line_spans", "parse_gcode"]
 
-_LINE_BREAK = re.compile(r"\r\n|\r|\n")
 # Axis words in a line the grammar could not read (comments removed first):
 # such a line is reported as an unparsed *motion*, the louder warning.
 _AXIS_WORD = re.compile(
@@ -78,16 +77,6 @@ def parse_gcode(source: SourceText, *, fast_path: bool = True) -> Program:
     return Program(
         source, Dialect.GCODE, tuple(extractor.items), tuple(extractor.diagnostics)
     )
-
-
-def line_spans(text: str) -> Iterator[Span]:
-    """The span of every line without its break; CRLF, lone CR and LF all end a line."""
-    start = 0
-    for match in _LINE_BREAK.finditer(text):
-        yield Span(start, match.start())
-        start = match.end()
-    if start < len(text):
-        yield Span(start, len(text))
 
 
 class _Extractor:
