@@ -179,28 +179,31 @@ class Tracker:
         if target.kind in (MotionKind.DEFINE, MotionKind.OFFSET):
             self._on_define(target, robot_slots)
             return
-        if target.kind in _UNSUPPORTED:
-            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
-                        _UNSUPPORTED[target.kind])
+        refusal = self._refusal(target)
+        if refusal:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, refusal)
             self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
             return
-        if target.kind not in _COMPENSATED:
-            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
-                        f"{target.kind.value} motions are not compensated")
-            self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
-            return
-        if target.kind in ARC_KINDS and not self._arc_in_robot_plane(target):
-            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
-                        f"the arc's plane {target.modal.plane} is not the robot's: "
-                        "an arc whose plane has an axis outside the signature cannot be compensated")
-            self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
-            return
+        if self.program.dialect is Dialect.GCODE and self.first_coordinate_system is _UNSET:
+            # The robot's frame is the work coordinate system of the first robot target.
+            self.first_coordinate_system = target.modal.coordinate_system
         why = self._why_unresolved(target, robot_slots)
         if why:
             self._issue(IssueKind.UNRESOLVED, target.line, target.column, target.command, why)
             self._left_as_written(target, robot_slots)
             return
         self._add_target(target, robot_slots)
+
+    def _refusal(self, target: Target) -> str:
+        """Why the rewriter will not compensate this kind of motion, or ''."""
+        if target.kind in _UNSUPPORTED:
+            return _UNSUPPORTED[target.kind]
+        if target.kind not in _COMPENSATED:
+            return f"{target.kind.value} motions are not compensated"
+        if target.kind in ARC_KINDS and not self._arc_in_robot_plane(target):
+            return (f"the arc's plane {target.modal.plane} is not the robot's: an arc whose plane has an "
+                    "axis outside the signature cannot be compensated")
+        return ""
 
     def _left_as_written(self, target: Target, slots: dict[int, Slot]) -> None:
         """An unresolved target runs as written: its absolute literals still define their axes."""
@@ -234,7 +237,7 @@ class Tracker:
         if target.kind is MotionKind.CIRCLE:
             return any(self.binding.index(a) is not None for a in target.modal.motion_axes)
         if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW):
-            return any(self.binding.index(a) is not None for a in _plane_axes(target.modal.plane))
+            return any(self.binding.index(a) is not None for a in _PLANE_AXES.get(target.modal.plane, ()))
         return target.kind is MotionKind.HOME_VIA
 
     def _why_unresolved(self, target: Target, slots: dict[int, Slot]) -> str:
@@ -249,13 +252,9 @@ class Tracker:
         if target.reference is Reference.MACHINE:
             return "G53 machine coordinates: the work offset that maps them to the robot is unknown"
         system = target.modal.coordinate_system
-        if self.program.dialect is Dialect.GCODE:
-            # The robot's frame is the work coordinate system of the first robot target.
-            if self.first_coordinate_system is _UNSET:
-                self.first_coordinate_system = system
-            elif system != self.first_coordinate_system:
-                return (f"the coordinate system changed to {system} from {self.first_coordinate_system}; "
-                        "its offset from the robot's frame is unknown")
+        if self.program.dialect is Dialect.GCODE and system != self.first_coordinate_system:
+            return (f"the coordinate system changed to {system} from {self.first_coordinate_system}; "
+                    "its offset from the robot's frame is unknown")
         if target.kind in ARC_KINDS:
             unknown = [i for i, v in enumerate(self.nominal) if v is None]
             if unknown:
@@ -398,10 +397,6 @@ class Tracker:
 
     def _issue(self, kind: IssueKind, line: int, column: int, command: str, message: str) -> None:
         self.issues.append(Issue(kind, line, column, command, message))
-
-
-def _plane_axes(plane: str) -> tuple[str, str]:
-    return (plane[0], plane[1]) if len(plane) == 2 else ("X", "Y")
 
 
 def track_program(program: Program, binding: Binding) -> Track:
