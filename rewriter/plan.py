@@ -242,7 +242,8 @@ class Planner:
             origin = self._origin(point) if point.target.reference is Reference.SEQUENCE else previous
             relative = point.relative
             values = [piece[i] - origin[i] if relative else piece[i] for i in range(len(piece))]
-            texts.append(self._statement(point, values, [piece[i] != previous[i] for i in range(len(piece))]))
+            moved = [piece[i] != previous[i] for i in range(len(piece))]
+            texts.append(self._statement(point, values, moved))
         if self.program.dialect is Dialect.GALIL and not statement_is_last_on_line(self.source, target):
             return Edit(Span(target.span.end, target.span.end), "", "".join(";" + t for t in texts))
         newline = self.source.dominant_newline()
@@ -256,7 +257,7 @@ class Planner:
     def _statement(self, point: Point, values: list[Decimal], moved: list[bool]) -> str:
         """One inserted statement: Galil ``LI``/``VP`` with its slots, or G-code axis words."""
         if self.program.dialect is Dialect.GALIL:
-            return self._galil_statement(point, values)
+            return self._galil_statement(point, values, moved)
         words = []
         lower = any(s.word[:1].islower() for s in point.given.values())
         for index, value in enumerate(values):
@@ -270,12 +271,19 @@ class Planner:
             words.append((letter.lower() if lower else letter) + number)
         return " ".join(words)
 
-    def _galil_statement(self, point: Point, values: list[Decimal]) -> str:
+    def _galil_statement(self, point: Point, values: list[Decimal], moved: list[bool]) -> str:
         target = point.target
         if target.kind is MotionKind.VECTOR:
             order = list(target.modal.motion_axes[:2])
         else:
             order = list("ABCDEFGH")
+        outside = [letter for letter, m in zip(self.binding.letters, moved) if m and letter not in order]
+        if outside:
+            self.errors.append(CompensationError(
+                self.source.location(target.span.start),
+                f"splitting this {target.command} needs axes {', '.join(outside)} to move as well, "
+                f"which a {target.command} in this plane cannot command",
+                "use LM/LI with all of the robot's axes, or --max-deviation none"))
         slots = [""] * (max(order.index(a) for a in self.binding.axes if a in order) + 1)
         for index, letter in enumerate(self.binding.letters):
             if letter in order:
