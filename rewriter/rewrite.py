@@ -13,7 +13,6 @@ import numpy as np
 
 from rewriter.binding import Binding, binding_for
 from rewriter.correction import Correction, correct, landing_error
-from rewriter.interior import Commanded, PathMaps, arc_of, commanded_deviations, plan_interiors
 from rewriter.emit import Edit, apply_edits, effective_edits
 from rewriter.errors import (
     AlreadyCompensated,
@@ -24,6 +23,7 @@ from rewriter.errors import (
     UnsupportedConstruct,
     VerificationError,
 )
+from rewriter.interior import Commanded, Interior, PathMaps, arc_of, commanded_deviations, plan_interiors
 from rewriter.ir import Diagnostic, Dialect, Program
 from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
@@ -134,16 +134,20 @@ class _Batch:
     correction: Correction
 
 
-def _correct_all(points: list[Point], interiors: dict, binding: Binding, signature: Signature, undo: bool):
+def _correct_all(points: list[Point], interiors: dict[int, Interior], binding: Binding, signature: Signature,
+                 undo: bool) -> tuple[np.ndarray, dict[int, np.ndarray], _Batch | None]:
     """Correct all targets and split points of a program in one batch."""
-    rows, owners, is_end = [], [], []
+    rows: list[np.ndarray] = []
+    owners: list[int] = []  # the point index each row belongs to
+    is_end: list[bool] = []
     for index, point in enumerate(points):
         if point.target is None:
             continue
         interior = interiors.get(index)
-        for via in (interior.via if interior is not None and interior.via is not None else []):
-            rows.append(via), owners.append(index), is_end.append(False)
-        rows.append(point.nominal), owners.append(index), is_end.append(True)
+        vias = [] if interior is None or interior.via is None else list(interior.via)
+        rows += [*vias, point.nominal]
+        owners += [index] * (len(vias) + 1)
+        is_end += [False] * len(vias) + [True]
     corrected = np.array([p.nominal for p in points], dtype=float)
     if not rows:
         return corrected, {}, None
