@@ -101,6 +101,8 @@ def arc_of(point: Point) -> Arc | None:
     if point.arc is None or point.start is None:
         return None
     words = point.arc
+    if words.sweep is not None:
+        return Arc(words.plane, words.centre, words.sweep)
     start, end = point.start[list(words.plane)], point.nominal[list(words.plane)]
     return Arc(words.plane, words.centre, arc_sweep(start, end, words.centre, words.clockwise, words.turns))
 
@@ -135,9 +137,9 @@ def _plan_group(points: list[Point], indices: list[int], units: str | None, maps
         before = _as_written([points[i] for i in indices], [interiors[i].arc for i in indices], units, maps)
         for index, deviation in zip(indices, before):
             interiors[index].deviation_before = float(deviation)
-    if arcs == "keep":
-        _try_keep([points[i] for i in indices if interiors[i].arc is not None],
-                  [interiors[i] for i in indices if interiors[i].arc is not None], units, maps, tolerance)
+    if arcs == "keep":  # Galil CR arcs are always linearized into VP segments
+        keepable = [i for i in indices if interiors[i].arc is not None and points[i].arc.sweep is None]
+        _try_keep([points[i] for i in keepable], [interiors[i] for i in keepable], units, maps, tolerance)
     if tolerance is None:
         return interiors
     open_ = [i for i in indices if not interiors[i].keep_arc]

@@ -132,6 +132,8 @@ class Planner:
                 interior: Interior | None) -> PlannedTarget:
         ends = [*(via if via is not None else []), values]
         start = tuple(self._base(point, i) for i in range(len(values)))
+        if point.target.kind is MotionKind.CIRCLE:
+            return self._circle(point, ends, start, interior)
         edits, first = self._first_piece(point, ends[0])
         pieces = [first]
         for end in ends[1:]:
@@ -236,7 +238,6 @@ class Planner:
 
     def _insert_pieces(self, point: Point, pieces: list[tuple[Decimal, ...]]) -> Edit:
         """The statements that carry the pieces after the first, placed after the original."""
-        target = point.target
         texts = []
         for previous, piece in zip(pieces, pieces[1:]):
             origin = self._origin(point) if point.target.reference is Reference.SEQUENCE else previous
@@ -244,6 +245,30 @@ class Planner:
             values = [piece[i] - origin[i] if relative else piece[i] for i in range(len(piece))]
             moved = [piece[i] != previous[i] for i in range(len(piece))]
             texts.append(self._statement(point, values, moved))
+        return self._after(point, texts)
+
+    def _circle(self, point: Point, ends: list[np.ndarray], start: tuple[Decimal, ...],
+                interior: Interior | None) -> PlannedTarget:
+        """A Galil ``CR`` becomes ``VP`` segments on the intended arc, measured from the sequence start."""
+        target = point.target
+        origin = tuple(self.commanded[point.origin[i]][i] if point.origin[i] >= 0 else Decimal(0)
+                       for i in range(len(start)))
+        pieces, texts, previous = [], [], start
+        for end in ends:
+            piece = self._quantised(point, end, previous)
+            moved = [piece[i] != previous[i] for i in range(len(piece))]
+            texts.append(self._galil_statement(point, [piece[i] - origin[i] for i in range(len(piece))], moved, "VP"))
+            pieces.append(piece)
+            previous = piece
+        span = target.span
+        edits = [Edit(span, self.source.text[span.start : span.end], texts[0])]
+        if len(texts) > 1:
+            edits.append(self._after(point, texts[1:]))
+        return PlannedTarget(point, tuple(pieces), tuple(edits), start, None, interior)
+
+    def _after(self, point: Point, texts: list[str]) -> Edit:
+        """Added statements after the target: new lines, or ``;``-joined on a Galil line that goes on."""
+        target = point.target
         if self.program.dialect is Dialect.GALIL and not statement_is_last_on_line(self.source, target):
             return Edit(Span(target.span.end, target.span.end), "", "".join(";" + t for t in texts))
         newline = self.source.dominant_newline()
@@ -271,9 +296,10 @@ class Planner:
             words.append((letter.lower() if lower else letter) + number)
         return " ".join(words)
 
-    def _galil_statement(self, point: Point, values: list[Decimal], moved: list[bool]) -> str:
+    def _galil_statement(self, point: Point, values: list[Decimal], moved: list[bool], command: str = "") -> str:
         target = point.target
-        if target.kind is MotionKind.VECTOR:
+        command = command or target.command
+        if target.kind in (MotionKind.VECTOR, MotionKind.CIRCLE):
             order = list(target.modal.motion_axes[:2])
         else:
             order = list("ABCDEFGH")
@@ -282,13 +308,13 @@ class Planner:
             self.errors.append(CompensationError(
                 self.source.location(target.span.start),
                 f"splitting this {target.command} needs axes {', '.join(outside)} to move as well, "
-                f"which a {target.command} in this plane cannot command",
+                f"which a {command} in this plane cannot command",
                 "use LM/LI with all of the robot's axes, or --max-deviation none"))
         slots = [""] * (max(order.index(a) for a in self.binding.axes if a in order) + 1)
         for index, letter in enumerate(self.binding.letters):
             if letter in order:
                 slots[order.index(letter)] = str(int(values[index]))
-        return f"{target.command} " + ",".join(slots)
+        return f"{command} " + ",".join(slots)
 
     # --- arcs ------------------------------------------------------------------
 

@@ -24,7 +24,7 @@ from rewriter.errors import (
     VerificationError,
 )
 from rewriter.interior import Commanded, Interior, PathMaps, arc_of, commanded_deviations, plan_interiors
-from rewriter.ir import Diagnostic, Dialect, Program
+from rewriter.ir import Diagnostic, Dialect, MotionKind, Program
 from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
 from rewriter.plan import PlannedTarget, plan_edits
@@ -101,6 +101,8 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     track = track_program(program, binding)
     errors, notes = _issue_errors(program, track.issues, options)
     warnings += notes
+    if options.max_deviation is None and not options.undo:
+        errors += _circles_need_a_tolerance(program, track.points)
     interiors = {} if options.undo else plan_interiors(
         track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
     corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
@@ -122,6 +124,15 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
         binding, signature, planned, batch)
     return RewriteResult(source, dialect, text, tuple(effective_edits(edits)), reports,
                          tuple(warnings), program.diagnostics, binding)
+
+
+def _circles_need_a_tolerance(program: Program, points: list[Point]) -> list[LocatedError]:
+    """Galil CR arcs are rewritten as VP chords, which needs a deviation tolerance to choose them."""
+    return [UnsupportedConstruct(
+        program.source.location(p.target.span.start),
+        "CR: a Galil arc is compensated as VP segments on the intended arc, chosen by the deviation "
+        "tolerance, and --max-deviation none gives none", "give --max-deviation a length")
+        for p in points if p.target is not None and p.target.kind is MotionKind.CIRCLE]
 
 
 @dataclass(frozen=True)

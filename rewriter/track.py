@@ -47,15 +47,15 @@ _COMPENSATED = {
     MotionKind.LINEAR,
     MotionKind.ARC_CW,
     MotionKind.ARC_CCW,
+    MotionKind.CIRCLE,
 }
 #: Motions whose interior the controller interpolates (a line in its own space);
 #: rapids and Galil's independent PA/PR moves have no defined path between end points.
 LINE_KINDS = {MotionKind.LINEAR, MotionKind.SEGMENT, MotionKind.VECTOR}
-ARC_KINDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW}
+ARC_KINDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.CIRCLE}
 _PLANE_AXES = {"XY": ("X", "Y"), "ZX": ("Z", "X"), "YZ": ("Y", "Z")}
 _CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}
 _UNSUPPORTED = {
-    MotionKind.CIRCLE: "Galil CR arcs are not compensated yet; replace the arc by VP segments",
     MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
     MotionKind.CANNED: "canned cycles are not compensated yet; expand them into G0/G1 moves",
@@ -104,6 +104,7 @@ class ArcWords:
     centre_slots: dict[int, Slot]
     radius: Slot | None
     absolute_centre: bool  # G90.1
+    sweep: float | None = None  # Galil CR gives its sweep (radians) instead of an end point
 
 
 @dataclass
@@ -128,6 +129,7 @@ class Point:
     units: str | None = None
     arc: ArcWords | None = None
     start: np.ndarray | None = None  # the position before the move, if every coordinate is known
+    origin: tuple[int, ...] | None = None  # Galil: the points the VM sequence's VP values are measured from
 
 
 @dataclass
@@ -260,6 +262,8 @@ class Tracker:
             if unknown:
                 return (f"the arc starts where axis {self.binding.letters[unknown[0]]} is unknown "
                         f"({self.unknown_why[unknown[0]]}), so its centre is unknown")
+        if target.kind is MotionKind.CIRCLE and self.origin is None:
+            return "CR without a VM before it: the start of the vector sequence is unknown"
         if target.reference is Reference.SEQUENCE and self.origin is None:
             return "VP without a VM before it: the start of the vector sequence is unknown"
         base_nominal = self.origin[0] if target.reference is Reference.SEQUENCE else self.nominal
@@ -282,18 +286,44 @@ class Tracker:
             nominal[index] = base_nominal[index] + value if relative else value
             base[index] = base_source[index]
         arc = None
-        if target.kind in ARC_KINDS:  # _why_unresolved made sure the start is known
+        if target.kind is MotionKind.CIRCLE:
+            arc, nominal = self._circle(target, np.array(self.nominal, dtype=float))
+        elif target.kind in ARC_KINDS:  # _why_unresolved made sure the start is known
             arc = self._arc_words(target, np.array(self.nominal, dtype=float), np.array(nominal, dtype=float))
             if arc is None:
                 return
         start = None if any(v is None for v in self.nominal) else np.array(self.nominal, dtype=float)
+        origin = tuple(self.origin[1]) if self.origin is not None and target.kind is MotionKind.CIRCLE else None
         self.points.append(Point(np.array(nominal, dtype=float), tuple(base), target, dict(slots),
-                                 relative=relative, units=target.modal.units, arc=arc, start=start))
+                                 relative=relative, units=target.modal.units, arc=arc, start=start,
+                                 origin=origin))
         self._set(range(len(nominal)), nominal, len(self.points) - 1)
 
     def _arc_in_robot_plane(self, target: Target) -> bool:
+        if target.kind is MotionKind.CIRCLE:
+            axes = target.modal.motion_axes[:2]
+            return len(axes) == 2 and all(self.binding.index(a) is not None for a in axes)
         letters = _PLANE_AXES.get(target.modal.plane)
         return letters is not None and all(self.binding.index(a) is not None for a in letters)
+
+    def _circle(self, target: Target, start: np.ndarray) -> tuple[ArcWords, list[float]]:
+        """A Galil ``CR r,θ0,Δθ`` in the VM plane: its centre and end point in counts.
+
+        θ0 is the start's angle seen from the centre, from the plane's first
+        axis, counterclockwise positive; Δθ the signed sweep, in degrees
+        (DMC-4103 command reference, CR).
+        """
+        roles = {s.role: s.value.value for s in target.slots}
+        radius, theta0 = roles[Role.RADIUS], np.radians(roles[Role.START_ANGLE])
+        sweep = np.radians(roles[Role.SWEEP])
+        axes = target.modal.motion_axes[:2]
+        plane = (self.binding.index(axes[0]), self.binding.index(axes[1]))
+        centre = start[list(plane)] - radius * np.array([np.cos(theta0), np.sin(theta0)])
+        end = list(start)
+        for k, index in enumerate(plane):
+            end[index] = centre[k] + radius * (np.cos, np.sin)[k](theta0 + sweep)
+        words = ArcWords(plane, (axes[0], axes[1]), centre, sweep < 0, 1, {}, None, False, float(sweep))
+        return words, end
 
     def _arc_words(self, target: Target, start: np.ndarray, end: np.ndarray) -> ArcWords | None:
         """The arc's absolute geometry (G90.1/G91.1 centres, R form, P turns), or None after an issue."""

@@ -221,6 +221,30 @@ def test_galil_vp_sequences_on_the_gantry_stay_on_path(tmp_path):
     assert worst <= 0.0005 + mm_per_count * (1 + 2e-4) / 2  # the tolerance, plus half a count of rounding
 
 
+def test_galil_cr_arcs_become_vp_segments_on_the_intended_arc(tmp_path):
+    data = tomllib.loads(Path(GANTRY).read_text())
+    program = b"DP 0,0,0\nPA 20000,20000,20000;BG ABC;AM ABC\nVM AB\nCR 10000,-90,180\nVE\nBGS;AM S\n"
+    out = rewrite(tmp_path, "cr.dmc", program, GANTRY, "--max-deviation", "0.002")
+    mm_per_count = 5.0 / 2000
+    lines = out.read_bytes().decode().splitlines()
+    assert not any(line.startswith("CR") for line in lines)
+    pa = [int(v) for v in lines[2].split(";")[0][3:].split(",")]
+    vps = [np.array([int(v) for v in line[3:].split(",")]) for line in lines if line.startswith("VP ")]
+    commands = np.array([pa[:2]] + [np.array(pa[:2]) + v for v in vps]) * mm_per_count
+    z = pa[2] * mm_per_count
+    # CR 10000,-90,180 from (20000, 20000): centre (20000, 30000), radius 10000 counts, half a turn CCW.
+    angles = np.radians(-90 + 180 * np.linspace(0, 1, 4000))
+    intended = (np.array([20000, 30000]) + 10000 * np.column_stack([np.cos(angles), np.sin(angles)])) * mm_per_count
+    worst = 0.0
+    for p, q in zip(commands, commands[1:]):
+        path = p + np.outer(np.linspace(0, 1, 60), q - p)
+        real = gantry_landing(data, np.column_stack([path, np.full(len(path), z)]))
+        worst = max(worst, distance_to_polyline(real[:, :2], intended).max())
+    assert len(vps) > 10 and worst <= 0.002 + mm_per_count / 2
+    end = gantry_landing(data, np.array([*commands[-1], z]))[:2]
+    assert np.abs(end - np.array([20000, 40000]) * mm_per_count).max() <= mm_per_count
+
+
 # --- the corpus ---------------------------------------------------------------------------------
 
 

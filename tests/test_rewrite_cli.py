@@ -73,10 +73,11 @@ def test_unresolved_warn_leaves_the_target_as_written_and_says_so(tmp_path, caps
     assert f"{program}:3:1: warning: unresolved target, left as written" in capsys.readouterr().err
 
 
-def test_galil_circular_segments_are_refused_until_they_can_be_compensated(tmp_path, capsys):
-    program = write(tmp_path, "arc.dmc", b"DP 0,0,0\nPA 55118,157480,157480\nVM AB\nCR 1000,0,90\nVE\n")
-    err = rewrite_fails(capsys, program)
-    assert f"{program}:4:1: unsupported: CR: Galil CR arcs are not compensated yet" in err
+def test_galil_circular_segments_need_a_deviation_tolerance(tmp_path, capsys):
+    # A CR becomes VP chords on the intended arc; with no tolerance there is nothing to choose them by.
+    program = write(tmp_path, "arc.dmc", b"DP 0,0,0\nPA 20000,20000,20000\nVM AB\nCR 1000,0,90\nVE\n")
+    err = rewrite_fails(capsys, program, "--max-deviation", "none", signature=GANTRY)
+    assert f"{program}:4:1: unsupported: CR: a Galil arc is compensated as VP segments" in err
 
 
 def test_an_identity_signature_changes_nothing_and_is_never_an_error(tmp_path):
