@@ -131,7 +131,9 @@ class Planner:
     def _target(self, point: Point, values: np.ndarray, via: np.ndarray | None,
                 interior: Interior | None) -> PlannedTarget:
         ends = [*(via if via is not None else []), values]
-        start = tuple(self._base(point, i) for i in range(len(values)))
+        # Where the robot is before the move (for a VP this is not the sequence start its numbers use).
+        start = tuple(self.commanded[point.before[i]][i] if point.before[i] >= 0 else Decimal(0)
+                      for i in range(len(values)))
         if point.target.kind is MotionKind.CIRCLE:
             return self._circle(point, ends, start, interior)
         edits, first = self._first_piece(point, ends[0])

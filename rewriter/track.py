@@ -130,6 +130,7 @@ class Point:
     arc: ArcWords | None = None
     start: np.ndarray | None = None  # the position before the move, if every coordinate is known
     origin: tuple[int, ...] | None = None  # Galil: the points the VM sequence's VP values are measured from
+    before: tuple[int, ...] | None = None  # per coordinate, the point that set where the robot is before the move
 
 
 @dataclass
@@ -296,7 +297,7 @@ class Tracker:
         origin = tuple(self.origin[1]) if self.origin is not None and target.kind is MotionKind.CIRCLE else None
         self.points.append(Point(np.array(nominal, dtype=float), tuple(base), target, dict(slots),
                                  relative=relative, units=target.modal.units, arc=arc, start=start,
-                                 origin=origin))
+                                 origin=origin, before=tuple(self.source)))
         self._set(range(len(nominal)), nominal, len(self.points) - 1)
 
     def _arc_in_robot_plane(self, target: Target) -> bool:

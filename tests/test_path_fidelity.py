@@ -7,6 +7,7 @@ runs it through the independent machine models of tests/independent.py.
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import tomllib
@@ -274,3 +275,23 @@ def test_angle_units_of_theta_are_the_signatures(tmp_path):
     out = rewrite(tmp_path, "t.ngc", b"G21 G90\nG0 X150 Y100 C0\nG1 C10 F100\n", PREXYT)
     commands = output_commands(out)
     assert math.isclose(commands[-1][2], 10, abs_tol=0.5)
+
+
+EXAMPLES = [("prexyt_pick.dmc", "prexyt-ets"), ("prexyt_square.dmc", "prexyt-ets"),
+            ("prexyt_pick.ngc", "prexyt-ets"), ("prexyt_square.ngc", "prexyt-ets"),
+            ("femto_align.ngc", "xytheta-femto"), ("gantry_pocket.ngc", "cartesian-example"),
+            ("gantry_arcs.ngc", "cartesian-example"), ("gantry_slot.dmc", "cartesian-example")]
+
+
+@pytest.mark.parametrize("example, signature", EXAMPLES)
+def test_every_example_stays_within_the_default_tolerance(tmp_path, example, signature):
+    report = tmp_path / "report.json"
+    sig = SIGNATURES / f"{signature}.toml"
+    assert main(["rewrite", str(ROOT / "examples" / example), "-s", str(sig), "--check", "--report",
+                 str(report), "-q"]) == 1
+    unit = tomllib.loads(sig.read_text())["robot"]["length_unit"]
+    default = {"mm": 0.005, "um": 5.0}[unit]  # 5 µm
+    data = json.loads(report.read_text())["programs"][0]
+    paths = [t["path_deviation_after"] for t in data["targets"] if t["interior"] != "none"]
+    assert all(p <= default for p in paths), (example, max(paths))
+    assert data["path_deviation_after"] <= default
