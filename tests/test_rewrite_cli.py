@@ -234,3 +234,17 @@ def test_report_json_has_per_target_errors_before_and_after(tmp_path):
     assert first["intended_pose"]["x"] == pytest.approx(150.0, abs=1e-3)
     assert first["emitted"] == [53569, 157552, 156427]
     assert 0.9 < program["error_before"]["max"] < 1.3 and program["error_after"]["max"] < 1e-3
+
+
+def test_a_usage_error_exits_2_without_a_traceback(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["rewrite", str(PICK)])  # no signature
+    assert stop.value.code == 2
+    assert "one of the arguments -s/--signature --robot is required" in capsys.readouterr().err
+
+
+def test_python_dash_m_rewriter_runs_the_command_line():
+    import subprocess
+
+    done = subprocess.run([sys.executable, "-m", "rewriter", "--version"], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.strip() == "rewriter 0.1.0"
