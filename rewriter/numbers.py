@@ -10,6 +10,7 @@ are integer counts in a 32-bit range.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -33,6 +34,7 @@ class NumberStyle:
     trailing_dot: bool  # "1." with no digits after the point
 
 
+@functools.lru_cache(maxsize=4096)  # CAM files repeat a few spellings millions of times
 def style_of(text: str) -> NumberStyle:
     """The spelling style of a literal such as ``-0.25``, ``+.5``, ``10.`` or ``7``.
 
