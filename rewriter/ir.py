@@ -33,7 +33,7 @@ class Dialect(str, Enum):
     MAVLINK = "mavlink"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class NumberLiteral:
     """A plain numeric literal: the exact source text, its span and its value.
 
@@ -64,7 +64,7 @@ class Unresolvable(str, Enum):
     OTHER = "other"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class UnresolvedValue:
     """A slot whose value is not a plain literal, with the reason."""
 
@@ -89,7 +89,7 @@ class Role(str, Enum):
     RETRACT = "retract"  # canned-cycle R level (follows the depth axis)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Slot:
     """One number of a motion statement.
 
@@ -145,7 +145,7 @@ class Reference(str, Enum):
     MACHINE = "machine"  # G-code G53: machine coordinates for one block
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class ModalState:
     """The modal settings in force at a statement.
 
@@ -165,7 +165,7 @@ class ModalState:
     frame: str | None = None  # MAVLink MAV_FRAME
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Target:
     """A statement that carries positions.
 
@@ -206,7 +206,7 @@ class EventKind(str, Enum):
     MARKER = "marker"  # a comment that is a rewriter provenance marker
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Event:
     """A statement that does not carry positions but affects their meaning."""
 
@@ -226,7 +226,7 @@ class Severity(str, Enum):
     NOTE = "note"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Diagnostic:
     """Something the parser saw and the user should hear about.
 
@@ -241,7 +241,7 @@ class Diagnostic:
     message: str
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Program:
     """A parsed program: its source, its items in file order, and diagnostics."""
 

@@ -35,7 +35,7 @@ def line_spans(text: str) -> Iterator[Span]:
         yield Span(start, len(text))
 
 
-@dataclass(frozen=True, order=True)
+@dataclass(frozen=True, order=True, slots=True)
 class Span:
     """Half-open byte range ``[start, end)`` of the program text."""
 
