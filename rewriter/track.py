@@ -75,7 +75,7 @@ class IssueKind(str, Enum):
     UNSUPPORTED = "unsupported"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Issue:
     """A target the rewriter cannot compensate, with where and why."""
 
@@ -86,7 +86,7 @@ class Issue:
     message: str
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class ArcWords:
     """An arc target's geometry as the program gives it, absolute, in program units.
 
@@ -107,7 +107,7 @@ class ArcWords:
     sweep: float | None = None  # Galil CR gives its sweep (radians) instead of an end point
 
 
-@dataclass
+@dataclass(slots=True)
 class Point:
     """A robot position the program reaches or defines, in program units.
 
