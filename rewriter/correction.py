@@ -50,13 +50,13 @@ def _directions(joints: np.ndarray) -> np.ndarray:
 
     A joint that does not move keeps the direction it last moved in, so a
     direction-dependent lead table is read on the side the screw was driven.
+    The forward fill is vectorised: this runs over every target of a program.
     """
-    steps = np.diff(joints, axis=0, prepend=joints[:1])
-    signs = np.sign(steps)
+    signs = np.sign(np.diff(joints, axis=0, prepend=joints[:1]))
     signs[0] = np.where(signs[0] == 0, 1.0, signs[0])
-    for row in range(1, len(signs)):  # a short forward fill over targets, not points of a solve
-        signs[row] = np.where(signs[row] == 0, signs[row - 1], signs[row])
-    return signs
+    rows = np.arange(len(signs))[:, None]
+    last_move = np.maximum.accumulate(np.where(signs != 0, rows, 0), axis=0)
+    return np.take_along_axis(signs, last_move, axis=0)
 
 
 def _scales(binding: Binding, units: list[str | None], shape: tuple[int, ...]) -> np.ndarray:
@@ -77,6 +77,31 @@ def from_si(binding: Binding, values: np.ndarray, units: list[str | None]) -> np
     return values / _scales(binding, units, values.shape)
 
 
+def counts_of(binding: Binding, signature: Signature, si: np.ndarray) -> np.ndarray:
+    """Controller counts for SI joint values through the nominal drive (counts stay counts)."""
+    if binding.space is Space.COUNTS:
+        return si
+    return drive.counts_from_joints(signature.actuators, si, real=False)
+
+
+def intended_poses(binding: Binding, signature: Signature, values: np.ndarray,
+                   units: list[str | None]) -> np.ndarray:
+    """The poses (k, p), SI, the nominal robot takes for program values (k, n): what they mean."""
+    si = to_si(binding, values, units)
+    if binding.space is Space.CARTESIAN:
+        return si
+    return compensate.intended_poses_from_counts(signature, counts_of(binding, signature, si))
+
+
+def landing_poses(binding: Binding, signature: Signature, values: np.ndarray, units: list[str | None],
+                  direction: np.ndarray | None = None) -> np.ndarray:
+    """Where the identified robot goes (k, p), SI, for program commands (k, n)."""
+    si = to_si(binding, values, units)
+    if binding.space is Space.CARTESIAN:
+        return compensate.landing_poses_from_commanded_poses(signature, si)
+    return compensate.landing_poses_from_counts(signature, counts_of(binding, signature, si), direction)
+
+
 def correct(binding: Binding, signature: Signature, values: np.ndarray,
             units: list[str | None], undo: bool = False) -> Correction:
     """Correct k absolute targets, shape (k, n), given in program units."""
@@ -84,24 +109,22 @@ def correct(binding: Binding, signature: Signature, values: np.ndarray,
     if binding.space is Space.CARTESIAN:
         out, intended, joints, ok, residual = _cartesian(signature, si, undo)
     else:
-        counts = si if binding.space is Space.COUNTS else drive.counts_from_joints(
-            signature.actuators, si, real=False)
-        new_counts, intended, joints, ok, residual = _joint(signature, counts, undo)
+        new_counts, intended, joints, ok, residual = _joint(signature, counts_of(binding, signature, si), undo)
         out = new_counts if binding.space is Space.COUNTS else drive.joints_from_counts(
             signature.actuators, new_counts, real=False)
     return Correction(from_si(binding, out, units), intended, joints, ok, residual)
 
 
 def _joint(signature: Signature, counts: np.ndarray, undo: bool):
-    model = signature.kinematics
+    direction = _directions(counts)
     if undo:
         # The compensated counts land where the real robot goes; the nominal program names that pose.
-        intended = compensate.landing_poses_from_counts(signature, counts, _directions(counts))
-        inverse = model.inverse(signature.nominal, intended)
+        intended = compensate.landing_poses_from_counts(signature, counts, direction)
+        inverse = signature.kinematics.inverse(signature.nominal, intended)
         nominal = drive.counts_from_joints(signature.actuators, inverse.joints, real=False)
         return nominal, intended, inverse.joints, inverse.converged, inverse.residual
-    intended = compensate.intended_poses_from_counts(signature, counts, _directions(counts))
-    fake = compensate.fake_targets(signature, intended, _directions(counts))
+    intended = compensate.intended_poses_from_counts(signature, counts, direction)
+    fake = compensate.fake_targets(signature, intended, direction)
     return fake.counts, intended, fake.real_joints, fake.converged, fake.residual
 
 
@@ -123,11 +146,7 @@ def landing_error(binding: Binding, signature: Signature, values: np.ndarray,
 
     Returns the pose error, shape (k, p), SI.
     """
-    si = to_si(binding, values, units)
-    if binding.space is Space.CARTESIAN:
-        landed = compensate.landing_poses_from_commanded_poses(signature, si)
-    else:
-        counts = si if binding.space is Space.COUNTS else drive.counts_from_joints(
-            signature.actuators, si, real=False)
-        landed = compensate.landing_poses_from_counts(signature, counts, _directions(counts))
-    return landed - intended
+    direction = None
+    if binding.space is not Space.CARTESIAN:
+        direction = _directions(counts_of(binding, signature, to_si(binding, values, units)))
+    return landing_poses(binding, signature, values, units, direction) - intended

@@ -23,9 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rewriter import compensate
-from rewriter.binding import Binding, Space
-from rewriter.correction import correct, to_si
+from rewriter.binding import Binding
+from rewriter.correction import correct, intended_poses, landing_poses, to_si
 from rewriter.path import Arc, arc_sweep, bisector_centre, points_on, sample_paths, similarity_fit, subdivide
 from rewriter.signature import Signature
 from rewriter.track import ARC_KINDS, LINE_KINDS, Point
@@ -61,10 +60,7 @@ class PathMaps:
 
     def intended(self, values: np.ndarray, units: str | None) -> np.ndarray:
         """The pose the nominal robot takes for program values (what the program means)."""
-        si = to_si(self.binding, values, [units] * len(values))
-        if self.binding.space is Space.CARTESIAN:
-            return si
-        return compensate.intended_poses_from_counts(self.signature, self._counts(si))
+        return intended_poses(self.binding, self.signature, values, [units] * len(values))
 
     def command(self, values: np.ndarray, units: str | None) -> np.ndarray:
         """The compensated program values for intended program values."""
@@ -72,22 +68,12 @@ class PathMaps:
 
     def landing(self, commands: np.ndarray, units: str | None) -> np.ndarray:
         """Where the identified robot goes for program commands."""
-        si = to_si(self.binding, commands, [units] * len(commands))
-        if self.binding.space is Space.CARTESIAN:
-            return compensate.landing_poses_from_commanded_poses(self.signature, si)
-        return compensate.landing_poses_from_counts(self.signature, self._counts(si))
+        return landing_poses(self.binding, self.signature, commands, [units] * len(commands))
 
     def deviation(self, commands: np.ndarray, wanted: np.ndarray, units: str | None) -> np.ndarray:
         """Distance (SI, position components) from where ``commands`` land to where ``wanted`` means."""
         error = self.landing(commands, units) - self.intended(wanted, units)
         return np.linalg.norm(error[:, self.lengths], axis=1)
-
-    def _counts(self, si: np.ndarray) -> np.ndarray:
-        if self.binding.space is Space.COUNTS:
-            return si
-        from rewriter.drive import counts_from_joints
-
-        return counts_from_joints(self.signature.actuators, si, real=False)
 
     def in_program_units(self, length: float, units: str | None) -> float:
         """A length in SI as program units of the first length coordinate."""
