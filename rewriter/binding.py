@@ -81,6 +81,11 @@ class Binding:
         return scale
 
 
+def angular_poses(signature: Signature) -> tuple[bool, ...]:
+    """Which components of the signature's pose are angles (the others are lengths)."""
+    return tuple(kind == "revolute" for kind in signature.kinematics.pose_kinds)
+
+
 def binding_for(signature: Signature, dialect: Dialect) -> Binding:
     """The binding of a signature's model to a program of the given dialect."""
     model = signature.kinematics
@@ -96,8 +101,7 @@ def binding_for(signature: Signature, dialect: Dialect) -> Binding:
         )
     space = Space(mapping.space)
     if space is Space.CARTESIAN:
-        names = tuple(model.pose_names)
-        revolute = tuple(name in ("theta", "rz", "c") for name in names)
+        names, revolute = tuple(model.pose_names), angular_poses(signature)
     else:
         names, revolute = tuple(model.joint_names), revolute_joints
     words = {name: word.upper() for name, word in mapping.words.items()}

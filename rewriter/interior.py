@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rewriter.binding import Binding
+from rewriter.binding import Binding, angular_poses
 from rewriter.correction import correct, intended_poses, landing_poses, to_si
 from rewriter.path import Arc, arc_sweep, bisector_centre, points_on, sample_paths, similarity_fit, subdivide
 from rewriter.signature import Signature
@@ -55,8 +55,7 @@ class PathMaps:
     def __init__(self, binding: Binding, signature: Signature) -> None:
         self.binding = binding
         self.signature = signature
-        names = tuple(signature.kinematics.pose_names)
-        self.lengths = [i for i, name in enumerate(names) if name != "theta"]
+        self.lengths = [i for i, angle in enumerate(angular_poses(signature)) if not angle]
 
     def intended(self, values: np.ndarray, units: str | None) -> np.ndarray:
         """The pose the nominal robot takes for program values (what the program means)."""

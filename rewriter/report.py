@@ -13,6 +13,7 @@ from enum import Enum
 
 import numpy as np
 
+from rewriter.binding import angular_poses
 from rewriter.rewrite import TargetReport
 from rewriter.signature import Signature
 
@@ -85,17 +86,17 @@ def unified_diff(path: str, before: str, after: str) -> str:
     return "".join(out)
 
 
-def pose_units(signature: Signature, pose_names: tuple[str, ...]) -> tuple[np.ndarray, tuple[str, ...]]:
+def pose_units(signature: Signature) -> tuple[np.ndarray, tuple[str, ...]]:
     """Scale from SI to the signature's units per pose component, and the unit names."""
-    angle = tuple(name == "theta" for name in pose_names)
+    angle = angular_poses(signature)
     scales = np.array([signature.angle_scale if a else signature.length_scale for a in angle])
     names = tuple(signature.angle_unit if a else signature.length_unit for a in angle)
     return scales, names
 
 
-def position_errors(errors: np.ndarray, pose_names: tuple[str, ...]) -> np.ndarray:
+def position_errors(errors: np.ndarray, signature: Signature) -> np.ndarray:
     """Euclidean norm of the length components of pose errors (k, p) -> (k,), SI."""
-    lengths = [i for i, name in enumerate(pose_names) if name != "theta"]
+    lengths = [i for i, angle in enumerate(angular_poses(signature)) if not angle]
     return np.linalg.norm(errors[:, lengths], axis=1) if len(errors) else np.zeros(0)
 
 
@@ -110,12 +111,12 @@ def statistics(values: np.ndarray) -> dict[str, float]:
 def target_report(signature: Signature, pose_names: tuple[str, ...],
                   targets: tuple[TargetReport, ...]) -> dict:
     """The ``--report`` JSON of one program, in the signature's units."""
-    scales, units = pose_units(signature, pose_names)
+    scales, units = pose_units(signature)
     before = np.array([t.error_before for t in targets]).reshape(len(targets), len(pose_names))
     after = np.array([t.error_after for t in targets]).reshape(len(targets), len(pose_names))
     length = signature.length_scale
     rows = []
-    for t, b, a in zip(targets, position_errors(before, pose_names), position_errors(after, pose_names)):
+    for t, b, a in zip(targets, position_errors(before, signature), position_errors(after, signature)):
         rows.append({
             "line": t.line, "column": t.column, "command": t.command,
             "intended_pose": dict(zip(pose_names, (np.array(t.intended) / scales).tolist())),
@@ -130,8 +131,8 @@ def target_report(signature: Signature, pose_names: tuple[str, ...],
         "units": dict(zip(pose_names, units)),
         "error_unit": signature.length_unit,
         "targets": rows,
-        "error_before": {k: v / length for k, v in statistics(position_errors(before, pose_names)).items()},
-        "error_after": {k: v / length for k, v in statistics(position_errors(after, pose_names)).items()},
+        "error_before": {k: v / length for k, v in statistics(position_errors(before, signature)).items()},
+        "error_after": {k: v / length for k, v in statistics(position_errors(after, signature)).items()},
         "path_deviation_before": _largest(t.deviation_before for t in targets) / length,
         "path_deviation_after": _largest(t.deviation_after for t in targets) / length,
         "lines_added": sum(t.lines_added for t in targets),
