@@ -227,16 +227,22 @@ class Planner:
                 "write the robot's axes together in one statement (PA a,b,c), started by one BG",
             ))
             return []
-        # After the block's last number (a full circle has only centre words).
+        return [self._append_words(target, [
+            (self.binding.letters[index],
+             format_like(float(value), "0", min_decimals=decimals_for(self.binding, index, point.units)))
+            for index, value in missing])]
+
+    def _append_words(self, target: Target, words: list[tuple[str, str]]) -> Edit:
+        """Words (letter, number) added after the block's last number, in the block's case and spacing.
+
+        The last number of any kind: a full circle has only centre words.
+        """
         last = max(target.slots, key=lambda s: s.value.span.end)
         glued, lower = word_style(self.source, last)
-        words = []
-        for index, value in missing:
-            letter = self.binding.letters[index]
-            number = format_like(float(value), "0", min_decimals=decimals_for(self.binding, index, point.units))
-            words.append(("" if glued else " ") + (letter.lower() if lower else letter) + number)
+        text = "".join(("" if glued else " ") + (letter.lower() if lower else letter) + number
+                       for letter, number in words)
         end = last.value.span.end
-        return [Edit(Span(end, end), "", "".join(words))]
+        return Edit(Span(end, end), "", text)
 
     def _insert_pieces(self, point: Point, pieces: list[tuple[Decimal, ...]]) -> Edit:
         """The statements that carry the pieces after the first, placed after the original."""
@@ -349,12 +355,8 @@ class Planner:
             text = format_like(float(value), literal.text, **style)
             edits.append(Edit(literal.span, literal.text, text))
         if missing:
-            last = max([*point.given.values(), *words.centre_slots.values()], key=lambda s: s.value.span.end)
-            glued, lower = word_style(self.source, last)
-            text = "".join(("" if glued else " ") + (w.lower() if lower else w) + format_like(float(v), "0",
-                                                                                              min_decimals=p)
-                           for w, v, p in missing)
-            edits.append(Edit(Span(last.value.span.end, last.value.span.end), "", text))
+            edits.append(self._append_words(point.target, [
+                (word, format_like(float(value), "0", min_decimals=p)) for word, value, p in missing]))
         return centre, edits
 
     def _turns_word(self, point: Point, turns: int) -> list[Edit]:
@@ -364,10 +366,7 @@ class Planner:
         slot = next((s for s in point.target.slots if s.role is Role.TURNS), None)
         if slot is not None:
             return [Edit(slot.value.span, slot.value.text, str(turns))]
-        last = max(point.target.slots, key=lambda s: s.value.span.end)
-        glued, lower = word_style(self.source, last)
-        end = last.value.span.end
-        return [Edit(Span(end, end), "", ("" if glued else " ") + ("p" if lower else "P") + str(turns))]
+        return [self._append_words(point.target, [("P", str(turns))])]
 
     def _motion_mode(self, point: Point, keep: bool) -> list[Edit]:
         """Keep the rewritten program's G-code motion mode right around linearized arcs.
