@@ -125,21 +125,19 @@ def deviations(pieces: list[Piece], starts: np.ndarray, ends: np.ndarray, arcs: 
     if not pieces:
         return np.zeros(0), np.zeros(0)
     u = np.linspace(0.0, 1.0, samples + 1)
-    wanted, ends_cmd = [], []
-    for piece in pieces:
-        s = piece.s0 + (piece.s1 - piece.s0) * u
-        seg = piece.segment
-        wanted.append(points_on(starts[seg], ends[seg], arcs[seg], s))
-        ends_cmd.append(points_on(starts[seg], ends[seg], arcs[seg], np.array([piece.s0, piece.s1])))
-    wanted = np.concatenate(wanted)
-    commands = command(np.concatenate(ends_cmd)).reshape(len(pieces), 2, -1)
+    segment = np.array([p.segment for p in pieces])
+    s0, s1 = np.array([p.s0 for p in pieces]), np.array([p.s1 for p in pieces])
+    piece_starts, piece_ends, piece_arcs = starts[segment], ends[segment], [arcs[i] for i in segment]
+    n = starts.shape[1]
+    wanted = sample_paths(piece_starts, piece_ends, piece_arcs, s0[:, None] + (s1 - s0)[:, None] * u)
+    ends_cmd = sample_paths(piece_starts, piece_ends, piece_arcs, np.column_stack([s0, s1]))
+    commands = command(ends_cmd.reshape(-1, n)).reshape(len(pieces), 2, -1)
     interpolated = commands[:, :1] + u[None, :, None] * (commands[:, 1:] - commands[:, :1])
-    real = landing(interpolated.reshape(-1, interpolated.shape[-1]))
-    error = (real - intended(wanted))[:, lengths]
+    real = landing(interpolated.reshape(-1, n))
+    error = (real - intended(wanted.reshape(-1, n)))[:, lengths]
     distance = np.linalg.norm(error, axis=1).reshape(len(pieces), -1)
     worst = distance.argmax(axis=1)
-    s_worst = np.array([p.s0 + (p.s1 - p.s0) * u[w] for p, w in zip(pieces, worst)])
-    return distance.max(axis=1), s_worst
+    return distance.max(axis=1), s0 + (s1 - s0) * u[worst]
 
 
 def subdivide(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], tolerance: float,

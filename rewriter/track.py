@@ -22,7 +22,7 @@ from enum import Enum
 
 import numpy as np
 
-from rewriter.binding import Binding, Space
+from rewriter.binding import GALIL_ALIASES, Binding, Space
 from rewriter.ir import (
     Dialect,
     Event,
@@ -406,8 +406,6 @@ class Tracker:
         robot = [i for i, letter in enumerate(self.binding.letters) if letter is not None]
         if not mask:
             return set(robot)
-        from rewriter.binding import GALIL_ALIASES
-
         letters = {GALIL_ALIASES.get(ch, ch) for ch in mask}
         return {i for i in robot if self.binding.letters[i] in letters}
 
