@@ -144,6 +144,6 @@ def landing_poses_from_commanded_poses(
     -------
     poses : array, shape (..., p), m and rad
     """
-    joints = signature.kinematics.inverse(signature.nominal, poses).joints
+    joints = signature.kinematics.inverse_joints(signature.nominal, poses)
     counts = counts_from_joints(signature.actuators, joints, real=False)
     return landing_poses_from_counts(signature, counts, direction)

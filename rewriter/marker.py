@@ -53,17 +53,21 @@ def find_marker(source: SourceText) -> Marker | None:
     return None
 
 
-def marker_text(dialect: Dialect, serial: str, signature_hash: str, model: str, source: SourceText) -> str:
-    """The marker comment, without a line break."""
+def marker_text(dialect: Dialect, serial: str, signature_hash: str, model: str, uses_parens: bool) -> str:
+    """The marker comment, without a line break; G-code in ( ) unless the file only uses ``;``."""
     serial = serial.replace("(", "[").replace(")", "]")
     body = f"{MARKER_PHRASE} {__version__} for {serial}: signature {signature_hash[:16]}, model {model}"
     if dialect is Dialect.GALIL:
         return f"REM {body}"
-    uses_parens = "(" in source.text or ";" not in source.text
     return f"({body})" if uses_parens else f"; {body}"
 
 
-def _insertion_point(source: SourceText, dialect: Dialect) -> int:
+def uses_parens(text: str) -> bool:
+    """A G-code file's comment habit: ( ) unless it has ``;`` comments and no ( )."""
+    return "(" in text or ";" not in text
+
+
+def insertion_point(source: SourceText, dialect: Dialect) -> int:
     """Where the marker line goes: line 1, or after a `%` line or a `##` header."""
     skip = 0
     if dialect is Dialect.GCODE and source.line_count >= 1 and source.line_text(1).strip() == "%":
@@ -80,8 +84,8 @@ def _insertion_point(source: SourceText, dialect: Dialect) -> int:
 def add_marker(source: SourceText, dialect: Dialect, serial: str, signature_hash: str, model: str) -> Edit:
     """The insertion that puts the marker line in place, in the file's own line break."""
     newline = source.dominant_newline()
-    line = marker_text(dialect, serial, signature_hash, model, source)
-    at = _insertion_point(source, dialect)
+    line = marker_text(dialect, serial, signature_hash, model, uses_parens(source.text))
+    at = insertion_point(source, dialect)
     if at == len(source.text) and source.text and not source.text.endswith(("\n", "\r")):
         return Edit(Span(at, at), "", newline + line)  # after a last line that has no line break
     return Edit(Span(at, at), "", line + newline)

@@ -140,6 +140,21 @@ def deviations(pieces: list[Piece], starts: np.ndarray, ends: np.ndarray, arcs: 
     return distance.max(axis=1), s0 + (s1 - s0) * u[worst]
 
 
+def line_deviations(starts: np.ndarray, ends: np.ndarray, start_commands: np.ndarray, end_commands: np.ndarray,
+                    intended: PoseMap, landing: PoseMap, lengths: list[int], samples: int = SAMPLES) -> np.ndarray:
+    """Largest deviation (SI) of whole line segments whose end commands are already known.
+
+    The same measure as :func:`deviations` on the pieces ``[0, 1]``, for the
+    columnar lane, which has corrected every end point in one batch already.
+    """
+    u = np.linspace(0.0, 1.0, samples + 1)
+    n = starts.shape[1]
+    wanted = starts[:, None, :] + u[None, :, None] * (ends - starts)[:, None, :]
+    interpolated = start_commands[:, None] + u[None, :, None] * (end_commands - start_commands)[:, None]
+    error = (landing(interpolated.reshape(-1, n)) - intended(wanted.reshape(-1, n)))[:, lengths]
+    return np.linalg.norm(error, axis=1).reshape(len(starts), -1).max(axis=1)
+
+
 def subdivide(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], tolerance: float,
               intended: PoseMap, command: PoseMap, landing: PoseMap, lengths: list[int]) -> list[list[float]]:
     """Split points (parameters in (0, 1)) per segment that keep it within ``tolerance``.

@@ -9,6 +9,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from rewriter.columnar import Declined, rewrite_file
 from rewriter.commands._common import (
     add_dialect_argument,
     add_path_arguments,
@@ -20,8 +21,10 @@ from rewriter.commands._common import (
 )
 from rewriter.errors import InputError, RewriterError
 from rewriter.files import default_output, discover, read_program, write_atomically
+from rewriter.ir import Dialect
 from rewriter.report import FileOutcome, Status, Summary, target_report, unified_diff
 from rewriter.rewrite import GALIL_LINE_LENGTH, RewriteOptions, rewrite_text
+from rewriter.signature import Signature
 from rewriter.source import SourceText
 
 _PROGRESS_MIN = 5  # show a progress line on a terminal for batches at least this long
@@ -123,9 +126,17 @@ def _execute(jobs: list[Job], workers: int):
 
 
 def process(job: Job) -> FileOutcome:
-    """Rewrite one program and write its output; every failure becomes a value."""
+    """Rewrite one program and write its output; every failure becomes a value.
+
+    A G-code program goes through the streaming columnar lane when it can
+    (same output, memory independent of its length); the lane declines
+    anything it does not reproduce, and the whole-file pipeline takes it.
+    """
     try:
         signature = load_signature_cached(job.signature)
+        streamed = _streamed(job, signature)
+        if streamed is not None:
+            return streamed
         source = SourceText.from_bytes(read_program(Path(job.path)), job.path)
         result = rewrite_text(source, dialect_of(job.path, job.dialect), signature, job.options)
         if job.output is not None and (result.changed or job.output != job.path):
@@ -139,6 +150,21 @@ def process(job: Job) -> FileOutcome:
         job.path, Status.CHANGED if result.changed else Status.UNCHANGED, output=job.output or "",
         diff=unified_diff(job.path, source.text, result.text) if job.diff else "",
         warnings=result.warnings, report=report)
+
+
+def _streamed(job: Job, signature: Signature) -> FileOutcome | None:
+    """The outcome of rewriting through the columnar lane, or None when it declined."""
+    options = job.options
+    if job.diff or job.report or options.undo or dialect_of(job.path, job.dialect) is not Dialect.GCODE:
+        return None
+    if not Path(job.path).is_file() or (signature.is_identity and not options.identity_shortcut):
+        return None  # the whole-file path reports unreadable inputs
+    try:
+        changed = rewrite_file(Path(job.path), None if job.output is None else Path(job.output), signature,
+                               options.max_deviation)
+    except Declined:
+        return None
+    return FileOutcome(job.path, Status.CHANGED if changed else Status.UNCHANGED, output=job.output or "")
 
 
 def _print_outcome(args: argparse.Namespace, outcome: FileOutcome, done: int, total: int) -> None:

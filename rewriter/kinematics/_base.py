@@ -196,6 +196,16 @@ class KinematicModel(ABC):
         residual = self.residual(params, joints, poses)
         return InverseResult(joints, residual <= self.tol, residual)
 
+    def inverse_joints(self, params: VectorParameters, poses: ArrayLike) -> NDArray[np.float64]:
+        """The joints of :meth:`inverse`, without the residual check a closed form gets there.
+
+        For maps that only need the joints (where a commanded pose drives the
+        robot), the check would double the cost: it runs :meth:`forward` again.
+        """
+        poses = self._check_last_axis(poses, len(self.pose_names), "poses")
+        joints = self._inverse_closed_form(params, poses)
+        return self.inverse_newton(params, poses).joints if joints is None else joints
+
     def inverse_newton(
         self,
         params: VectorParameters,

@@ -1,0 +1,235 @@
+"""Line shapes: what a G-code line means, read once per shape with the grammar of record.
+
+A CAM program has millions of lines but a few hundred *shapes*: the line
+with every number after a word letter (other than G and M, whose numbers
+are codes) and every comment replaced by a placeholder. A line's meaning
+depends only on its shape and the modal state before it; the numbers only
+fill its slots (issue 6's idea). The first line of each shape met in each
+modal state is parsed with ``grammars/gcode.lark`` and interpreted by the
+same extractor the whole-file parser uses (:mod:`rewriter.parse.gcode`); the
+result, a :class:`Transition`, is reused for every later line of that shape
+in that state.
+
+A transition says *declined* (with a reason) whenever the line does
+something the columnar lane does not reproduce (arcs, relative moves,
+frame changes, diagnostics...): the program then goes through the
+whole-file pipeline, which handles everything.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rewriter.binding import Binding
+from rewriter.ir import (
+    Event,
+    EventKind,
+    ModalState,
+    MotionKind,
+    NumberLiteral,
+    Reference,
+    Role,
+    Target,
+)
+from rewriter.parse._gcode_block import BlockKind, LineSyntaxError, lark_block
+from rewriter.parse.gcode import _Extractor
+from rewriter.source import Span
+
+#: A number after a word letter other than G or M, a ( ) comment, or a ; comment.
+#: Everything else of a line stays in its skeleton, so G and M codes are part of the shape.
+TOKEN = re.compile(r"((?<=[A-FH-LN-Za-fh-ln-z])[-+]?(?:\d+\.?\d*|\.\d+)|\([^()\r\n]*\)|;[^\r\n]*)")
+PLACEHOLDER = "\x00"
+#: Events after which the program may arrive from anywhere (as in rewriter.track).
+_BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.HOME}
+_MAX_SHAPES = 200_000  # past this the lane's cache would grow with the file: decline
+
+
+class Declined(Exception):
+    """The columnar lane does not reproduce this program; the whole-file pipeline must run."""
+
+    def __init__(self, reason: str, line: int = 0) -> None:
+        super().__init__(reason if not line else f"line {line}: {reason}")
+        self.reason = reason
+        self.line = line
+
+
+@dataclass(slots=True)
+class Transition:
+    """What one line shape does in one modal state.
+
+    ``robot`` gives, per model coordinate, the index of the line's token
+    (among its numbers and comments, in order) that carries it, or -1.
+    ``last`` is the token after which added words go (the block's last slot
+    number), ``glued``/``lower`` the spelling of added words.
+    """
+
+    id: int
+    modal_after: int  # id of the modal state after the line (ShapeBook.modals)
+    declined: str = ""
+    noted: bool = False  # the whole-file parser reports something about this line
+    point: bool = False  # a robot target: compensated
+    line: bool = False  # a G1 whose interior the controller interpolates
+    barrier: bool = False  # the position is unknown after this line
+    units: str | None = None
+    coordinate_system: str | None = None
+    robot: tuple[int, ...] = ()
+    last: int = -1
+    glued: bool = False
+    lower: bool = False
+
+
+@dataclass(slots=True)
+class Shape:
+    """A line skeleton and its transitions per modal state."""
+
+    line: str  # the first line seen with this skeleton (without its line break)
+    tokens: int
+    transitions: dict[int, Transition] = field(default_factory=dict)  # by modal state id
+
+
+class ShapeBook:
+    """Every shape met so far, and their transitions, for one binding."""
+
+    def __init__(self, binding: Binding) -> None:
+        self.binding = binding
+        self.ids: dict[str, int] = {}
+        self.shapes: list[Shape] = []
+        self._token_counts: list[int] = []
+        self._counts_array = np.zeros(0, dtype=np.int64)
+        self.transitions: list[Transition] = []
+        # Modal states by id: the per-line step keys on a small int, not on a dataclass's hash.
+        self.modals: list[ModalState] = []
+        self._modal_ids: dict[ModalState, int] = {}
+        self._rows: list[list[Transition | None]] = []  # per modal id: transitions by shape id
+
+    def modal_id(self, modal: ModalState) -> int:
+        found = self._modal_ids.get(modal)
+        if found is None:
+            found = self._modal_ids[modal] = len(self.modals)
+            self.modals.append(modal)
+        return found
+
+    def shape_ids(self, skeletons: list[str], lines: list[str]) -> list[int]:
+        """The shape id of each skeleton; new skeletons are registered with their line."""
+        ids = list(map(self.ids.get, skeletons))
+        if None in ids:
+            for i, found in enumerate(ids):
+                if found is None:
+                    ids[i] = self._register(skeletons[i], lines[i])
+        return ids
+
+    def _register(self, skeleton: str, line: str) -> int:
+        known = self.ids.get(skeleton)
+        if known is not None:
+            return known
+        if len(self.shapes) >= _MAX_SHAPES:
+            raise Declined(f"more than {_MAX_SHAPES} distinct line shapes")
+        self.ids[skeleton] = len(self.shapes)
+        self.shapes.append(Shape(line.rstrip("\r"), skeleton.count(PLACEHOLDER)))
+        self._token_counts.append(self.shapes[-1].tokens)
+        return self.ids[skeleton]
+
+    def token_counts(self) -> np.ndarray:
+        """Tokens per line of each shape, by shape id."""
+        if len(self._counts_array) != len(self._token_counts):
+            self._counts_array = np.array(self._token_counts, dtype=np.int64)
+        return self._counts_array
+
+    def row(self, modal: int) -> list[Transition | None]:
+        """Transitions known in modal state ``modal``, indexed by shape id (None: not read yet)."""
+        while len(self._rows) <= modal:
+            self._rows.append([])
+        row = self._rows[modal]
+        if len(row) < len(self.shapes):
+            row.extend([None] * (len(self.shapes) - len(row)))
+        return row
+
+    def transition(self, shape_id: int, modal: int) -> Transition:
+        """What the shape does in modal state ``modal`` (an id), interpreted on first use."""
+        shape = self.shapes[shape_id]
+        found = shape.transitions.get(modal)
+        if found is None:
+            found = shape.transitions[modal] = self._interpret(shape, self.modals[modal])
+            self.row(modal)[shape_id] = found
+        return found
+
+    # --- reading one line with the whole-file parser's extractor ---------------
+
+    def _interpret(self, shape: Shape, modal: ModalState) -> Transition:
+        line = shape.line
+        extractor = _Extractor(line, use_plans=False)
+        extractor.modal = modal
+        try:
+            block = lark_block(line, Span(0, len(line)))
+        except LineSyntaxError as error:
+            return self._new(modal, f"a line the grammar cannot read ({error.message})", noted=True)
+        extractor.block(1, block)
+        after = extractor.modal
+        if extractor.diagnostics:
+            return self._new(after, extractor.diagnostics[0].message, noted=True)
+        if block.kind not in (BlockKind.WORDS, BlockKind.PERCENT):
+            return self._new(after, f"a {block.kind.value} line")
+        targets = [item for item in extractor.items if isinstance(item, Target)]
+        events = [item for item in extractor.items if isinstance(item, Event)]
+        reason = self._event_reason(events) or (len(targets) > 1 and "two targets on one line") or ""
+        if reason:
+            return self._new(after, reason)
+        barrier = any(e.kind in _BARRIERS for e in events)
+        if not targets:
+            return self._new(after, barrier=barrier)
+        return self._target(targets[0], line, after, barrier)
+
+    def _event_reason(self, events: list[Event]) -> str:
+        for event in events:
+            if event.kind is EventKind.FRAME and event.command.upper().startswith("G92."):
+                return f"{event.command} changes the work offset"
+            if event.kind in (EventKind.UNPARSED, EventKind.MODE, EventKind.MARKER):
+                return f"a {event.kind.value} event"
+        return ""
+
+    def _target(self, target: Target, line: str, after: ModalState, barrier: bool) -> Transition:
+        binding = self.binding
+        if any(not isinstance(s.value, NumberLiteral) for s in target.slots):
+            return self._new(after, f"a {target.command} with a computed or polar word")
+        # Arcs move their plane's axes without words; other kinds are the whole-file path's.
+        if target.kind not in (MotionKind.RAPID, MotionKind.LINEAR) or target.command not in ("G0", "G1"):
+            return self._new(after, f"a {target.command} ({target.kind.value}) target")
+        robot_slots = {binding.index(s.axis): s for s in target.positions()}
+        robot_slots.pop(None, None)
+        if not robot_slots:
+            return self._new(after, barrier=barrier)  # moves no robot axis: the tracker skips it
+        if target.reference is not Reference.ABSOLUTE:
+            return self._new(after, f"a {target.reference.value} target")
+        starts = [m.start() for m in TOKEN.finditer(line)]
+        where = {start: i for i, start in enumerate(starts)}
+        for slot in target.slots:
+            if slot.value.span.start not in where or slot.role is not Role.POSITION:
+                return self._new(after, f"the {slot.word or slot.axis} word is not a plain number")
+        robot = tuple(where[robot_slots[i].value.span.start] if i in robot_slots else -1
+                      for i in range(len(binding.letters)))
+        last = max(target.slots, key=lambda s: s.value.span.end)
+        glued, lower = _word_style(line, last.value.span.start)
+        return self._new(after, point=True, line=target.kind is MotionKind.LINEAR, barrier=barrier,
+                         units=target.modal.units, coordinate_system=target.modal.coordinate_system,
+                         robot=robot, last=where[last.value.span.start], glued=glued, lower=lower)
+
+    def _new(self, modal_after: ModalState, declined: str = "", **fields: object) -> Transition:
+        after = self.modal_id(modal_after)
+        transition = Transition(len(self.transitions), after, declined, **fields)  # type: ignore[arg-type]
+        self.transitions.append(transition)
+        return transition
+
+
+def _word_style(line: str, number_start: int) -> tuple[bool, bool]:
+    """As :func:`rewriter.words.word_style`, within one line: glued ``X1Y2``, lower-case ``x1``."""
+    letter = number_start - 1
+    while letter > 0 and line[letter] in " \t":
+        letter -= 1
+    glued = letter >= 1 and not line[letter - 1].isspace()
+    return glued, line[letter].islower()
+
+
+__all__ = ["PLACEHOLDER", "TOKEN", "Declined", "Shape", "ShapeBook", "Transition"]

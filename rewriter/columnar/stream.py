@@ -1,0 +1,164 @@
+"""Streaming a G-code file through the columnar lane, with an atomic output.
+
+The file is read in line-aligned chunks of about :data:`CHUNK_BYTES` and
+each rewritten chunk is written to a temporary file beside the output, which
+is renamed over the output only when the whole program has been rewritten
+and verified: an error on the last line still leaves no output file
+(:mod:`rewriter.files`). Memory holds one chunk, not the file.
+
+What the marker needs from the whole file (its line break, its comment
+habit) comes from a first, cheap pass over the bytes.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from rewriter.binding import binding_for
+from rewriter.columnar.lane import Lane
+from rewriter.columnar.shapes import Declined
+from rewriter.errors import InputError
+from rewriter.ir import Dialect
+from rewriter.marker import MARKER_PHRASE, insertion_point, marker_text
+from rewriter.signature import Signature
+from rewriter.source import SourceText
+
+#: Bytes read per chunk: large enough for numpy to pay off, small enough to keep memory flat.
+CHUNK_BYTES = 1 << 20
+
+
+@dataclass(frozen=True)
+class Scan:
+    """What the marker needs to know about the whole file."""
+
+    newline: str
+    uses_parens: bool
+
+
+def chunks(path: Path, size: int = CHUNK_BYTES) -> Iterator[str]:
+    """The file's text in pieces that end at a line break (the last piece may not)."""
+    try:
+        with path.open("rb") as handle:
+            rest = b""
+            while block := handle.read(size):
+                block = rest + block
+                cut = block.rfind(b"\n") + 1
+                if cut == 0:
+                    rest = block
+                    continue
+                rest = block[cut:]
+                yield block[:cut].decode("latin-1")
+            if rest:
+                yield rest.decode("latin-1")
+    except OSError as error:
+        raise InputError(f"{path}: cannot read: {error.strerror or error}") from None
+
+
+def scan(path: Path) -> Scan:
+    """Line breaks and comment habit of the whole file (as ``dominant_newline`` and the marker read them)."""
+    crlf = lf = cr = 0
+    parens = semicolons = False
+    for text in chunks(path):
+        pairs = text.count("\r\n")
+        crlf, lf, cr = crlf + pairs, lf + text.count("\n") - pairs, cr + text.count("\r") - pairs
+        parens = parens or "(" in text
+        semicolons = semicolons or ";" in text
+    if cr:
+        raise Declined("carriage returns that are not followed by a line feed")
+    counts = {"\r\n": crlf, "\r": cr, "\n": lf}
+    best = max(counts, key=counts.__getitem__)
+    return Scan(best if counts[best] else "\n", parens or not semicolons)
+
+
+def rewrite_file(path: Path, output: Path | None, signature: Signature, tolerance: float | None,
+                 chunk_bytes: int = CHUNK_BYTES) -> bool:
+    """Rewrite a G-code program file through the lane; ``output=None`` writes nothing.
+
+    Returns whether the program changed. Raises :class:`Declined` (before
+    anything is written, or with the temporary output removed) when the
+    whole-file pipeline must do it.
+    """
+    marker = _marker_line(signature, scan(path))
+    lane = Lane(signature, binding_for(signature, Dialect.GCODE), tolerance, str(path), signature.is_identity)
+    with _Output(output) as out:
+        for index, text in enumerate(chunks(path, chunk_bytes)):
+            rewritten = lane.rewrite(text)
+            out.write(_with_marker(rewritten, marker) if index == 0 else rewritten)
+        if not lane.changed and output is not None and output.resolve() == path.resolve():
+            out.discard()  # in place and unchanged: leave the file alone
+        elif not lane.changed:
+            out.copy_of(path)  # an unchanged program carries no marker
+    return lane.changed
+
+
+def _marker_line(signature: Signature, scan: Scan) -> str:
+    text = marker_text(Dialect.GCODE, signature.serial, signature.hash, signature.model, scan.uses_parens)
+    return text + scan.newline
+
+
+def _with_marker(first: str, marker: str) -> str:
+    """The first chunk with the marker line in place (after a leading ``%`` line)."""
+    source = SourceText(first, "")
+    if MARKER_PHRASE in "".join(source.line_text(n) for n in range(1, min(source.line_count, 8) + 1)):
+        raise Declined("the program may already carry a marker")
+    at = insertion_point(source, Dialect.GCODE)
+    if at == len(first):
+        raise Declined("a program with no line after its % line")
+    return first[:at] + marker + first[at:]
+
+
+class _Output:
+    """A temporary file beside the output, renamed over it on success and removed on failure."""
+
+    def __init__(self, path: Path | None) -> None:
+        self.path = path
+        self.temporary: str | None = None
+        self.handle = None
+        self.keep = True
+
+    def __enter__(self) -> _Output:  # noqa: PYI034 - a private class, never subclassed
+        if self.path is not None:
+            folder = self.path.parent if str(self.path.parent) else Path(".")
+            folder.mkdir(parents=True, exist_ok=True)
+            fd, self.temporary = tempfile.mkstemp(dir=folder, prefix=f".{self.path.name}.", suffix=".tmp")
+            self.handle = os.fdopen(fd, "wb")
+        return self
+
+    def write(self, text: str) -> None:
+        if self.handle is not None:
+            self.handle.write(text.encode("latin-1"))
+
+    def discard(self) -> None:
+        """Write nothing after all: the temporary file is removed on exit."""
+        self.keep = False
+
+    def copy_of(self, source: Path) -> None:
+        if self.handle is not None:
+            self.handle.seek(0)
+            self.handle.truncate()
+            with source.open("rb") as original:
+                shutil.copyfileobj(original, self.handle)
+
+    def __exit__(self, kind: object, error: object, trace: object) -> None:
+        if self.handle is None:
+            return
+        try:
+            if error is None:
+                self.handle.flush()
+                os.fsync(self.handle.fileno())
+            self.handle.close()
+            if error is None and self.keep:
+                assert self.path is not None and self.temporary is not None
+                if self.path.exists():
+                    os.chmod(self.temporary, self.path.stat().st_mode & 0o7777)
+                os.replace(self.temporary, self.path)
+                return
+        except BaseException:
+            Path(self.temporary or "").unlink(missing_ok=True)
+            raise
+        Path(self.temporary or "").unlink(missing_ok=True)

@@ -1,0 +1,240 @@
+"""The columnar lane against the whole-file pipeline: same bytes out, or it declines.
+
+The lane (:mod:`rewriter.columnar`) is a second implementation of a subset
+of the rewrite. Every test here runs both on the same program and requires
+byte-identical output whenever the lane takes the program; where the
+whole-file path fails, the lane must decline (an error is never swallowed).
+Small chunk sizes force the state that crosses chunks (modal state,
+positions, last command) to be carried many times per program.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rewriter.columnar import Declined, rewrite_file
+from rewriter.columnar import lane as lane_module
+from rewriter.errors import RewriterError
+from rewriter.ir import Dialect
+from rewriter.rewrite import RewriteOptions, rewrite_text
+from rewriter.signature import load_signature
+from rewriter.source import SourceText
+
+ROOT = Path(__file__).resolve().parents[1]
+CORPUS = ROOT.parent / "shared" / "corpus" / "gcode"
+PREXYT = load_signature(ROOT / "signatures" / "prexyt-ets.toml")
+GANTRY = load_signature(ROOT / "signatures" / "cartesian-example.toml")
+WIDE = load_signature(ROOT / "tests" / "data" / "signatures" / "wide-gantry.toml")
+NOMINAL = load_signature(ROOT / "signatures" / "prexyt-nominal.toml")
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location("bench_generate", ROOT / "benchmarks" / "generate.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+generate = _generator()
+
+
+def whole_file(path: Path, signature, tolerance: float | None = 5e-6) -> bytes | None:
+    """The whole-file pipeline's output, or None when it fails."""
+    source = SourceText.from_bytes(path.read_bytes(), str(path))
+    try:
+        result = rewrite_text(source, Dialect.GCODE, signature, RewriteOptions(max_deviation=tolerance))
+    except RewriterError:
+        return None
+    return result.text.encode("latin-1")
+
+
+def lane(path: Path, tmp: Path, signature, tolerance: float | None = 5e-6, chunk: int = 1 << 20) -> bytes | None:
+    """The lane's output, or None when it declines."""
+    out = tmp / f"lane-{path.name}"
+    out.unlink(missing_ok=True)
+    try:
+        rewrite_file(path, out, signature, tolerance, chunk_bytes=chunk)
+    except Declined:
+        assert not out.exists()
+        return None
+    return out.read_bytes()
+
+
+def agree(path: Path, tmp: Path, signature, tolerance: float | None = 5e-6, chunk: int = 1 << 20) -> bytes:
+    """Both paths, which must take the program and give the same bytes."""
+    expected = whole_file(path, signature, tolerance)
+    assert expected is not None, "the whole-file path should take this program"
+    got = lane(path, tmp, signature, tolerance, chunk)
+    assert got is not None, "the lane should take this program"
+    assert got == expected
+    return got
+
+
+@pytest.mark.parametrize("profile, signature", [("prexyt", PREXYT), ("gantry", GANTRY)])
+@pytest.mark.parametrize("chunk", [300, 4096, 1 << 20])
+def test_generated_cam_programs_agree_byte_for_byte(tmp_path, profile, signature, chunk):
+    path = generate.write_gcode(tmp_path / f"{profile}.ngc", 3000, 11, profile, arcs=False)
+    out = agree(path, tmp_path, signature, chunk=chunk)
+    assert out != path.read_bytes()  # compensated: the check above is not between two copies
+
+
+@pytest.mark.parametrize("tolerance", [None, 5e-6])
+def test_without_a_tolerance_and_with_it(tmp_path, tolerance):
+    path = generate.write_gcode(tmp_path / "p.ngc", 2000, 5, "prexyt", arcs=False)
+    agree(path, tmp_path, PREXYT, tolerance, chunk=2048)
+
+
+SPELLINGS = """\
+%
+(spellings the lane must write as the planner does)
+G21 G90 G17
+N10 G0 X201.891 Y212.074 Z1.442 C8.973
+N20 G1 X202.2891 Y211.6324 C9.092 F2534
+n30 g1 x202.5 y211.5 c9.1
+G1X202.75Y211.25C9.15
+G1 X+202.8 Y211.3 C9.2
+G1 X203. Y211. C9.
+X203.1 Y211.1 ; only X and Y: C must be added
+x203.2 y211.2 (lower case, so c is added in lower case)
+X203.3Y211.3
+G1 X203.4 Y211.4 C.5 M3 S1000
+M30
+"""
+
+
+GANTRY_LINES = """\
+G21 G90
+G0 X100 Y100 Z20
+G1 Y120 Z25 F800 (no X: the Y axis leans on X, so an X word is added)
+y150
+Y180Z22
+G1 X300.5 Y200.25 Z20. M8
+"""
+
+
+def test_spellings_agree(tmp_path):
+    path = tmp_path / "spellings.ngc"
+    path.write_bytes(SPELLINGS.encode())
+    out = agree(path, tmp_path, PREXYT, chunk=64).decode().splitlines()
+    assert out[1].startswith("(compensated by rewriter")  # after the % line
+
+
+def test_words_a_line_lacks_are_added_as_the_planner_adds_them(tmp_path):
+    path = tmp_path / "gantry.ngc"
+    path.write_text(GANTRY_LINES)
+    out = agree(path, tmp_path, GANTRY, chunk=40).decode().splitlines()[1:]
+    added = [a for a, b in zip(out, GANTRY_LINES.splitlines()) if a.lower().count("x") > b.lower().count("x")]
+    assert len(added) == 3  # the added-word path ran, in upper, lower and glued style
+    assert " x" in added[1] and " " not in added[2]
+
+
+def test_crlf_inch_and_a_last_line_without_a_break(tmp_path):
+    text = "G20 G90\r\nG0 X7.9 Y5.1 Z0.1\r\nG1 X8.0 Y5.2 F20\r\nX8.1 Y5.3\r\nY5.4"
+    path = tmp_path / "inch.nc"
+    path.write_bytes(text.encode())
+    out = agree(path, tmp_path, GANTRY, chunk=16)
+    assert out.count(b"\r\n") == text.count("\r\n") + 1  # the marker line took the file's break
+
+
+def test_a_barrier_makes_positions_unknown_again(tmp_path):
+    """After M30 nothing is known: a target giving every robot word is fine, a partial one is not."""
+    full = "G21 G90\nG0 X10 Y10 Z10\nM30\nG1 X20 Y20 Z20 F100\nX21\n"
+    path = tmp_path / "barrier.ngc"
+    path.write_text(full)
+    agree(path, tmp_path, GANTRY, chunk=12)
+    path.write_text(full.replace("G1 X20 Y20 Z20", "G1 X20 Y20"))
+    assert whole_file(path, GANTRY) is None
+    assert lane(path, tmp_path, GANTRY) is None
+
+
+@pytest.mark.parametrize("line, why", [
+    ("G2 X30 Y20 I5 J0", "arc"),
+    ("G91 G1 X1", "relative"),
+    ("G92 X0 Y0", "define position"),
+    ("G55 G1 X30 Y20", "coordinate system"),
+    ("G1 X[10+2] Y20", "computed"),
+    ("G1 X700 Y20", "cannot reach"),
+    ("G20 G1 X1 Y1", "units"),
+])
+def test_what_the_lane_does_not_reproduce_it_declines(tmp_path, line, why):
+    path = tmp_path / "p.ngc"
+    path.write_text(f"G21 G90\nG0 X10 Y10 Z10\nG1 X20 Y20 F100\n{line}\nG1 X25 Y25 Z12\n")
+    with pytest.raises(Declined, match=why):
+        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6)
+    assert not (tmp_path / "out.ngc").exists()
+
+
+def test_a_split_segment_is_left_to_the_whole_file_path(tmp_path):
+    """A long rotating PreXYT line bows more than 2 µm: it must be split, which the lane does not do."""
+    path = tmp_path / "long.ngc"
+    path.write_text("G21 G90\nG0 X160 Y100 C-8\nG1 X240 Y180 C8 F500\n")
+    assert whole_file(path, PREXYT, 2e-6).count(b"\n") > path.read_bytes().count(b"\n") + 1
+    with pytest.raises(Declined, match="split"):
+        rewrite_file(path, tmp_path / "out.ngc", PREXYT, 2e-6)
+
+
+def test_a_marked_program_is_declined_so_the_whole_file_path_refuses_it(tmp_path):
+    path = generate.write_gcode(tmp_path / "p.ngc", 200, 3, "prexyt", arcs=False)
+    once = tmp_path / "once.ngc"
+    rewrite_file(path, once, PREXYT, 5e-6)
+    with pytest.raises(Declined, match="marker"):
+        rewrite_file(once, tmp_path / "twice.ngc", PREXYT, 5e-6)
+
+
+def test_identity_signature_returns_the_program_untouched(tmp_path):
+    path = generate.write_gcode(tmp_path / "p.ngc", 2000, 8, "prexyt", arcs=True)  # arcs: read, not rewritten
+    out = tmp_path / "same.ngc"
+    assert rewrite_file(path, out, NOMINAL, 5e-6, chunk_bytes=1000) is False
+    assert out.read_bytes() == path.read_bytes() == whole_file(path, NOMINAL)
+
+
+def test_a_failure_in_a_late_chunk_leaves_no_output(tmp_path, monkeypatch):
+    path = generate.write_gcode(tmp_path / "p.ngc", 3000, 2, "prexyt", arcs=False)
+    out = tmp_path / "out.ngc"
+    out.write_bytes(b"an older output that must survive\n")
+    calls = []
+    original = lane_module.Lane._verify
+
+    def fail_late(self, text, commanded):
+        calls.append(1)
+        if len(calls) == 4:
+            raise RuntimeError("injected failure in the fourth chunk")
+        original(self, text, commanded)
+
+    monkeypatch.setattr(lane_module.Lane, "_verify", fail_late)
+    with pytest.raises(RuntimeError):
+        rewrite_file(path, out, PREXYT, 5e-6, chunk_bytes=8192)
+    assert len(calls) == 4
+    assert out.read_bytes() == b"an older output that must survive\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.ngc", "p.ngc"]  # no temporary left
+
+
+def test_the_cli_takes_the_lane_and_gives_the_whole_file_output(tmp_path):
+    path = generate.write_gcode(tmp_path / "p.ngc", 1500, 6, "gantry", arcs=False)
+    out = tmp_path / "cli.ngc"
+    done = subprocess.run([sys.executable, "-m", "rewriter", "rewrite", str(path), "-s",
+                           str(ROOT / "signatures" / "cartesian-example.toml"), "-o", str(out)],
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert out.read_bytes() == whole_file(path, GANTRY)
+
+
+def test_corpus_programs_agree_or_are_declined(tmp_path):
+    if not CORPUS.is_dir():
+        pytest.skip(f"corpus not found at {CORPUS}")
+    taken = 0
+    for path in sorted(CORPUS.iterdir()):
+        if path.suffix == ".md" or path.stat().st_size > 500_000:
+            continue  # the big ones take the whole-file path minutes
+        got = lane(path, tmp_path, WIDE, chunk=4096)
+        if got is None:
+            continue
+        assert got == whole_file(path, WIDE), path.name
+        taken += 1
+    assert taken >= 2  # b-index and fractional line numbers: plain absolute programs
