@@ -160,7 +160,6 @@ def test_a_barrier_makes_positions_unknown_again(tmp_path):
     ("G55 G1 X30 Y20", "coordinate system"),
     ("G1 X[10+2] Y20", "computed"),
     ("G1 X700 Y20", "cannot reach"),
-    ("G20 G1 X1 Y1", "units"),
 ])
 def test_what_the_lane_does_not_reproduce_it_declines(tmp_path, line, why):
     path = tmp_path / "p.ngc"
@@ -168,6 +167,14 @@ def test_what_the_lane_does_not_reproduce_it_declines(tmp_path, line, why):
     with pytest.raises(Declined, match=why):
         rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6)
     assert not (tmp_path / "out.ngc").exists()
+
+
+def test_a_move_right_after_a_change_of_units_is_declined(tmp_path):
+    path = tmp_path / "units.ngc"
+    path.write_text("G21 G90\nG0 X10 Y10 Z10\nG1 X20 Y20 F100\nG20 G1 X1 Y1 Z1\n")
+    assert whole_file(path, GANTRY) is not None
+    with pytest.raises(Declined, match="units"):
+        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6)
 
 
 def test_a_split_segment_is_left_to_the_whole_file_path(tmp_path):
