@@ -138,6 +138,10 @@ class VerificationError(RewriterError):
             f"{path}: internal error: the rewritten program failed verification: {message}"
             " (please report this; no output was written)"
         )
+        self.path, self.message = path, message
+
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:
+        return type(self), (self.path, self.message)  # crosses process boundaries (the lane's worker)
 
 
 class InternalError(RewriterError):

@@ -28,6 +28,16 @@ SAMPLES = 24
 MAX_DEPTH = 12
 
 PoseMap = Callable[[np.ndarray], np.ndarray]  # (k, n) program values -> (k, p) SI poses
+#: Rows per numpy pass when sampling paths: the kinematics' temporaries then stay in the cache.
+#: Measured here: landing poses cost ~600 ns a row in one pass over 750k rows, ~80 ns in passes of 16k.
+BLOCK_ROWS = 16384
+
+
+def in_blocks(pose_map: PoseMap, values: np.ndarray, rows: int = BLOCK_ROWS) -> np.ndarray:
+    """``pose_map(values)`` computed ``rows`` rows at a time (for maps that treat rows independently)."""
+    if len(values) <= rows:
+        return pose_map(values)
+    return np.concatenate([pose_map(values[i : i + rows]) for i in range(0, len(values), rows)])
 
 
 @dataclass(frozen=True)
@@ -133,8 +143,8 @@ def deviations(pieces: list[Piece], starts: np.ndarray, ends: np.ndarray, arcs: 
     ends_cmd = sample_paths(piece_starts, piece_ends, piece_arcs, np.column_stack([s0, s1]))
     commands = command(ends_cmd.reshape(-1, n)).reshape(len(pieces), 2, -1)
     interpolated = commands[:, :1] + u[None, :, None] * (commands[:, 1:] - commands[:, :1])
-    real = landing(interpolated.reshape(-1, n))
-    error = (real - intended(wanted.reshape(-1, n)))[:, lengths]
+    real = in_blocks(landing, interpolated.reshape(-1, n))
+    error = (real - in_blocks(intended, wanted.reshape(-1, n)))[:, lengths]
     distance = np.linalg.norm(error, axis=1).reshape(len(pieces), -1)
     worst = distance.argmax(axis=1)
     return distance.max(axis=1), s0 + (s1 - s0) * u[worst]
@@ -146,7 +156,18 @@ def line_deviations(starts: np.ndarray, ends: np.ndarray, start_commands: np.nda
 
     The same measure as :func:`deviations` on the pieces ``[0, 1]``, for the
     columnar lane, which has corrected every end point in one batch already.
+    Segments are measured a block at a time, so every temporary stays in the cache.
     """
+    step = max(1, BLOCK_ROWS // (samples + 1))
+    return np.concatenate([
+        _line_block(starts[i : i + step], ends[i : i + step], start_commands[i : i + step],
+                    end_commands[i : i + step], intended, landing, lengths, samples)
+        for i in range(0, len(starts), step)
+    ]) if len(starts) else np.zeros(0)
+
+
+def _line_block(starts: np.ndarray, ends: np.ndarray, start_commands: np.ndarray, end_commands: np.ndarray,
+                intended: PoseMap, landing: PoseMap, lengths: list[int], samples: int) -> np.ndarray:
     u = np.linspace(0.0, 1.0, samples + 1)
     n = starts.shape[1]
     wanted = starts[:, None, :] + u[None, :, None] * (ends - starts)[:, None, :]

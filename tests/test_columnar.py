@@ -19,7 +19,7 @@ import pytest
 
 from rewriter.columnar import Declined, rewrite_file
 from rewriter.columnar import lane as lane_module
-from rewriter.errors import RewriterError
+from rewriter.errors import RewriterError, VerificationError
 from rewriter.ir import Dialect
 from rewriter.rewrite import RewriteOptions, rewrite_text
 from rewriter.signature import load_signature
@@ -201,25 +201,41 @@ def test_identity_signature_returns_the_program_untouched(tmp_path):
     assert out.read_bytes() == path.read_bytes() == whole_file(path, NOMINAL)
 
 
-def test_a_failure_in_a_late_chunk_leaves_no_output(tmp_path, monkeypatch):
+@pytest.mark.parametrize("parallel", [False, True])
+def test_a_failure_in_a_late_chunk_leaves_no_output(tmp_path, monkeypatch, parallel):
     path = generate.write_gcode(tmp_path / "p.ngc", 3000, 2, "prexyt", arcs=False)
     out = tmp_path / "out.ngc"
     out.write_bytes(b"an older output that must survive\n")
-    calls = []
-    original = lane_module.Lane._verify
+    original = lane_module.Checker.check
 
-    def fail_late(self, text, commanded):
-        calls.append(1)
-        if len(calls) == 4:
-            raise RuntimeError("injected failure in the fourth chunk")
+    def fail_late(self, text, commanded):  # the worker process inherits this patch (fork)
+        if self.line > 1500:
+            raise VerificationError(str(path), "injected failure in a late chunk")
         original(self, text, commanded)
 
-    monkeypatch.setattr(lane_module.Lane, "_verify", fail_late)
-    with pytest.raises(RuntimeError):
-        rewrite_file(path, out, PREXYT, 5e-6, chunk_bytes=8192)
-    assert len(calls) == 4
+    monkeypatch.setattr(lane_module.Checker, "check", fail_late)
+    with pytest.raises(VerificationError, match="injected"):
+        rewrite_file(path, out, PREXYT, 5e-6, chunk_bytes=8192, parallel=parallel)
     assert out.read_bytes() == b"an older output that must survive\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.ngc", "p.ngc"]  # no temporary left
+
+
+@pytest.mark.parametrize("profile, signature", [("prexyt", PREXYT), ("gantry", GANTRY)])
+def test_the_worker_process_gives_the_same_bytes(tmp_path, profile, signature):
+    path = generate.write_gcode(tmp_path / "p.ngc", 4000, 21, profile, arcs=False)
+    expected = whole_file(path, signature)
+    out = tmp_path / "out.ngc"
+    assert rewrite_file(path, out, signature, 5e-6, chunk_bytes=4096, parallel=True)
+    assert out.read_bytes() == expected
+
+
+def test_the_worker_process_declines_like_the_lane(tmp_path):
+    path = generate.write_gcode(tmp_path / "p.ngc", 4000, 22, "gantry", arcs=False)
+    with path.open("a") as program:
+        program.write("G1 X700 Y20 Z20\n")  # out of the gantry's travel, in the last chunk (after M2)
+    with pytest.raises(Declined, match="cannot reach"):
+        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6, chunk_bytes=4096, parallel=True)
+    assert not (tmp_path / "out.ngc").exists()
 
 
 def test_the_cli_takes_the_lane_and_gives_the_whole_file_output(tmp_path):

@@ -25,7 +25,7 @@ does not reproduce raises :class:`~rewriter.columnar.shapes.Declined`.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -36,7 +36,7 @@ from rewriter.correction import Correction, correct
 from rewriter.errors import VerificationError
 from rewriter.interior import PathMaps
 from rewriter.ir import ModalState
-from rewriter.path import line_deviations
+from rewriter.path import BLOCK_ROWS, line_deviations
 from rewriter.signature import Signature
 
 _SCALE = 10.0**SCALE_DECIMALS
@@ -93,12 +93,10 @@ class Reader:
         """
         parts = TOKEN.split(text)
         skeletons = PLACEHOLDER.join(parts[0::2]).split("\n")
-        lines = text.split("\n")
         if text.endswith("\n"):
             skeletons.pop()
-            lines.pop()
         book = self.book
-        ids = book.shape_ids(skeletons, lines)
+        ids = book.shape_ids(skeletons, text)
         transitions = [0] * len(ids)
         row = book.row(modal)
         for i, shape_id in enumerate(ids):  # the one per-line Python step: the modal state machine
@@ -128,6 +126,16 @@ class Positions:
     first_token: np.ndarray  # (k,) global index of each target line's first token
     starts: np.ndarray  # (k, n) the position before each move (where ``has_start``)
     has_start: np.ndarray  # (k,) the position before the move is known
+
+
+@dataclass(slots=True)
+class Pending:
+    """A chunk read and tracked, waiting for its corrected values."""
+
+    text: str
+    read: ChunkRead
+    at: Positions | None
+    rows: Rows | None
 
 
 class Tracker:
@@ -194,168 +202,103 @@ class Tracker:
 _UNSET = object()
 
 
-class Lane:
-    """Rewrites one G-code program chunk by chunk; state carried between chunks."""
+@dataclass(frozen=True, slots=True)
+class Rows:
+    """What the kinematics stage needs of a chunk's targets (a small, picklable message)."""
 
-    def __init__(self, signature: Signature, binding: Binding, tolerance: float | None, path: str,
-                 parse_only: bool = False) -> None:
-        if any(letter is None for letter in binding.letters):
-            raise Declined("a model coordinate without a program word")
-        if any(a.error_table_reverse is not None for a in signature.actuators):
-            raise Declined("direction-dependent error tables (read along the whole program)")
+    lines: np.ndarray  # (k,) file line number of each target
+    nominal: np.ndarray  # (k, n)
+    starts: np.ndarray  # (k, n)
+    checked: np.ndarray  # (k,) a G1 with a known start: its path is checked
+    units: list
+
+
+class Kinematics:
+    """Correction, reach and path checks of each chunk's targets, in file order.
+
+    Carries the last target's corrected value and units across chunks: the
+    start of a chunk's first segment.
+    """
+
+    def __init__(self, signature: Signature, binding: Binding, tolerance: float | None) -> None:
         self.signature = signature
         self.binding = binding
-        self.path = path
-        self.parse_only = parse_only  # an identity signature: the program is only read
         self.tolerance = tolerance
         self.maps = PathMaps(binding, signature)
-        n = len(binding.letters)
-        self.book = ShapeBook(binding)
-        self.reader = Reader(self.book)
-        self.tracker, self.check_tracker = Tracker(n), Tracker(n)
-        self.modal = self.book.modal_id(ModalState())  # LinuxCNC's start: G90, G17, units unknown
-        self.line = 1  # number of the chunk's first line
-        self.last_corrected = np.zeros(n)
+        self.last_corrected = np.zeros(len(binding.letters))
         self.last_units: str | None = None
-        self.last_commanded = np.zeros(n, dtype=np.int64)
-        self.changed = False
 
-    def rewrite(self, text: str) -> str:
-        """The rewritten chunk (whole lines); raises :class:`Declined`."""
-        read = self.reader.read(text, self.modal, self.line, self.parse_only)
-        if self.parse_only:
-            self.modal = read.modal_after
-            self.line += len(read.transitions)
-            return text
-        tables = self.reader.tables
-        parts = read.parts
-        tokens = parts[1::2]
-        at = self.tracker.positions(read, tables, tokens, self.line)
-        if len(at.lines):
-            commanded = self._compensate(at, read, tables, tokens, parts)
-        else:
-            commanded = np.zeros((0, len(self.binding.letters)), dtype=np.int64)
-        out = "".join(parts)
-        self._verify(out, commanded)
-        self.modal = read.modal_after
-        self.line += len(read.transitions)
-        return out
-
-    # --- compensation -------------------------------------------------------
-
-    def _compensate(self, at: Positions, read: ChunkRead, tables: Tables, tokens: list[str],
-                    parts: list[str]) -> np.ndarray:
-        tids = read.transitions[at.lines]
-        units = tables.units[tids].tolist()
-        correction = correct(self.binding, self.signature, at.nominal, units)
-        self._check_limits(correction, at)
+    def run(self, rows: Rows) -> np.ndarray:
+        """Corrected values (k, n) in program units; :class:`Declined` for what the lane does not do."""
+        correction = self._correct(rows.nominal, rows.units)
+        self._check_limits(correction, rows)
         if self.tolerance is not None:
-            self._check_interiors(at, correction.values, tables.line[tids], units)
-        commanded = self._spell(at, correction.values, units, tables, tids, tokens, parts)
+            self._check_interiors(rows, correction.values)
         self.last_corrected = correction.values[-1].copy()
-        self.last_units = units[-1]
-        self.last_commanded = commanded[-1].copy()
-        return commanded
+        self.last_units = rows.units[-1]
+        return correction.values
 
-    def _check_limits(self, correction: Correction, at: Positions) -> None:
+    def _correct(self, nominal: np.ndarray, units: list) -> Correction:
+        """:func:`rewriter.correction.correct` a block of rows at a time (rows are independent here:
+        no direction-dependent tables), so the kinematics' temporaries stay in the cache."""
+        blocks = [correct(self.binding, self.signature, nominal[i : i + BLOCK_ROWS], units[i : i + BLOCK_ROWS])
+                  for i in range(0, len(nominal), BLOCK_ROWS)]
+        if len(blocks) == 1:
+            return blocks[0]
+        return Correction(*(np.concatenate([getattr(b, f.name) for b in blocks]) for f in fields(Correction)))
+
+    def _check_limits(self, correction: Correction, rows: Rows) -> None:
         bad = ~correction.converged
         for actuator, joints in zip(self.signature.actuators, correction.real_joints.T):
             low, high = actuator.travel
             bad |= (joints < low - 1e-12) | (joints > high + 1e-12)
         if np.any(bad):
-            line = self.line + int(at.lines[np.flatnonzero(bad)[0]])
-            raise Declined("a target the identified robot cannot reach", line)
+            raise Declined("a target the identified robot cannot reach", int(rows.lines[np.flatnonzero(bad)[0]]))
 
-    def _check_interiors(self, at: Positions, corrected: np.ndarray, is_line: np.ndarray, units: list) -> None:
+    def _check_interiors(self, rows: Rows, corrected: np.ndarray) -> None:
         """Every G1 with a known start must stay within the tolerance unsplit (else: whole-file path)."""
-        rows = np.flatnonzero(is_line & at.has_start)
-        if not len(rows):
+        checked = np.flatnonzero(rows.checked)
+        if not len(checked):
             return
-        starts = at.starts[rows]
-        start_commands = np.where((rows > 0)[:, None], corrected[rows - 1], self.last_corrected)
-        all_units = np.array([self.last_units, *units], dtype=object)
-        row_units = all_units[rows + 1]
-        changed = np.flatnonzero(row_units != all_units[rows])
+        start_commands = np.where((checked > 0)[:, None], corrected[checked - 1], self.last_corrected)
+        all_units = np.array([self.last_units, *rows.units], dtype=object)
+        units = all_units[checked + 1]
+        changed = np.flatnonzero(units != all_units[checked])
         if len(changed):
             # The whole-file path corrects a segment's start in the segment's units: not the batch's value.
-            raise Declined("a move right after a change of units", self.line + int(at.lines[rows[changed[0]]]))
-        for unit in set(row_units.tolist()):
-            pick = row_units == unit
-            group = rows[pick]
+            raise Declined("a move right after a change of units", int(rows.lines[checked[changed[0]]]))
+        for unit in set(units.tolist()):
+            pick = units == unit
+            group = checked[pick]
             worst = line_deviations(
-                starts[pick], at.nominal[group], start_commands[pick], corrected[group],
+                rows.starts[group], rows.nominal[group], start_commands[pick], corrected[group],
                 functools.partial(self.maps.intended, units=unit), functools.partial(self.maps.landing, units=unit),
                 self.maps.lengths)
             over = np.flatnonzero(worst > self.tolerance)
             if len(over):
-                raise Declined("a segment that must be split to stay on its path",
-                               self.line + int(at.lines[group[over[0]]]))
+                raise Declined("a segment that must be split to stay on its path", int(rows.lines[group[over[0]]]))
 
-    # --- quantising and spelling --------------------------------------------
 
-    def _spell(self, at: Positions, corrected: np.ndarray, units: list, tables: Tables, tids: np.ndarray,
-               tokens: list[str], parts: list[str]) -> np.ndarray:
-        k, n = corrected.shape
-        inch = np.array([u == "in" for u in units])
-        commanded = np.empty((k, n), dtype=np.int64)
-        appended: list[tuple[np.ndarray, np.ndarray, list[str]]] = []
-        try:
-            for j in range(n):
-                minimum = self._min_decimals(j, inch)
-                given = at.token[:, j] >= 0
-                where = at.token[given, j]
-                texts = [tokens[g] for g in where.tolist()]
-                spelled, values = spell(corrected[given, j], texts, minimum[given])
-                commanded[given, j] = values
-                for g, old, new in zip(where.tolist(), texts, spelled):
-                    if new is not old:
-                        parts[2 * g + 1] = new
-                        self.changed = True
-                missing = np.flatnonzero(~given)
-                if len(missing):
-                    words, values = spell(corrected[missing, j], ["0"] * len(missing), minimum[missing])
-                    commanded[missing, j] = values
-                    before = np.where(missing > 0, commanded[np.maximum(missing - 1, 0), j], self.last_commanded[j])
-                    moves = values != before
-                    appended.append((missing[moves], np.full(moves.sum(), j), [w for w, m in zip(words, moves) if m]))
-        except NotSpellable as error:
-            raise Declined(str(error), self.line + int(at.lines[0])) from None
-        if appended:
-            self._append_words(at, tables, tids, parts, appended)
-        return commanded
+class Checker:
+    """Reads each rewritten chunk back, in file order, and compares it with the plan.
 
-    def _min_decimals(self, j: int, inch: np.ndarray) -> np.ndarray:
-        """As :func:`rewriter.plan.decimals_for`: 0.1 µm in mm, 0.25 µm in inch, 1e-4 degree."""
-        if self.binding.revolute[j]:
-            return np.full(len(inch), 4 if self.binding.angle_scale != 1.0 else 6)
-        return np.where(inch, 5, 4)
+    As :func:`rewriter.rewrite._verify`: the same number of targets, each at
+    its planned position (to 1e-9 of the larger of 1 and its magnitude). It
+    has its own shapes, modal state and positions, so it reads the output as
+    a fresh reader would.
+    """
 
-    def _append_words(self, at: Positions, tables: Tables, tids: np.ndarray, parts: list[str],
-                      appended: list[tuple[np.ndarray, np.ndarray, list[str]]]) -> None:
-        """Robot words a line lacks but must now carry, after its last number, in coordinate order."""
-        rows = np.concatenate([a[0] for a in appended])
-        coords = np.concatenate([a[1] for a in appended])
-        words = [w for a in appended for w in a[2]]
-        order = np.lexsort((coords, rows))
-        letters = self.binding.letters
-        for i in order.tolist():
-            row, j = int(rows[i]), int(coords[i])
-            tid = int(tids[row])
-            letter = letters[j].lower() if tables.lower[tid] else letters[j]
-            g = int(at.first_token[row] + tables.last[tid])
-            parts[2 * g + 1] += ("" if tables.glued[tid] else " ") + letter + words[i]
-        self.changed = True
+    def __init__(self, binding: Binding, path: str) -> None:
+        self.book = ShapeBook(binding)
+        self.reader = Reader(self.book)
+        self.tracker = Tracker(len(binding.letters))
+        self.modal = self.book.modal_id(ModalState())
+        self.line = 1
+        self.path = path
 
-    # --- verification ---------------------------------------------------------
-
-    def _verify(self, out: str, commanded: np.ndarray) -> None:
-        """Read the output chunk back; it must command exactly the planned positions.
-
-        As :func:`rewriter.rewrite._verify`: the same number of targets, each at
-        its planned position (to 1e-9 of the larger of 1 and its magnitude).
-        """
+    def check(self, out: str, commanded: np.ndarray) -> None:
         read = self.reader.read(out, self.modal, self.line)
-        at = self.check_tracker.positions(read, self.reader.tables, read.parts[1::2], self.line)
+        at = self.tracker.positions(read, self.reader.tables, read.parts[1::2], self.line)
         if len(at.lines) != len(commanded):
             raise VerificationError(self.path, f"{len(commanded)} targets planned, {len(at.lines)} read back")
         expected = commanded / _SCALE
@@ -365,3 +308,117 @@ class Lane:
             i = int(off[0])
             raise VerificationError(self.path, f"line {self.line + int(at.lines[i])}: read back "
                                                f"{at.nominal[i].tolist()}, planned {expected[i].tolist()}")
+        self.modal = read.modal_after
+        self.line += len(read.transitions)
+
+
+class Lane:
+    """Rewrites one G-code program chunk by chunk: read, track and spell here; kinematics and checks
+    through ``stages`` (in this process, or a worker's, see :mod:`rewriter.columnar.stream`)."""
+
+    def __init__(self, signature: Signature, binding: Binding, path: str, parse_only: bool = False) -> None:
+        if any(letter is None for letter in binding.letters):
+            raise Declined("a model coordinate without a program word")
+        if any(a.error_table_reverse is not None for a in signature.actuators):
+            raise Declined("direction-dependent error tables (read along the whole program)")
+        self.binding = binding
+        self.parse_only = parse_only  # an identity signature: the program is only read
+        n = len(binding.letters)
+        self.book = ShapeBook(binding)
+        self.reader = Reader(self.book)
+        self.tracker = Tracker(n)
+        self.modal = self.book.modal_id(ModalState())  # LinuxCNC's start: G90, G17, units unknown
+        self.line = 1  # number of the chunk's first line
+        self.last_commanded = np.zeros(n, dtype=np.int64)
+        self.changed = False
+
+    def read(self, text: str) -> Pending | None:
+        """Read and track a chunk; what its kinematics need, or None when it has no target to rewrite."""
+        read = self.reader.read(text, self.modal, self.line, self.parse_only)
+        first = self.line
+        self.modal = read.modal_after
+        self.line += len(read.transitions)
+        if self.parse_only:
+            return Pending(text, read, None, None)
+        tables = self.reader.tables
+        at = self.tracker.positions(read, tables, read.parts[1::2], first)
+        if not len(at.lines):
+            return Pending(text, read, at, None)
+        tids = read.transitions[at.lines]
+        rows = Rows(at.lines + first, at.nominal, at.starts, tables.line[tids] & at.has_start,
+                    tables.units[tids].tolist())
+        return Pending(text, read, at, rows)
+
+    def spell(self, pending: Pending, corrected: np.ndarray | None) -> tuple[str, np.ndarray]:
+        """The rewritten chunk and what it commands (scaled integers), from its corrected values."""
+        at, rows = pending.at, pending.rows
+        if rows is None or corrected is None:
+            return pending.text, np.zeros((0, len(self.binding.letters)), dtype=np.int64)
+        parts = np.array(pending.read.parts, dtype=object)
+        tids = pending.read.transitions[at.lines]
+        commanded = self._spell(at, rows, corrected, self.reader.tables, tids, parts)
+        self.last_commanded = commanded[-1].copy()
+        return "".join(parts.tolist()), commanded
+
+    # --- quantising and spelling --------------------------------------------
+
+    def _spell(self, at: Positions, rows: Rows, corrected: np.ndarray, tables: Tables, tids: np.ndarray,
+               parts: np.ndarray) -> np.ndarray:
+        """Quantise and spell the chunk's corrected values into ``parts``; the commanded values, scaled."""
+        k, n = corrected.shape
+        inch = np.array([u == "in" for u in rows.units])
+        tokens = parts[1::2]  # a view: assigning a token edits the chunk
+        commanded = np.empty((k, n), dtype=np.int64)
+        appended: list[tuple[np.ndarray, np.ndarray, list[str]]] = []
+        try:
+            for j in range(n):
+                minimum = self._min_decimals(j, inch)
+                given = at.token[:, j] >= 0
+                where = at.token[given, j]
+                changed, spelled, commanded[given, j] = spell(corrected[given, j], tokens[where].tolist(),
+                                                              minimum[given], at.nominal[given, j])
+                tokens[where[changed]] = spelled
+                self.changed = self.changed or bool(len(changed))
+                missing = np.flatnonzero(~given)
+                if len(missing):
+                    appended.append(self._missing(j, missing, corrected[missing, j], minimum[missing], commanded))
+        except NotSpellable as error:
+            raise Declined(str(error), int(rows.lines[0])) from None
+        if any(len(added) for added, _, _ in appended):
+            self._append_words(at, tables, tids, tokens, appended)
+        return commanded
+
+    def _missing(self, j: int, rows: np.ndarray, values: np.ndarray, minimum: np.ndarray,
+                 commanded: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """Coordinate ``j`` of targets that do not write it: the rows where it must now be written.
+
+        As the planner: quantised to the coordinate's resolution, and written
+        when that differs from where the previous target left it.
+        """
+        nonzero, spelled, commanded[rows, j] = spell(values, ["0"] * len(rows), minimum)
+        words = np.full(len(rows), "0", dtype=object)  # a zero keeps the template's spelling
+        words[nonzero] = spelled
+        before = np.where(rows > 0, commanded[np.maximum(rows - 1, 0), j], self.last_commanded[j])
+        moves = commanded[rows, j] != before
+        return rows[moves], np.full(int(moves.sum()), j), words[moves].tolist()
+
+    def _min_decimals(self, j: int, inch: np.ndarray) -> np.ndarray:
+        """As :func:`rewriter.plan.decimals_for`: 0.1 µm in mm, 0.25 µm in inch, 1e-4 degree."""
+        if self.binding.revolute[j]:
+            return np.full(len(inch), 4 if self.binding.angle_scale != 1.0 else 6)
+        return np.where(inch, 5, 4)
+
+    def _append_words(self, at: Positions, tables: Tables, tids: np.ndarray, tokens: np.ndarray,
+                      appended: list[tuple[np.ndarray, np.ndarray, list[str]]]) -> None:
+        """Robot words a line lacks but must now carry, after its last number, in coordinate order."""
+        rows = np.concatenate([a[0] for a in appended])
+        coords = np.concatenate([a[1] for a in appended])
+        words = [w for a in appended for w in a[2]]
+        letters = self.binding.letters
+        for i in np.lexsort((coords, rows)).tolist():
+            row, j = int(rows[i]), int(coords[i])
+            tid = int(tids[row])
+            letter = letters[j].lower() if tables.lower[tid] else letters[j]
+            g = int(at.first_token[row] + tables.last[tid])
+            tokens[g] += ("" if tables.glued[tid] else " ") + letter + words[i]
+        self.changed = True

@@ -55,6 +55,9 @@ class Declined(Exception):
         self.reason = reason
         self.line = line
 
+    def __reduce__(self) -> tuple[type, tuple[str, int]]:
+        return Declined, (self.reason, self.line)  # raised in the lane's worker process too
+
 
 @dataclass(slots=True)
 class Transition:
@@ -112,10 +115,11 @@ class ShapeBook:
             self.modals.append(modal)
         return found
 
-    def shape_ids(self, skeletons: list[str], lines: list[str]) -> list[int]:
-        """The shape id of each skeleton; new skeletons are registered with their line."""
+    def shape_ids(self, skeletons: list[str], text: str) -> list[int]:
+        """The shape id of each skeleton of ``text``'s lines; new skeletons are registered with their line."""
         ids = list(map(self.ids.get, skeletons))
         if None in ids:
+            lines = text.split("\n")
             for i, found in enumerate(ids):
                 if found is None:
                     ids[i] = self._register(skeletons[i], lines[i])

@@ -50,42 +50,45 @@ def quantize_scaled(values: np.ndarray, places: np.ndarray) -> np.ndarray:
     return out
 
 
-def spell(values: np.ndarray, texts: list[str], min_decimals: np.ndarray) -> tuple[list[str], np.ndarray]:
+def spell(values: np.ndarray, texts: list[str], min_decimals: np.ndarray,
+          originals: np.ndarray | None = None) -> tuple[np.ndarray, list[str], np.ndarray]:
     """New literals for ``values`` in the style of ``texts``, and the values they spell.
 
-    Returns the texts (a text is the original when its value is unchanged,
-    like ``format_like``) and the spelled values as integers in units of
-    ``10**-SCALE_DECIMALS``.
+    ``originals`` are the texts' values when the caller has read them already.
+
+    Returns the indices of the literals whose value changes, their new texts
+    (an unchanged value keeps its text, like ``format_like``), and every
+    spelled value as an integer in units of ``10**-SCALE_DECIMALS``.
     """
     original_decimals = decimals_of(texts)
     places = np.maximum(original_decimals, min_decimals)
     q = quantize_scaled(values, places)
-    original = np.rint(np.fromiter(map(float, texts), float, len(texts)) * _POW10[places]).astype(np.int64)
-    out = list(texts)
+    if originals is None:
+        originals = np.fromiter(map(float, texts), float, len(texts))
+    original = np.rint(originals * _POW10[places]).astype(np.int64)
     changed = np.flatnonzero(q != original)
-    if len(changed):
-        _spell_changed(out, q[changed], places[changed], original_decimals[changed], changed, values, texts)
-    return out, q * _IPOW10[SCALE_DECIMALS - places]
+    spelled = _spell_changed(q[changed], places[changed], original_decimals[changed],
+                             values[changed], [texts[i] for i in changed.tolist()])
+    return changed, spelled, q * _IPOW10[SCALE_DECIMALS - places]
 
 
-def _spell_changed(out: list[str], q: np.ndarray, places: np.ndarray, keep: np.ndarray, where: np.ndarray,
-                   values: np.ndarray, texts: list[str]) -> None:
-    """Spell the changed values; trailing zeros go down to the original's decimals (``keep``)."""
+def _spell_changed(q: np.ndarray, places: np.ndarray, keep: np.ndarray, values: np.ndarray,
+                   texts: list[str]) -> list[str]:
+    """Spell changed values; trailing zeros go down to the original's decimals (``keep``)."""
     shown = places.copy()
     for t in range(1, int((places - keep).max(initial=0)) + 1):
         strip = (places - keep >= t) & (q % _IPOW10[t] == 0) & (shown == places - t + 1)
         shown -= strip
     floats = q / _POW10[places]
+    out = np.empty(len(q), dtype=object)
     for decimals in np.unique(shown):
         group = np.flatnonzero(shown == decimals)
-        spelled = map(f"%.{decimals}f".__mod__, floats[group].tolist())
-        for i, text in zip(where[group].tolist(), spelled):
-            out[i] = text
-    unusual = np.fromiter(map(str.startswith, (texts[i] for i in where), repeat(_UNUSUAL_START)), bool, len(where))
-    trailing_dot = np.fromiter(map(str.endswith, (texts[i] for i in where), repeat(".")), bool, len(where))
-    for k in np.flatnonzero(unusual | trailing_dot):
-        i = int(where[k])
-        out[i] = format_like(float(values[i]), texts[i], min_decimals=int(places[k]))
+        out[group] = list(map(f"%.{decimals}f".__mod__, floats[group].tolist()))
+    unusual = np.fromiter(map(str.startswith, texts, repeat(_UNUSUAL_START)), bool, len(texts))
+    unusual |= np.fromiter(map(str.endswith, texts, repeat(".")), bool, len(texts))
+    for k in np.flatnonzero(unusual).tolist():
+        out[k] = format_like(float(values[k]), texts[k], min_decimals=int(places[k]))
+    return out.tolist()
 
 
 __all__ = ["SCALE_DECIMALS", "NotSpellable", "decimals_of", "quantize_scaled", "spell"]

@@ -12,15 +12,19 @@ habit) comes from a first, cheap pass over the bytes.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from rewriter.binding import binding_for
-from rewriter.columnar.lane import Lane
+from rewriter.columnar.lane import Checker, Kinematics, Lane, Pending, Rows
 from rewriter.columnar.shapes import Declined
 from rewriter.errors import InputError
 from rewriter.ir import Dialect
@@ -76,24 +80,110 @@ def scan(path: Path) -> Scan:
 
 
 def rewrite_file(path: Path, output: Path | None, signature: Signature, tolerance: float | None,
-                 chunk_bytes: int = CHUNK_BYTES) -> bool:
+                 chunk_bytes: int = CHUNK_BYTES, parallel: bool = False) -> bool:
     """Rewrite a G-code program file through the lane; ``output=None`` writes nothing.
 
     Returns whether the program changed. Raises :class:`Declined` (before
     anything is written, or with the temporary output removed) when the
-    whole-file pipeline must do it.
+    whole-file pipeline must do it. ``parallel`` runs the kinematics and the
+    read-back check of a program of several chunks in a worker process, beside
+    the reading and spelling here: the same work in the same order, on two cores.
     """
     marker = _marker_line(signature, scan(path))
-    lane = Lane(signature, binding_for(signature, Dialect.GCODE), tolerance, str(path), signature.is_identity)
-    with _Output(output) as out:
-        for index, text in enumerate(chunks(path, chunk_bytes)):
-            rewritten = lane.rewrite(text)
-            out.write(_with_marker(rewritten, marker) if index == 0 else rewritten)
+    binding = binding_for(signature, Dialect.GCODE)
+    lane = Lane(signature, binding, str(path), signature.is_identity)
+    stages = Stages(Kinematics(signature, binding, tolerance), Checker(binding, str(path)),
+                    parallel and not lane.parse_only and path.stat().st_size > 4 * chunk_bytes)
+    with _Output(output) as out, stages:
+        first = True
+        for text in _rewritten(lane, stages, chunks(path, chunk_bytes)):
+            out.write(_with_marker(text, marker) if first else text)
+            first = False
         if not lane.changed and output is not None and output.resolve() == path.resolve():
             out.discard()  # in place and unchanged: leave the file alone
         elif not lane.changed:
             out.copy_of(path)  # an unchanged program carries no marker
     return lane.changed
+
+
+def _rewritten(lane: Lane, stages: Stages, texts: Iterator[str]) -> Iterator[str]:
+    """Rewritten chunks in order, one chunk ahead: chunk i+1 is read while chunk i's kinematics run."""
+    waiting: tuple[Pending, Future | None] | None = None
+    checks: list[Future] = []
+    for text in texts:
+        pending = lane.read(text)
+        ahead = (pending, None if pending.rows is None else stages.kinematics(pending.rows))
+        if waiting is not None:
+            yield _finish(lane, stages, *waiting, checks)
+        waiting = ahead
+    if waiting is not None:
+        yield _finish(lane, stages, *waiting, checks)
+    for check in checks:
+        check.result()
+
+
+def _finish(lane: Lane, stages: Stages, pending: Pending, corrected: Future | None, checks: list[Future]) -> str:
+    text, commanded = lane.spell(pending, None if corrected is None else corrected.result())
+    if not lane.parse_only:
+        checks.append(stages.check(text, commanded))
+    while len(checks) > 2:  # a failed check stops the program within two chunks; memory stays bounded
+        checks.pop(0).result()
+    return text
+
+
+class Stages:
+    """The kinematics and the check, run here or in one worker process (in order, either way)."""
+
+    def __init__(self, kinematics: Kinematics, checker: Checker, parallel: bool) -> None:
+        self.kinematics_stage, self.checker = kinematics, checker
+        self.pool: ProcessPoolExecutor | None = None
+        if parallel:
+            # fork: the worker inherits the signature (not picklable) and runs every task in order.
+            context = multiprocessing.get_context("fork")
+            self.pool = ProcessPoolExecutor(1, mp_context=context, initializer=_start_worker,
+                                            initargs=(kinematics, checker))
+
+    def kinematics(self, rows: Rows) -> Future:
+        if self.pool is not None:
+            return self.pool.submit(_worker_kinematics, rows)
+        return _done(self.kinematics_stage.run, rows)
+
+    def check(self, text: str, commanded: np.ndarray) -> Future:
+        if self.pool is not None:
+            return self.pool.submit(_worker_check, text, commanded)
+        return _done(self.checker.check, text, commanded)
+
+    def __enter__(self) -> Stages:  # noqa: PYI034 - a private class, never subclassed
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _done(function: Callable[..., object], *args: object) -> Future:
+    """A completed future of ``function(*args)``: the in-process stages."""
+    future: Future = Future()
+    try:
+        future.set_result(function(*args))
+    except Exception as error:  # noqa: BLE001 - re-raised by result(), where the worker's would be
+        future.set_exception(error)
+    return future
+
+
+_WORKER: dict[str, object] = {}
+
+
+def _start_worker(kinematics: Kinematics, checker: Checker) -> None:
+    _WORKER["kinematics"], _WORKER["checker"] = kinematics, checker
+
+
+def _worker_kinematics(rows: Rows) -> np.ndarray:
+    return _WORKER["kinematics"].run(rows)  # type: ignore[attr-defined]
+
+
+def _worker_check(text: str, commanded: np.ndarray) -> None:
+    _WORKER["checker"].check(text, commanded)  # type: ignore[attr-defined]
 
 
 def _marker_line(signature: Signature, scan: Scan) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -68,6 +69,7 @@ class Job:
     options: RewriteOptions
     diff: bool
     report: bool
+    lane_worker: bool = False  # the streaming lane may use a second process (no other jobs run in parallel)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -113,7 +115,8 @@ def _jobs(args: argparse.Namespace, signature: str, options: RewriteOptions) -> 
             output = str(Path(args.output) / path.name) if Path(args.output).is_dir() else args.output
         else:
             output = str(default_output(path, serial))
-        jobs.append(Job(str(path), output, signature, args.dialect, options, args.diff, bool(args.report)))
+        jobs.append(Job(str(path), output, signature, args.dialect, options, args.diff, bool(args.report),
+                        lane_worker=args.jobs <= 1 and (os.cpu_count() or 1) > 1))
     return jobs
 
 
@@ -161,7 +164,7 @@ def _streamed(job: Job, signature: Signature) -> FileOutcome | None:
         return None  # the whole-file path reports unreadable inputs
     try:
         changed = rewrite_file(Path(job.path), None if job.output is None else Path(job.output), signature,
-                               options.max_deviation)
+                               options.max_deviation, parallel=job.lane_worker)
     except Declined:
         return None
     return FileOutcome(job.path, Status.CHANGED if changed else Status.UNCHANGED, output=job.output or "")
