@@ -32,21 +32,64 @@ def read_program(path: Path) -> bytes:
 
 def write_atomically(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename."""
-    folder = path.parent if str(path.parent) else Path(".")
-    folder.mkdir(parents=True, exist_ok=True)
-    mode = path.stat().st_mode & 0o7777 if path.exists() else None
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as out:
-            out.write(data)
-            out.flush()
-            os.fsync(out.fileno())
-        if mode is not None:
-            os.chmod(temporary, mode)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    with AtomicFile(path) as out:
+        out.write(data)
+
+
+class AtomicFile:
+    """A temporary file beside ``path``, renamed over it when the ``with`` block ends without error.
+
+    On an error, or after :meth:`discard`, the temporary file is removed and
+    ``path`` is left as it was. The new file keeps an existing file's mode,
+    or gets the default one (``0o666`` less the umask), as ``open`` would.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        folder = path.parent if str(path.parent) else Path(".")
+        folder.mkdir(parents=True, exist_ok=True)
+        handle, self.temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+        self.handle = os.fdopen(handle, "wb")
+        self.keep = True
+
+    def write(self, data: bytes) -> None:
+        self.handle.write(data)
+
+    def restart(self) -> None:
+        """Forget what was written so far."""
+        self.handle.seek(0)
+        self.handle.truncate()
+
+    def discard(self) -> None:
+        """Write nothing after all."""
+        self.keep = False
+
+    def __enter__(self) -> AtomicFile:  # noqa: PYI034 - not subclassed
+        return self
+
+    def __exit__(self, kind: object, error: object, trace: object) -> None:
+        try:
+            if error is None and self.keep:
+                self.handle.flush()
+                os.fsync(self.handle.fileno())
+            self.handle.close()
+            if error is None and self.keep:
+                os.chmod(self.temporary, _mode_for(self.path))
+                os.replace(self.temporary, self.path)
+                return
+        except BaseException:
+            Path(self.temporary).unlink(missing_ok=True)
+            raise
+        Path(self.temporary).unlink(missing_ok=True)
+
+
+def _mode_for(path: Path) -> int:
+    """An existing file's permissions, else the default for a new file (0o666 less the umask)."""
+    if path.exists():
+        return path.stat().st_mode & 0o7777
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 def discover(paths: list[Path]) -> Iterator[tuple[Path, Path]]:

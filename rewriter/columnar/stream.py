@@ -13,9 +13,7 @@ habit) comes from a first, cheap pass over the bytes.
 from __future__ import annotations
 
 import multiprocessing
-import os
 import shutil
-import tempfile
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
@@ -27,6 +25,7 @@ from rewriter.binding import binding_for
 from rewriter.columnar.lane import Checker, Kinematics, Lane, Pending, Rows
 from rewriter.columnar.shapes import Declined
 from rewriter.errors import InputError
+from rewriter.files import AtomicFile
 from rewriter.ir import Dialect
 from rewriter.marker import MARKER_PHRASE, insertion_point, marker_text
 from rewriter.signature import Signature
@@ -94,15 +93,17 @@ def rewrite_file(path: Path, output: Path | None, signature: Signature, toleranc
     lane = Lane(signature, binding, str(path), signature.is_identity)
     stages = Stages(Kinematics(signature, binding, tolerance), Checker(binding, str(path)),
                     parallel and not lane.parse_only and path.stat().st_size > 4 * chunk_bytes)
-    with _Output(output) as out, stages:
+    with _output(output) as out, stages:
         first = True
         for text in _rewritten(lane, stages, chunks(path, chunk_bytes)):
-            out.write(_with_marker(text, marker) if first else text)
+            out.write((_with_marker(text, marker) if first else text).encode("latin-1"))
             first = False
         if not lane.changed and output is not None and output.resolve() == path.resolve():
             out.discard()  # in place and unchanged: leave the file alone
         elif not lane.changed:
-            out.copy_of(path)  # an unchanged program carries no marker
+            out.restart()  # an unchanged program carries no marker: the output is the input
+            with path.open("rb") as original:
+                shutil.copyfileobj(original, out)
     return lane.changed
 
 
@@ -186,6 +187,30 @@ def _worker_check(text: str, commanded: np.ndarray) -> None:
     _WORKER["checker"].check(text, commanded)  # type: ignore[attr-defined]
 
 
+def _output(path: Path | None) -> AtomicFile | _Nowhere:
+    """Where the rewritten chunks go: an atomic file, or nowhere (``--check``)."""
+    return _Nowhere() if path is None else AtomicFile(path)
+
+
+class _Nowhere:
+    """An output that keeps nothing."""
+
+    def write(self, data: bytes) -> None:
+        pass
+
+    def restart(self) -> None:
+        pass
+
+    def discard(self) -> None:
+        pass
+
+    def __enter__(self) -> _Nowhere:  # noqa: PYI034
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+
 def _marker_line(signature: Signature, scan: Scan) -> str:
     text = marker_text(Dialect.GCODE, signature.serial, signature.hash, signature.model, scan.uses_parens)
     return text + scan.newline
@@ -200,55 +225,3 @@ def _with_marker(first: str, marker: str) -> str:
     if at == len(first):
         raise Declined("a program with no line after its % line")
     return first[:at] + marker + first[at:]
-
-
-class _Output:
-    """A temporary file beside the output, renamed over it on success and removed on failure."""
-
-    def __init__(self, path: Path | None) -> None:
-        self.path = path
-        self.temporary: str | None = None
-        self.handle = None
-        self.keep = True
-
-    def __enter__(self) -> _Output:  # noqa: PYI034 - a private class, never subclassed
-        if self.path is not None:
-            folder = self.path.parent if str(self.path.parent) else Path(".")
-            folder.mkdir(parents=True, exist_ok=True)
-            fd, self.temporary = tempfile.mkstemp(dir=folder, prefix=f".{self.path.name}.", suffix=".tmp")
-            self.handle = os.fdopen(fd, "wb")
-        return self
-
-    def write(self, text: str) -> None:
-        if self.handle is not None:
-            self.handle.write(text.encode("latin-1"))
-
-    def discard(self) -> None:
-        """Write nothing after all: the temporary file is removed on exit."""
-        self.keep = False
-
-    def copy_of(self, source: Path) -> None:
-        if self.handle is not None:
-            self.handle.seek(0)
-            self.handle.truncate()
-            with source.open("rb") as original:
-                shutil.copyfileobj(original, self.handle)
-
-    def __exit__(self, kind: object, error: object, trace: object) -> None:
-        if self.handle is None:
-            return
-        try:
-            if error is None:
-                self.handle.flush()
-                os.fsync(self.handle.fileno())
-            self.handle.close()
-            if error is None and self.keep:
-                assert self.path is not None and self.temporary is not None
-                if self.path.exists():
-                    os.chmod(self.temporary, self.path.stat().st_mode & 0o7777)
-                os.replace(self.temporary, self.path)
-                return
-        except BaseException:
-            Path(self.temporary or "").unlink(missing_ok=True)
-            raise
-        Path(self.temporary or "").unlink(missing_ok=True)
