@@ -30,6 +30,22 @@ STAGE_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("write (write_atomically)", ("write_atomically",)),
 )
 
+#: The columnar lane's rows as ``stages.py`` books them: (label, stage keys added, nested keys taken out).
+#: Both shapes of the lane are listed (a name that did not run adds nothing): ``Lane._compensate`` encloses
+#: the interior check and the spelling, which get rows of their own, so they are taken out of its row;
+#: the re-read and re-track inside ``Lane._verify`` / ``Checker.check`` stay in the verify row.
+LANE_GROUPS: tuple[tuple[str, tuple[str, ...], tuple[str, ...]], ...] = (
+    ("read (scan, Reader.read: tokenize + shapes)", ("scan", "Reader.read"), ()),
+    ("track (Tracker.positions)", ("Tracker.positions",), ()),
+    ("compensate (correct + limit checks)",
+     ("Lane._compensate", "Kinematics._correct", "lane.correct", "Lane._check_limits", "Kinematics._check_limits"),
+     ("Lane._compensate/Lane._check_interiors", "Lane._compensate/Lane._spell")),
+    ("path fidelity (_check_interiors)",
+     ("Lane._check_interiors", "Lane._compensate/Lane._check_interiors", "Kinematics._check_interiors"), ()),
+    ("quantise + spell (Lane._spell)", ("Lane._spell", "Lane._compensate/Lane._spell"), ()),
+    ("verify (Lane._verify / Checker.check: re-read + re-track + compare)", ("Lane._verify", "Checker.check"), ()),
+)
+
 
 def _num(value: float | None, digits: int = 0) -> str:
     return "-" if value is None else f"{value:,.{digits}f}"
@@ -65,32 +81,117 @@ def throughput_table(block: dict[str, Any]) -> list[str]:
     return out
 
 
+def path_of(row: dict[str, Any]) -> str:
+    """Which path a rewriter row took: ``lane``, ``whole-file``, or ``not recorded`` (no profile)."""
+    prof = row.get("stages")
+    if not prof:
+        return "not recorded"
+    return str(prof.get("path", "whole-file"))  # profiles from before the lane have no "path"
+
+
+def _is_identity(row: dict[str, Any]) -> bool:
+    return "nominal" in row["tool"]
+
+
 def stage_table(block: dict[str, Any]) -> list[str]:
-    """Share of the in-process time per stage, for each profiled rewriter run of a file."""
+    """Share of the in-process time per stage, for each profiled compensating rewriter run of a file."""
     out: list[str] = []
     for r in _rows(block):
         prof = r.get("stages")
-        if not prof:
+        if not prof or _is_identity(r):  # identity rows only read: their profile is kept for the path only
             continue
-        stages: dict[str, float] = prof["stages"]
-        run = prof["run_seconds"]
-        out += [(f"`{r['tool']}` on {block['file']}: wall {r['seconds']:.1f} s = start-up and imports "
-                 f"{r['seconds'] - run:.2f} s + `cli.main` {run:.1f} s"), "",
+        lane = path_of(r).startswith("lane")  # "lane (failed)": the run ended inside the lane
+        out += [(f"`{r['tool']}` on {block['file']} ({'columnar lane' if lane else 'whole-file pipeline'}): "
+                 f"wall {r['seconds']:.1f} s = start-up and imports {r['seconds'] - prof['run_seconds']:.2f} s + "
+                 f"`cli.main` {prof['run_seconds']:.1f} s"), "",
                 "| stage | time [s] | share of `cli.main` |", "|---|---:|---:|"]
-        booked = 0.0
-        for label, names in STAGE_GROUPS:
-            t = sum(stages.get(n, 0.0) for n in names)
-            booked += t
-            out.append(f"| {label} | {t:.2f} | {100 * t / run:.1f}% |")
-        for inner in sorted(k for k in stages if "/" in k):
-            outer, name = inner.split("/", 1)
-            out.append(f"| &nbsp;&nbsp;of which {outer}'s {name} | {stages[inner]:.2f} | "
-                       f"{100 * stages[inner] / run:.1f}% |")
-        missing = [label for label, names in STAGE_GROUPS if not any(n in prof["wrapped"] for n in names)]
-        out += [f"| not in a wrapped stage | {run - booked:.2f} | {100 * (run - booked) / run:.1f}% |", ""]
-        if missing:
-            out += [f"Not timed in this run (absent from the rewriter, or not yet in `stages.py`): {', '.join(missing)}.", ""]
-        out += [f"Wrapped in this run: {', '.join(f'`{n}`' for n in prof['wrapped'])}.", ""]
+        out += _lane_rows(prof) if lane else _whole_file_rows(prof)
+        out += [f"Timed in this run: {', '.join(f'`{n}`' for n in prof['wrapped'] if _is_lane_name(n) == lane)}.", ""]
+    return out
+
+
+#: Wrapped names that belong to the columnar lane (the rest are the whole-file pipeline's or the CLI's).
+_LANE_NAMES = frozenset({"scan", "rewrite_file", "lane.correct"})
+
+
+def _is_lane_name(name: str) -> bool:
+    return name in _LANE_NAMES or name.startswith(("Reader.", "Tracker.", "Lane.", "Kinematics.", "Checker."))
+
+
+def _line(label: str, seconds: float, run: float) -> str:
+    return f"| {label} | {seconds:.2f} | {100 * seconds / run:.1f}% |"
+
+
+def _nested_rows(stages: dict[str, float], run: float, skip: tuple[str, ...] = ()) -> list[str]:
+    return [_line(f"&nbsp;&nbsp;of which {k.split('/', 1)[0]}'s {k.split('/', 1)[1]}", stages[k], run)
+            for k in sorted(k for k in stages if "/" in k and k not in skip)]
+
+
+def _whole_file_rows(prof: dict[str, Any]) -> list[str]:
+    """The whole-file pipeline's table (plus the lane's attempt, when it ran first and declined)."""
+    stages: dict[str, float] = prof["stages"]
+    run = prof["run_seconds"]
+    out, booked = [], 0.0
+    attempt = prof.get("spans", {}).get("rewrite_file")
+    if attempt is not None:  # its own stages (scan, Reader.read...) are inside it: booked through it only
+        booked += attempt
+        reason = "; ".join(o.removeprefix("raised ") for o in prof.get("lane_outcomes", []))
+        out.append(_line(f"columnar lane attempt (rewrite_file){': ' + reason if reason else ''}", attempt, run))
+    for label, names in STAGE_GROUPS:
+        t = sum(stages.get(n, 0.0) for n in names)
+        booked += t
+        out.append(_line(label, t, run))
+    out += _nested_rows({k: v for k, v in stages.items() if not _is_lane_name(k.split("/", 1)[0])}, run)
+    out += [_line("not in a wrapped stage", run - booked, run), ""]
+    missing = [label for label, names in STAGE_GROUPS if not any(n in prof["wrapped"] for n in names)]
+    if missing:
+        out += [f"Not timed in this run (absent from the rewriter, or not yet in `stages.py`): {', '.join(missing)}.", ""]
+    return out
+
+
+def _lane_groups(stages: dict[str, float], run: float) -> tuple[list[str], float]:
+    """The lane's stage rows (with what each encloses) and the seconds they book."""
+    out, booked, used = [], 0.0, set()
+    for label, added, removed in LANE_GROUPS:
+        t = sum(stages.get(n, 0.0) for n in added) - sum(stages.get(n, 0.0) for n in removed)
+        booked += t
+        used.update(removed)
+        out.append(_line(label, t, run))
+        # the nested stages that stay in this row
+        for k in sorted(k for k in stages if "/" in k and k.split("/", 1)[0] in added and k not in used):
+            out.append(_line(f"&nbsp;&nbsp;of which {k.split('/', 1)[1]}", stages[k], run))
+            used.add(k)
+    return out, booked
+
+
+def _lane_rows(prof: dict[str, Any]) -> list[str]:
+    """The columnar lane's table: its stages, then what the enclosing calls spent outside them.
+
+    With a worker process, this table is the main process's, and a second one gives
+    the worker's busy time (it runs beside the main process, so the two overlap).
+    """
+    run = prof["run_seconds"]
+    out, booked = _lane_groups(prof["stages"], run)
+    worker = prof.get("worker")
+    enclosing = prof.get("spans", {}).get("rewrite_file")
+    out.append(_line("write / other (not in a lane stage" + ("; waiting for the worker" if worker else "") + ")",
+                     run - booked, run))
+    if enclosing is not None:
+        out.append(_line("&nbsp;&nbsp;of which in rewrite_file: chunking, marker, join, writing, fsync"
+                         + (", waiting" if worker else ""), enclosing - booked, run))
+        out.append(_line("&nbsp;&nbsp;of which outside rewrite_file: CLI, signature, summary", run - enclosing, run))
+    missing = [label for label, added, _ in LANE_GROUPS
+               if not any(n in prof["wrapped"] for n in added) and not (worker and any(n in worker["stages"] for n in added))]
+    out.append("")
+    if worker:
+        rows, busy = _lane_groups(worker["stages"], run)
+        out += [(f"Beside it, {worker['processes']} forked worker process (kinematics and read-back check, "
+                 f"`rewriter.columnar.stream.Stages`): busy {busy:.2f} s in these stages, {100 * busy / run:.0f}% "
+                 "of `cli.main`'s wall time (overlapping the main process's):"), "",
+                "| worker stage | time [s] | share of `cli.main` |", "|---|---:|---:|"]
+        out += [r for r in rows if not r.endswith("| 0.00 | 0.0% |")] + [""]
+    if missing:
+        out += [f"Not timed in this run (absent from the lane, or not yet in `stages.py`): {', '.join(missing)}.", ""]
     return out
 
 
@@ -102,8 +203,10 @@ def _throughput_section(data: dict[str, Any]) -> list[str]:
     for block in data["throughput"].values():
         out += throughput_table(block) + [""]
     out += ["### Share of time per stage", "",
-            ("From `benchmarks/stages.py`: the same CLI run as the row above, with a timer on each function "
-             "`rewrite_text` chains (issue 6, item 5)."), ""]
+            ("From `benchmarks/stages.py`: the same CLI run as the row above, with a timer on each stage of the "
+             "path that did the work (issue 6, item 5): the columnar lane's stages per ~1 MB chunk, or the "
+             "functions `rewrite_text` chains. Shares add up to 100%; an indented row is part of the row above it."),
+            ""]
     for block in data["throughput"].values():
         out += stage_table(block)
     return out
@@ -111,14 +214,49 @@ def _throughput_section(data: dict[str, Any]) -> list[str]:
 
 def _memory_section(data: dict[str, Any]) -> list[str]:
     mem = data["memory"]
-    out = ["## 2. Memory vs file length (`rewriter rewrite -s prexyt-ets`)", "",
-           (f"Child limited to RLIMIT_AS {mem['as_limit_gib']:.0f} GiB; the longest run capped at "
-            f"{mem['timeout']:.0f} s."), "",
-           "| lines | status | time [s] | peak RSS [MiB] | RSS per line [KiB] |", "|---:|---|---:|---:|---:|"]
+    out = ["## 2. Memory vs file length (`rewriter rewrite -s prexyt-ets`, default options)", "",
+           (f"A fresh run per length (through `stages.py`, which records the path). Child limited to RLIMIT_AS "
+            f"{mem['as_limit_gib']:.0f} GiB; the longest run capped at {mem['timeout']:.0f} s."), "",
+           "| lines | path | status | time [s] | lines/s | peak RSS [MiB] | RSS per line [KiB] |",
+           "|---:|---|---|---:|---:|---:|---:|"]
     for r in mem["rows"]:
         status = r["status"] + (f": {r['message']}" if r.get("message") else "")
         per_line = r["maxrss_mib"] * 1024 / r["lines"] if r["maxrss_mib"] else None
-        out.append(f"| {r['lines']:,} | {status} | {r['seconds']:.1f} | {r['maxrss_mib']:,.0f} | {_num(per_line, 2)} |")
+        path = _mem_path(r) if "path" in r else "-"
+        out.append(f"| {r['lines']:,} | {path} | {status} | {r['seconds']:.1f} | "
+                   f"{_num(r['lines_per_s'])} | {r['maxrss_mib']:,.0f} | {_num(per_line, 2)} |")
+    if any(r.get("worker") for r in mem["rows"]):
+        out += ["", ("`+ worker`: the lane ran its kinematics and check in a forked second process. `wait4` gives the "
+                     "larger of the two processes' peaks (the worker is reaped by the measured child), not their sum.")]
+    big, huge = _memory_pair(mem)
+    if big is not None and huge is not None:
+        out += ["", (f"Peak RSS at {huge['lines']:,} lines ÷ at {big['lines']:,} lines: "
+                     f"{huge['maxrss_mib'] / big['maxrss_mib']:.2f} (issue 6's target for flat memory: "
+                     f"≤ {FLAT_MEMORY}).")]
+    return out + [""]
+
+
+def _memory_pair(mem: dict[str, Any]) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """The 1M- and 10M-line rows, when both finished."""
+    rows = mem["rows"]
+    if len(rows) < 2 or rows[-1]["lines_per_s"] is None or rows[-2]["lines_per_s"] is None:
+        return None, None
+    return rows[-2], rows[-1]
+
+
+def _equivalence_section(data: dict[str, Any]) -> list[str]:
+    rows = data.get("equivalence")
+    if not rows:
+        return []
+    out = ["## 6. Same output as the whole-file pipeline", "",
+           ("`rewriter.rewrite.rewrite_text` alone in a child process (the CLI's options, no columnar lane) on the "
+            "mid-size files, its output compared with `cmp` to the CLI run of section 1."), "",
+           "| file | CLI run | CLI path | CLI time [s] | whole-file time [s] | whole-file peak RSS [MiB] | output |",
+           "|---|---|---|---:|---:|---:|---|"]
+    for r in rows:
+        result = r["status"] + (f" ({r['message']})" if r.get("message") else "")
+        out.append(f"| {r['file']} | `{r['tool']}` | {r['cli_path']} | {r['cli_seconds']:.2f} | "
+                   f"{r['whole_seconds']:.2f} | {r['whole_maxrss_mib']:,.0f} | {result} |")
     return out + [""]
 
 
@@ -192,8 +330,9 @@ def _summary(data: dict[str, Any]) -> list[str]:
             if r["lines_per_s"] is None:
                 why = (f"did not finish within {r['seconds']:.0f} s (peak RSS {r['maxrss_mib']:,.0f} MiB by then)"
                        if r["status"] == "timeout" else f"failed ({r['status']}: {r['message']})")
-                out.append(f"- {r['tool']} on {block['file']}: **{why}**: targets not met.")
+                out.append(f"- {r['tool']} on {block['file']} [{path_of(r)}]: **{why}**: targets not met.")
                 continue
+            path = f" [{path_of(r)}]"
             ratio = r["seconds"] / floor["seconds"]
             met = "met" if ratio <= TARGET_RATIO else "**not met**"
             peers = [p for p in rows if p["tool"].endswith("parse+emit")]
@@ -205,26 +344,13 @@ def _summary(data: dict[str, Any]) -> list[str]:
                 versus = f"behind {', '.join(behind)} (ahead of every peer: **not met**)"
             else:
                 versus = "ahead of every peer that ran (met)"
-            out.append(f"- {r['tool']} on {block['file']}: {r['lines_per_s']:,.0f} lines/s, "
+            out.append(f"- {r['tool']} on {block['file']}{path}: {r['lines_per_s']:,.0f} lines/s, "
                        f"{ratio:.1f}x the floor's time (target ≤ {TARGET_RATIO:.0f}x: {met}); " + versus
                        + (f"; peers that failed or did not run: {', '.join(failed)}" if failed else "") + ".")
-    mem = data["memory"]["rows"]
-    done = [r for r in mem if r["lines_per_s"] is not None]
-    big, huge = (done or mem)[-1], mem[-1]
-    if huge["lines_per_s"] is None:
-        if huge["status"] == "not run":
-            what = f"was not attempted ({huge['message']})"
-        else:
-            what = (f"did not complete ({huge['status']}: {huge['message'] or 'no message'}; peak RSS "
-                    f"{huge['maxrss_mib']:,.0f} MiB after {huge['seconds']:.0f} s)")
-        out.append(f"- Flat memory {mem[-2]['lines']:,} → {huge['lines']:,} lines: **not met**. The {huge['lines']:,}-line run {what}; "
-                   f"the largest that ran is {big['lines']:,} lines at {big['maxrss_mib']:,.0f} MiB, "
-                   f"{big['maxrss_mib'] * 1024 / big['lines']:.2f} KiB per line.")
-    else:
-        growth = huge["maxrss_mib"] / big["maxrss_mib"]
-        met = "met" if growth <= FLAT_MEMORY else "**not met**"
-        out.append(f"- Flat memory: {big['maxrss_mib']:,.0f} MiB at {big['lines']:,} lines, "
-                   f"{huge['maxrss_mib']:,.0f} MiB at {huge['lines']:,} ({growth:.2f}x; target ≤ {FLAT_MEMORY}x: {met}).")
+    out += _path_check_costs(data) + _memory_summary(data["memory"])
+    for e in data.get("equivalence", []):
+        out.append(f"- Same output as the whole-file pipeline: `{e['tool']}` on {e['file']} "
+                   f"({e['cli_path']}): **{e['status']}**" + (f" ({e['message']})" if e.get("message") else "") + ".")
     g = data["galil"][0]
     out.append(f"- Galil, {g['lines']:,} lines, start-up included: {g['seconds']:.2f} s ({g['status']}) "
                f"(target: well under a second: {'met' if g['seconds'] < 1.0 else '**not met**'}).")
@@ -238,6 +364,75 @@ def _summary(data: dict[str, Any]) -> list[str]:
         out.append(f"- Byte-identical round trips (identity signature, end to end): {rt}/{n} "
                    f"({'met' if rt == n else '**not met**'}).")
     return out + [""]
+
+
+def _path_check_costs(data: dict[str, Any]) -> list[str]:
+    """What the path-fidelity check costs: the default row against its ``--max-deviation none`` twin."""
+    out = []
+    for block in data["throughput"].values():
+        rows = {r["tool"]: r for r in _rows(block)}
+        for tool, r in rows.items():
+            twin = rows.get(tool.removesuffix(" --max-deviation none"))
+            if not tool.endswith(" --max-deviation none") or twin is None:
+                continue
+            if r["lines_per_s"] is None or twin["lines_per_s"] is None:
+                out.append(f"- Path-fidelity check on {block['file']}: not measured (a run did not finish).")
+                continue
+            cost = twin["seconds"] - r["seconds"]
+            timed = _path_check_seconds(twin)
+            out.append(f"- Path-fidelity check (`{twin['tool'].removeprefix('rewriter rewrite ')}` vs "
+                       f"`--max-deviation none`) on {block['file']}: {twin['seconds']:.2f} s vs {r['seconds']:.2f} s, "
+                       f"{cost:+.2f} s ({100 * cost / twin['seconds']:.0f}% of the default run"
+                       + ("" if timed is None else f"; the check's own stage time in the profile: {timed:.2f} s")
+                       + f"; paths {path_of(twin)} / {path_of(r)}).")
+    return out
+
+
+def _path_check_seconds(row: dict[str, Any]) -> float | None:
+    """The path-fidelity stage's time in a row's profile (main process and worker), None without a profile.
+
+    Unlike the difference of two wall times it does not carry start-up noise.
+    """
+    prof = row.get("stages")
+    if not prof:
+        return None
+    if path_of(row).startswith("lane"):
+        _, added, removed = next(g for g in LANE_GROUPS if g[0].startswith("path fidelity"))
+        tables = [prof["stages"], (prof.get("worker") or {}).get("stages", {})]
+        return sum(t.get(n, 0.0) for t in tables for n in added) - sum(t.get(n, 0.0) for t in tables for n in removed)
+    _, names = next(g for g in STAGE_GROUPS if g[0].startswith("path fidelity"))
+    return sum(prof["stages"].get(n, 0.0) for n in names)
+
+
+def _mem_path(row: dict[str, Any]) -> str:
+    return row.get("path", "?") + (" + worker" if row.get("worker") else "")
+
+
+def _memory_summary(memory: dict[str, Any]) -> list[str]:
+    """Issue 6's flat-memory target: the 10M-line peak RSS within 20% of the 1M-line one."""
+    mem = memory["rows"]
+    big, huge = _memory_pair(memory)
+    if big is not None and huge is not None:
+        growth = huge["maxrss_mib"] / big["maxrss_mib"]
+        met = "met" if growth <= FLAT_MEMORY else "**not met**"
+        return [(f"- Flat memory: {big['maxrss_mib']:,.0f} MiB at {big['lines']:,} lines [{_mem_path(big)}], "
+                 f"{huge['maxrss_mib']:,.0f} MiB at {huge['lines']:,} [{_mem_path(huge)}] "
+                 f"({growth:.2f}x; target ≤ {FLAT_MEMORY}x: {met}).")]
+    done = [r for r in mem if r["lines_per_s"] is not None]
+    huge = mem[-1]
+    if huge["status"] == "not run":
+        what = f"was not attempted ({huge['message']})"
+    elif huge["lines_per_s"] is None:
+        what = (f"did not complete ({huge['status']}: {huge['message'] or 'no message'}; peak RSS "
+                f"{huge['maxrss_mib']:,.0f} MiB after {huge['seconds']:.0f} s)")
+    else:
+        what = "finished but the shorter one did not"
+    line = f"- Flat memory {mem[-2]['lines']:,} → {huge['lines']:,} lines: **not met**. The {huge['lines']:,}-line run {what}"
+    if done:
+        big = done[-1]
+        line += (f"; the largest that ran is {big['lines']:,} lines at {big['maxrss_mib']:,.0f} MiB, "
+                 f"{big['maxrss_mib'] * 1024 / big['lines']:.2f} KiB per line")
+    return [line + "."]
 
 
 def render(data: dict[str, Any]) -> str:
@@ -257,7 +452,7 @@ def render(data: dict[str, Any]) -> str:
         out += [f"- {data['peer_error']}", ""]
     out += ["Single measurements on a shared machine: expect a few percent of noise; ratios are from the same run.", ""]
     out += _summary(data) + _throughput_section(data) + _memory_section(data) + _galil_section(data)
-    out += _batch_section(data) + _corpus_section(data)
+    out += _batch_section(data) + _corpus_section(data) + _equivalence_section(data)
     return "\n".join(out) + "\n"
 
 

@@ -58,10 +58,12 @@ class Sizes:
     repeats: int  # best of, for the cheap measurements
 
 
+# huge_timeout: 10M lines at 25-50k lines/s (the columnar lane) is 200-400 s; 900 s leaves room for a
+# loaded machine without letting a run that fell back to the whole-file pipeline go on for an hour.
 FULL = Sizes(big=1_000_000, mid=100_000, huge_factor=10, galil=4000, batch_programs=200,
-             batch_lines=250, huge_timeout=240.0, rewrite_timeout=180.0, repeats=2)
+             batch_lines=250, huge_timeout=900.0, rewrite_timeout=180.0, repeats=2)
 QUICK = Sizes(big=20_000, mid=5_000, huge_factor=10, galil=2000, batch_programs=40,
-              batch_lines=100, huge_timeout=30.0, rewrite_timeout=60.0, repeats=2)
+              batch_lines=100, huge_timeout=120.0, rewrite_timeout=60.0, repeats=2)
 
 
 @dataclass
@@ -201,37 +203,60 @@ def _batch(folder: Path, sizes: Sizes) -> Path:
 # measurements
 
 
-def rewrite_cmd(path: Path, sig: str, out: Path, stages: bool = False) -> list[str]:
+def rewrite_cmd(path: Path, sig: str, out: Path, stages: bool = False, extra: tuple[str, ...] = ()) -> list[str]:
     return [*(STAGES if stages else REWRITER), "rewrite", str(path), "-s", str(SIGNATURES / f"{sig}.toml"),
-            "-o", str(out), "-q"]
+            "-o", str(out), "-q", *extra]
+
+
+#: Options of the extra rows: end points only, so the row's time without the path-fidelity check.
+NO_PATH_CHECK = ("--max-deviation", "none")
+
+
+def _suffix(extra: tuple[str, ...]) -> str:
+    """A file-name part for a row's options (``""`` for the defaults)."""
+    return "".join("." + a.lstrip("-") for a in extra)
+
+
+def rewrite_run(path: Path, sig: str, out: Path, profile: Path, extra: tuple[str, ...] = (),
+                timeout: float | None = None) -> tuple[Run, dict[str, object] | None]:
+    """One ``rewriter rewrite`` through ``stages.py``; its run and stage profile (None if none was written).
+
+    Every rewriter row goes through the wrappers, so every row knows which path
+    (columnar lane or whole-file pipeline) did the work; they cost a few
+    ``perf_counter`` calls per ~1 MB chunk or per whole-file stage.
+    """
+    profile.unlink(missing_ok=True)
+    run = measure(rewrite_cmd(path, sig, out, True, extra), as_limit=AS_LIMIT, timeout=timeout,
+                  env={"REWRITER_BENCH_STAGES": str(profile)})
+    return run, (json.loads(profile.read_text()) if profile.exists() else None)
 
 
 def throughput(files: dict[str, Path], sizes: Sizes, peer_py: Path | None) -> dict[str, object]:
-    """Rewriter (per signature), floor and peers on the big files; stage shares of the compensating runs."""
+    """Rewriter (per signature and options), floor and peers on the big files; stage shares of each run."""
     results: dict[str, object] = {}
     out = WORK / "out"
     out.mkdir(parents=True, exist_ok=True)
-    plan = {  # file: signatures (profiled or not), whether the peers run on it
-        "mid_prexyt_noarcs": ([("prexyt-ets", True), ("prexyt-nominal", False)], True),
-        "mid_gantry_noarcs": ([("cartesian-example", True)], True),
-        "cam_prexyt_noarcs": ([("prexyt-ets", True), ("prexyt-nominal", False)], True),
-        "cam_gantry_noarcs": ([("cartesian-example", True)], False),
-        "cam_prexyt": ([("prexyt-nominal", False)], True),
+    ets, gantry, nominal = ("prexyt-ets", ()), ("cartesian-example", ()), ("prexyt-nominal", ())
+    plan = {  # file: (signature, extra options) rows, whether the peers run on it
+        "mid_prexyt_noarcs": ([ets, ("prexyt-ets", NO_PATH_CHECK), nominal], True),
+        "mid_gantry_noarcs": ([gantry], True),
+        "cam_prexyt_noarcs": ([ets, ("prexyt-ets", NO_PATH_CHECK), nominal], True),
+        "cam_gantry_noarcs": ([gantry, ("cartesian-example", NO_PATH_CHECK)], False),
+        "cam_prexyt": ([nominal], True),
     }
     for name, (sigs, with_peers) in plan.items():
         path = files[name]
         rows: list[dict[str, object]] = []
         lines = line_count(path)
-        for sig, with_stages in sigs:
-            log(f"rewriter {sig} on {path.name}")
-            profile = out / f"stages_{name}_{sig}.json"
-            profile.unlink(missing_ok=True)
+        for sig, extra in sigs:
+            tool = " ".join(["rewriter rewrite -s", sig, *extra])
+            log(f"{tool} on {path.name}")
             cap = sizes.rewrite_timeout if "nominal" not in sig else None
-            run = measure(rewrite_cmd(path, sig, out / f"{name}.{sig}.ngc", with_stages), as_limit=AS_LIMIT,
-                          timeout=cap, env={"REWRITER_BENCH_STAGES": str(profile)} if with_stages else None)
-            row = _row(f"rewriter rewrite -s {sig}", run, lines)
-            if with_stages and profile.exists():
-                row["stages"] = json.loads(profile.read_text())
+            run, profile = rewrite_run(path, sig, out / f"{name}.{sig}{_suffix(extra)}.ngc",
+                                       out / f"stages_{name}_{sig}{_suffix(extra)}.json", extra, cap)
+            row = _row(tool, run, lines)
+            if profile is not None:
+                row["stages"] = profile
             rows.append(row)
         log(f"floor on {path.name}")
         rows.append(_row("regex floor (tokenize + re-emit)",
@@ -261,21 +286,90 @@ def _row(tool: str, run: Run, lines: int, peer_json: bool = False) -> dict[str, 
             "maxrss_mib": run.maxrss_kib / 1024}
 
 
-def memory(files: dict[str, Path], sizes: Sizes, big_rows: list[list[dict[str, object]]]) -> dict[str, object]:
-    """Peak RSS of ``rewriter rewrite -s prexyt-ets`` at three lengths (the big one from the throughput run)."""
+def memory(files: dict[str, Path], sizes: Sizes) -> dict[str, object]:
+    """Peak RSS of the compensating ``rewriter rewrite -s prexyt-ets`` (default options) at three lengths.
+
+    Each length is its own fresh run here (not the throughput rows), all three the
+    same way, so the 1M and 10M peaks compare like with like; each records which
+    path did the work. The 10M run is skipped when the 1M one did not finish.
+    """
     out = WORK / "out"
-    rows = [next(r for r in block if r["tool"] == "rewriter rewrite -s prexyt-ets") for block in big_rows]
-    huge = files["huge"]
-    if rows[-1]["lines_per_s"] is None:  # the shorter file did not finish: the longer one cannot
-        rows.append({"tool": "rewrite", "status": "not run", "message": f"the {rows[-1]['lines']:,}-line run "
-                     "did not finish", "seconds": 0.0, "lines": line_count(huge), "lines_per_s": None,
-                     "maxrss_mib": 0.0})
-        return {"rows": rows, "as_limit_gib": AS_LIMIT / 1024**3, "timeout": sizes.huge_timeout}
-    log(f"memory: {huge.name} (limit {AS_LIMIT / 1024**3:.0f} GiB, {sizes.huge_timeout:.0f} s)")
-    run = measure(rewrite_cmd(huge, "prexyt-ets", out / "huge.ngc"), timeout=sizes.huge_timeout, as_limit=AS_LIMIT)
-    rows.append(_row("rewrite", run, line_count(huge)))
-    (out / "huge.ngc").unlink(missing_ok=True)
-    return {"rows": rows, "as_limit_gib": AS_LIMIT / 1024**3, "timeout": sizes.huge_timeout}
+    rows: list[dict[str, object]] = []
+    for key, cap in (("mid_prexyt_noarcs", sizes.rewrite_timeout), ("cam_prexyt_noarcs", sizes.rewrite_timeout),
+                     ("huge", sizes.huge_timeout)):
+        path = files[key]
+        if rows and rows[-1]["lines_per_s"] is None:  # the shorter file did not finish: the longer one cannot
+            rows.append({"tool": "rewrite", "status": "not run", "message": f"the {rows[-1]['lines']:,}-line run "
+                         "did not finish", "seconds": 0.0, "lines": line_count(path), "lines_per_s": None,
+                         "maxrss_mib": 0.0, "path": "-"})
+            continue
+        log(f"memory: {path.name} (limit {AS_LIMIT / 1024**3:.0f} GiB, {cap:.0f} s)")
+        target = out / f"memory_{key}.ngc"
+        run, profile = rewrite_run(path, "prexyt-ets", target, out / f"stages_memory_{key}.json", timeout=cap)
+        row = _row("rewrite", run, line_count(path))
+        row["path"] = str(profile["path"]) if profile else "unknown (no profile: the run did not finish)"
+        row["worker"] = bool(profile and profile.get("worker"))  # the lane's second process ran
+        rows.append(row)
+        target.unlink(missing_ok=True)  # up to 350 MB each; nothing reads them
+    big, huge = rows[1], rows[2]
+    ratio = (huge["maxrss_mib"] / big["maxrss_mib"]  # type: ignore[operator]
+             if big["lines_per_s"] is not None and huge["lines_per_s"] is not None else None)
+    return {"rows": rows, "as_limit_gib": AS_LIMIT / 1024**3, "timeout": sizes.huge_timeout,
+            "ratio_huge_to_big": ratio}
+
+
+#: The whole-file pipeline alone, in a child: ``python -c WHOLE_FILE SRC SIGNATURE OUT [none]``.
+#: The options are the CLI's defaults (``none``: ``--max-deviation none``), so its output must be the CLI's.
+WHOLE_FILE = """\
+import sys
+from pathlib import Path
+from rewriter.ir import Dialect
+from rewriter.rewrite import RewriteOptions, rewrite_text
+from rewriter.signature import load_signature
+from rewriter.source import SourceText
+src, sig, out = sys.argv[1:4]
+options = RewriteOptions(max_deviation=None) if sys.argv[4:] == ["none"] else RewriteOptions()
+result = rewrite_text(SourceText.from_bytes(Path(src).read_bytes(), src), Dialect.GCODE, load_signature(sig), options)
+Path(out).write_bytes(result.text.encode("latin-1"))
+"""
+
+
+def equivalence(files: dict[str, Path], sizes: Sizes, tp: dict[str, dict[str, object]]) -> list[dict[str, object]]:
+    """Is the CLI's output (the columnar lane's, when it ran) byte for byte the whole-file pipeline's?
+
+    ``rewrite_text`` runs in a child on the mid-size files with the options of the
+    CLI row it is compared with; its output is compared with ``cmp`` to that
+    throughput run's output.
+    """
+    out = WORK / "out"
+    rows = []
+    for name, sig, extra in (("mid_prexyt_noarcs", "prexyt-ets", ()), ("mid_gantry_noarcs", "cartesian-example", ()),
+                             ("mid_prexyt_noarcs", "prexyt-ets", NO_PATH_CHECK)):
+        path = files[name]
+        stem = f"{name}.{sig}{_suffix(extra)}"
+        cli_out, whole_out = out / f"{stem}.ngc", out / f"{stem}.whole-file.ngc"
+        tool = " ".join(["rewriter rewrite -s", sig, *extra])
+        cli_row = next(r for r in tp[name]["rows"] if r["tool"] == tool)  # type: ignore[attr-defined]
+        row: dict[str, object] = {"file": path.name, "tool": tool,
+                                  "cli_path": cli_row.get("stages", {}).get("path", "unknown")}
+        whole_out.unlink(missing_ok=True)
+        log(f"whole-file pipeline on {path.name} ({sig}{' '.join(('', *extra))})")
+        run = measure([PY, "-c", WHOLE_FILE, str(path), str(SIGNATURES / f"{sig}.toml"), str(whole_out),
+                       *(["none"] if extra == NO_PATH_CHECK else [])],
+                      timeout=sizes.rewrite_timeout, as_limit=AS_LIMIT)
+        row.update(whole_seconds=run.seconds, whole_maxrss_mib=run.maxrss_kib / 1024, cli_seconds=cli_row["seconds"])
+        if cli_row["status"] != "ok" or not cli_out.exists():
+            row.update(status="not compared", message=f"the CLI run did not finish ({cli_row['status']})")
+        elif not run.ok or not whole_out.exists():
+            failed = _row("", run, 1)
+            row.update(status="not compared",
+                       message=f"the whole-file run did not finish ({failed['status']}) {failed['message']}".strip())
+        else:
+            cmp = subprocess.run(["cmp", str(cli_out), str(whole_out)], capture_output=True, text=True, check=False)
+            row.update(status="identical" if cmp.returncode == 0 else "differs",
+                       message=(cmp.stdout or cmp.stderr).strip().replace(str(out) + "/", ""))
+        rows.append(row)
+    return rows
 
 
 def galil(files: dict[str, Path], sizes: Sizes) -> list[dict[str, object]]:
@@ -409,8 +503,8 @@ def main(argv: list[str] | None = None) -> int:
     data: dict[str, object] = {"machine": machine(), "sizes": asdict(sizes), "peer_error": peer_error,
                                "command": "python benchmarks/run.py" + (" --quick" if args.quick else "")}
     data["throughput"] = throughput(files, sizes, peer_py)
-    tp = data["throughput"]
-    data["memory"] = memory(files, sizes, [tp[k]["rows"] for k in ("mid_prexyt_noarcs", "cam_prexyt_noarcs")])
+    data["equivalence"] = equivalence(files, sizes, data["throughput"])  # type: ignore[arg-type]
+    data["memory"] = memory(files, sizes)
     data["galil"] = galil(files, sizes)
     data["batch"] = batch_and_startup(files, sizes)
     data["batch"]["capacity"] = parallel_capacity()  # type: ignore[index]
