@@ -13,14 +13,20 @@ from __future__ import annotations
 import importlib.util
 import subprocess
 import sys
+from decimal import Decimal
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rewriter.columnar import Declined, rewrite_file
 from rewriter.columnar import lane as lane_module
+from rewriter.columnar.spelling import SCALE_DECIMALS, spell
 from rewriter.errors import RewriterError, VerificationError
 from rewriter.ir import Dialect
+from rewriter.numbers import format_like
 from rewriter.rewrite import RewriteOptions, rewrite_text
 from rewriter.signature import load_signature
 from rewriter.source import SourceText
@@ -261,3 +267,22 @@ def test_corpus_programs_agree_or_are_declined(tmp_path):
         assert got == whole_file(path, WIDE), path.name
         taken += 1
     assert taken >= 2  # b-index and fractional line numbers: plain absolute programs
+
+
+_LITERALS = st.from_regex(r"\A[-+]?([0-9]{1,4}(\.[0-9]{0,5})?|\.[0-9]{1,5})\Z")
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(_LITERALS, st.floats(-9999, 9999, allow_nan=False), st.integers(0, 6)),
+                min_size=1, max_size=40))
+def test_spelling_many_numbers_matches_format_like_one_by_one(cases):
+    texts = [t for t, _, _ in cases]
+    values = np.array([v for _, v, _ in cases])
+    minimum = np.array([m for _, _, m in cases])
+    changed, spelled, scaled = spell(values, texts, minimum)
+    out = list(texts)
+    for i, text in zip(changed.tolist(), spelled):
+        out[i] = text
+    for text, value, places, got, q in zip(texts, values, minimum, out, scaled):
+        assert got == format_like(float(value), text, min_decimals=int(places))
+        assert q == int(Decimal(got) * 10**SCALE_DECIMALS)  # the scaled value is what the text says

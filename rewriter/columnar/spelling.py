@@ -10,8 +10,6 @@ itself: they are rare, and that keeps a single definition of the style rules.
 
 from __future__ import annotations
 
-from itertools import repeat
-
 import numpy as np
 
 from rewriter.numbers import format_like, quantize
@@ -20,18 +18,31 @@ from rewriter.numbers import format_like, quantize
 SCALE_DECIMALS = 9
 _POW10 = 10.0 ** np.arange(SCALE_DECIMALS + 1)
 _IPOW10 = 10 ** np.arange(SCALE_DECIMALS + 1, dtype=np.int64)
-_UNUSUAL_START = ("+", ".", "-.")  # spelled by format_like itself (tokens never hold blanks)
 
 
 class NotSpellable(ValueError):
     """A value the lane does not spell (not finite, or more decimals than it compares)."""
 
 
-def decimals_of(texts: list[str]) -> np.ndarray:
-    """Digits after the point of each literal (``10`` -> 0, ``1.50`` -> 2, ``1.`` -> 0)."""
-    lengths = np.fromiter(map(len, texts), np.int64, len(texts))
-    dots = np.fromiter(map(str.find, texts, repeat(".")), np.int64, len(texts))
-    return np.where(dots >= 0, lengths - dots - 1, 0)
+def decimals_of(texts: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Digits after the point of each literal (``10`` -> 0, ``1.50`` -> 2, ``1.`` -> 0), and which
+    literals have an unusual spelling (``+5``, ``.5``, ``-.5``, ``1.``).
+
+    One pass over the joined bytes with numpy, not one Python call per literal.
+    """
+    if not texts:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+    joined = np.frombuffer(("\n".join(texts) + "\n").encode("latin-1"), dtype=np.uint8)
+    ends = np.flatnonzero(joined == 10)  # one past each literal
+    starts = np.concatenate([[0], ends[:-1] + 1])
+    dots = np.flatnonzero(joined == 46)
+    decimals = np.zeros(len(texts), dtype=np.int64)
+    owner = np.searchsorted(ends, dots)  # the literal each point belongs to
+    decimals[owner] = ends[owner] - dots - 1
+    first, last = joined[starts], joined[ends - 1]
+    second = joined[np.minimum(starts + 1, len(joined) - 1)]
+    unusual = (first == 43) | (first == 46) | ((first == 45) & (second == 46)) | (last == 46)
+    return decimals, unusual
 
 
 def quantize_scaled(values: np.ndarray, places: np.ndarray) -> np.ndarray:
@@ -60,20 +71,20 @@ def spell(values: np.ndarray, texts: list[str], min_decimals: np.ndarray,
     (an unchanged value keeps its text, like ``format_like``), and every
     spelled value as an integer in units of ``10**-SCALE_DECIMALS``.
     """
-    original_decimals = decimals_of(texts)
+    original_decimals, unusual = decimals_of(texts)
     places = np.maximum(original_decimals, min_decimals)
     q = quantize_scaled(values, places)
     if originals is None:
         originals = np.fromiter(map(float, texts), float, len(texts))
     original = np.rint(originals * _POW10[places]).astype(np.int64)
     changed = np.flatnonzero(q != original)
-    spelled = _spell_changed(q[changed], places[changed], original_decimals[changed],
-                             values[changed], [texts[i] for i in changed.tolist()])
+    spelled = _spell_changed(q[changed], places[changed], original_decimals[changed], values[changed],
+                             [texts[i] for i in changed.tolist()], unusual[changed])
     return changed, spelled, q * _IPOW10[SCALE_DECIMALS - places]
 
 
 def _spell_changed(q: np.ndarray, places: np.ndarray, keep: np.ndarray, values: np.ndarray,
-                   texts: list[str]) -> list[str]:
+                   texts: list[str], unusual: np.ndarray) -> list[str]:
     """Spell changed values; trailing zeros go down to the original's decimals (``keep``)."""
     shown = places.copy()
     for t in range(1, int((places - keep).max(initial=0)) + 1):
@@ -84,8 +95,6 @@ def _spell_changed(q: np.ndarray, places: np.ndarray, keep: np.ndarray, values: 
     for decimals in np.unique(shown):
         group = np.flatnonzero(shown == decimals)
         out[group] = list(map(f"%.{decimals}f".__mod__, floats[group].tolist()))
-    unusual = np.fromiter(map(str.startswith, texts, repeat(_UNUSUAL_START)), bool, len(texts))
-    unusual |= np.fromiter(map(str.endswith, texts, repeat(".")), bool, len(texts))
     for k in np.flatnonzero(unusual).tolist():
         out[k] = format_like(float(values[k]), texts[k], min_decimals=int(places[k]))
     return out.tolist()
