@@ -59,20 +59,26 @@ def _directions(joints: np.ndarray) -> np.ndarray:
     return np.take_along_axis(signs, last_move, axis=0)
 
 
-def _scales(binding: Binding, units: list[str | None], shape: tuple[int, ...]) -> np.ndarray:
+#: Each row's units, or one unit system (or None, unset) for every row.
+Units = list[str | None] | str | None
+
+
+def _scales(binding: Binding, units: Units, shape: tuple[int, ...]) -> np.ndarray:
     """SI per program unit for each row's units: one lookup per distinct unit system."""
+    if units is None or isinstance(units, str):
+        return binding.si_scale(units)
     distinct = {u: binding.si_scale(u) for u in set(units)}
     if len(distinct) == 1:
         return next(iter(distinct.values()))
     return np.array([distinct[u] for u in units]).reshape(shape)
 
 
-def to_si(binding: Binding, values: np.ndarray, units: list[str | None]) -> np.ndarray:
+def to_si(binding: Binding, values: np.ndarray, units: Units) -> np.ndarray:
     """Program values (k, n) to SI (counts stay counts)."""
     return values * _scales(binding, units, values.shape)
 
 
-def from_si(binding: Binding, values: np.ndarray, units: list[str | None]) -> np.ndarray:
+def from_si(binding: Binding, values: np.ndarray, units: Units) -> np.ndarray:
     """SI values (k, n) back to program units."""
     return values / _scales(binding, units, values.shape)
 
@@ -85,7 +91,7 @@ def counts_of(binding: Binding, signature: Signature, si: np.ndarray) -> np.ndar
 
 
 def intended_poses(binding: Binding, signature: Signature, values: np.ndarray,
-                   units: list[str | None]) -> np.ndarray:
+                   units: Units) -> np.ndarray:
     """The poses (k, p), SI, the nominal robot takes for program values (k, n): what they mean."""
     si = to_si(binding, values, units)
     if binding.space is Space.CARTESIAN:
@@ -93,7 +99,7 @@ def intended_poses(binding: Binding, signature: Signature, values: np.ndarray,
     return compensate.intended_poses_from_counts(signature, counts_of(binding, signature, si))
 
 
-def landing_poses(binding: Binding, signature: Signature, values: np.ndarray, units: list[str | None],
+def landing_poses(binding: Binding, signature: Signature, values: np.ndarray, units: Units,
                   direction: np.ndarray | None = None) -> np.ndarray:
     """Where the identified robot goes (k, p), SI, for program commands (k, n)."""
     si = to_si(binding, values, units)
@@ -103,7 +109,7 @@ def landing_poses(binding: Binding, signature: Signature, values: np.ndarray, un
 
 
 def correct(binding: Binding, signature: Signature, values: np.ndarray,
-            units: list[str | None], undo: bool = False) -> Correction:
+            units: Units, undo: bool = False) -> Correction:
     """Correct k absolute targets, shape (k, n), given in program units."""
     si = to_si(binding, values, units)
     if binding.space is Space.CARTESIAN:
@@ -141,7 +147,7 @@ def _cartesian(signature: Signature, poses: np.ndarray, undo: bool):
 
 
 def landing_error(binding: Binding, signature: Signature, values: np.ndarray,
-                  units: list[str | None], intended: np.ndarray) -> np.ndarray:
+                  units: Units, intended: np.ndarray) -> np.ndarray:
     """Where the identified robot lands for commands ``values`` (k, n), minus ``intended``.
 
     Returns the pose error, shape (k, p), SI.

@@ -59,15 +59,15 @@ class PathMaps:
 
     def intended(self, values: np.ndarray, units: str | None) -> np.ndarray:
         """The pose the nominal robot takes for program values (what the program means)."""
-        return intended_poses(self.binding, self.signature, values, [units] * len(values))
+        return intended_poses(self.binding, self.signature, values, units)
 
     def command(self, values: np.ndarray, units: str | None) -> np.ndarray:
         """The compensated program values for intended program values."""
-        return correct(self.binding, self.signature, values, [units] * len(values)).values
+        return correct(self.binding, self.signature, values, units).values
 
     def landing(self, commands: np.ndarray, units: str | None) -> np.ndarray:
         """Where the identified robot goes for program commands."""
-        return landing_poses(self.binding, self.signature, commands, [units] * len(commands))
+        return landing_poses(self.binding, self.signature, commands, units)
 
     def deviation(self, commands: np.ndarray, wanted: np.ndarray, units: str | None) -> np.ndarray:
         """Distance (SI, position components) from where ``commands`` land to where ``wanted`` means."""

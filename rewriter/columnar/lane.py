@@ -241,7 +241,10 @@ class Kinematics:
     def _correct(self, nominal: np.ndarray, units: list) -> Correction:
         """:func:`rewriter.correction.correct` a block of rows at a time (rows are independent here:
         no direction-dependent tables), so the kinematics' temporaries stay in the cache."""
-        blocks = [correct(self.binding, self.signature, nominal[i : i + BLOCK_ROWS], units[i : i + BLOCK_ROWS])
+        distinct = set(units)
+        one = next(iter(distinct)) if len(distinct) == 1 else None
+        blocks = [correct(self.binding, self.signature, nominal[i : i + BLOCK_ROWS],
+                          one if len(distinct) == 1 else units[i : i + BLOCK_ROWS])
                   for i in range(0, len(nominal), BLOCK_ROWS)]
         if len(blocks) == 1:
             return blocks[0]
