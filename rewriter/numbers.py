@@ -34,12 +34,24 @@ class NumberStyle:
     trailing_dot: bool  # "1." with no digits after the point
 
 
-@functools.lru_cache(maxsize=4096)  # CAM files repeat a few spellings millions of times
+#: The style of an unsigned or minus-signed integer such as ``7`` or ``-136651``.
+_PLAIN_INTEGER = NumberStyle(plus_sign=False, leading_zero=True, decimals=0, trailing_dot=False)
+
+
 def style_of(text: str) -> NumberStyle:
     """The spelling style of a literal such as ``-0.25``, ``+.5``, ``10.`` or ``7``.
 
     Spaces inside a G-code number (``1 0.5``) are ignored for the style.
     """
+    # Galil counts are integers, nearly all different: answer those without the cache.
+    digits = text[1:] if text[:1] == "-" else text
+    if digits.isascii() and digits.isdigit():
+        return _PLAIN_INTEGER
+    return _style_of(text)
+
+
+@functools.lru_cache(maxsize=4096)  # CAM files repeat a few spellings millions of times
+def _style_of(text: str) -> NumberStyle:
     match = _LITERAL.match(text.replace(" ", "").replace("\t", ""))
     if match is None:
         raise ValueError(f"not a decimal literal: {text!r}")
@@ -52,12 +64,35 @@ def style_of(text: str) -> NumberStyle:
     )
 
 
+#: Below this magnitude a float's own half-even rounding to an integer equals that of its
+#: ``repr``: every ``k + 0.5`` there is a float, so the shortest decimal that reads back
+#: as the value can never lie across one. (From 2**52 on, ``repr(2.0**60)`` is not exact.)
+_EXACT_ROUNDING = 2.0**52
+_NEGATIVE_ZERO = Decimal("-0")
+
+
 def quantize(value: float, decimals: int) -> Decimal:
-    """``value`` rounded half-even to ``decimals`` places, as an exact Decimal."""
+    """``value`` rounded half-even to ``decimals`` places, as an exact Decimal.
+
+    The value is rounded as its shortest decimal ``repr``, so ``2.675`` is
+    ``2.68`` at two places, as written, though its binary value is a little
+    below 2.675. Integer counts (``decimals == 0``) take
+    an exact shortcut through Python's ``round`` that gives the same Decimal,
+    minus sign of a zero included.
+    """
     value = float(value)  # numpy scalars repr as "np.float64(...)"
     if not math.isfinite(value):
         raise ValueError(f"cannot write {value!r} as a program number")
-    return Decimal(repr(value)).quantize(Decimal(1).scaleb(-decimals), rounding=ROUND_HALF_EVEN)
+    if decimals == 0 and abs(value) < _EXACT_ROUNDING:
+        whole = round(value)
+        return Decimal(whole) if whole or math.copysign(1.0, value) > 0 else _NEGATIVE_ZERO
+    return Decimal(repr(value)).quantize(_quantum(decimals), rounding=ROUND_HALF_EVEN)
+
+
+@functools.cache
+def _quantum(decimals: int) -> Decimal:
+    """``10 ** -decimals`` as a Decimal exponent for ``Decimal.quantize``."""
+    return Decimal(1).scaleb(-decimals)
 
 
 def format_like(

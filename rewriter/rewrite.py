@@ -24,7 +24,7 @@ from rewriter.errors import (
     VerificationError,
 )
 from rewriter.interior import Commanded, Interior, PathMaps, arc_of, commanded_deviations, plan_interiors
-from rewriter.ir import Diagnostic, Dialect, MotionKind, Program
+from rewriter.ir import Diagnostic, Dialect, MotionKind, Program, Target
 from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
 from rewriter.plan import PlannedTarget, plan_edits
@@ -113,16 +113,19 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     errors += plan_errors
     edits = [e for p in planned for e in p.edits]
     if dialect is Dialect.GALIL:
+        edits = effective_edits(edits)
         errors += _line_length_errors(source, edits, options.line_length)
     if errors:
         raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
-    if effective_edits(edits) or options.undo:
-        edits += marker_edits
+    # Sorted and checked for overlaps once; sorting an already sorted list again is linear.
+    edits = effective_edits(edits)
+    if edits or options.undo:
+        edits = effective_edits(edits + marker_edits)
     text = apply_edits(source.text, edits)
     _verify(source, dialect, binding, text, planned)
     reports = () if options.undo or batch is None or not options.report else _reports(
         binding, signature, planned, batch)
-    return RewriteResult(source, dialect, text, tuple(effective_edits(edits)), reports,
+    return RewriteResult(source, dialect, text, tuple(edits), reports,
                          tuple(warnings), program.diagnostics, binding)
 
 
@@ -222,29 +225,51 @@ def _limit_errors(program: Program, signature: Signature, batch: _Batch) -> list
     Split points are checked like end points; one error per target is enough.
     """
     errors: dict[int, LocatedError] = {}
-    scale = signature.length_scale
     correction = batch.correction
-    for point, ok, joints in zip(batch.points, correction.converged, correction.real_joints):
-        target = point.target
-        if target.span.start in errors:
-            continue
-        location = program.source.location(target.span.start)
-        if not ok:
-            errors[target.span.start] = CompensationError(
-                location, f"{target.command}: the inverse kinematics did not converge for this target",
-                "check that it is reachable")
-            continue
-        for actuator, joint in zip(signature.actuators, joints):
-            low, high = actuator.travel
-            if not low - 1e-12 <= joint <= high + 1e-12:
-                errors[target.span.start] = CompensationError(
-                    location,
-                    f"{target.command}: joint {actuator.joint} (axis {actuator.axis}) would go to "
-                    f"{joint / scale:.6g} {signature.length_unit}, outside its travel "
-                    f"[{low / scale:g}, {high / scale:g}] {signature.length_unit}",
-                    "the target is outside the identified robot's workspace")
-                break
+    for row in _rows_beyond_limits(signature, correction.converged, correction.real_joints):
+        target = batch.points[row].target
+        if target.span.start not in errors:
+            error = _limit_error(program, signature, target, correction.converged[row], correction.real_joints[row])
+            if error is not None:
+                errors[target.span.start] = error
     return list(errors.values())
+
+
+def _rows_beyond_limits(signature: Signature, converged: np.ndarray, joints: np.ndarray) -> list[int]:
+    """The rows that did not converge or have a joint outside its actuator's travel, in order.
+
+    ``joints`` has shape (rows, actuators); a NaN joint counts as outside, as
+    a failed comparison does in :func:`_limit_error`.
+    """
+    joints = np.asarray(joints, dtype=float)
+    if not len(joints):
+        return []
+    count = min(len(signature.actuators), joints.shape[1])
+    low = np.array([a.travel[0] for a in signature.actuators[:count]], dtype=float) - 1e-12
+    high = np.array([a.travel[1] for a in signature.actuators[:count]], dtype=float) + 1e-12
+    inside = (joints[:, :count] >= low) & (joints[:, :count] <= high)
+    return np.flatnonzero(~np.asarray(converged, dtype=bool) | ~inside.all(axis=1)).tolist()
+
+
+def _limit_error(program: Program, signature: Signature, target: Target, ok: bool,
+                 joints: np.ndarray) -> LocatedError | None:
+    """The error of one row: no convergence, or the first joint outside its travel."""
+    location = program.source.location(target.span.start)
+    if not ok:
+        return CompensationError(
+            location, f"{target.command}: the inverse kinematics did not converge for this target",
+            "check that it is reachable")
+    scale = signature.length_scale
+    for actuator, joint in zip(signature.actuators, joints):
+        low, high = actuator.travel
+        if not low - 1e-12 <= joint <= high + 1e-12:
+            return CompensationError(
+                location,
+                f"{target.command}: joint {actuator.joint} (axis {actuator.axis}) would go to "
+                f"{joint / scale:.6g} {signature.length_unit}, outside its travel "
+                f"[{low / scale:g}, {high / scale:g}] {signature.length_unit}",
+                "the target is outside the identified robot's workspace")
+    return None
 
 
 def _line_length_errors(source: SourceText, edits: list[Edit], limit: int) -> list[LocatedError]:
@@ -253,26 +278,57 @@ def _line_length_errors(source: SourceText, edits: list[Edit], limit: int) -> li
     Each input line is rewritten on its own with the edits that fall in it
     (numbers, added words, added statements and lines after it); every line
     that results is checked. A line that was already long and did not grow
-    is left to the user, as it was.
+    is left to the user, as it was. ``edits`` are sorted and checked, as
+    ``effective_edits`` gives them.
     """
     by_line: dict[int, list[Edit]] = {}
-    for edit in effective_edits(edits):
+    for edit in edits:
         by_line.setdefault(source.line_col(edit.span.start)[0], []).append(edit)
     errors: list[LocatedError] = []
     for line, line_edits in sorted(by_line.items()):
         span = source.line_span(line)
-        shifted = [Edit(Span(e.span.start - span.start, e.span.end - span.start), e.old_text, e.new_text)
-                   for e in line_edits]
         old = span.end - span.start
-        for piece in re.split(r"\r\n|\r|\n", apply_edits(source.text[span.start:span.end], shifted)):
-            if len(piece) > limit and len(piece) > old:
-                errors.append(CompensationError(
-                    source.location(span.start),
-                    f"the compensated line would be {len(piece)} characters long, over the controller's "
-                    f"limit of {limit}",
-                    "split the line at a ';', or pass --line-length for a controller that takes more"))
-                break
+        too_long = [n for n in _line_lengths(source, span, line_edits) if n > limit and n > old]
+        if too_long:
+            errors.append(CompensationError(
+                source.location(span.start),
+                f"the compensated line would be {too_long[0]} characters long, over the controller's "
+                f"limit of {limit}",
+                "split the line at a ';', or pass --line-length for a controller that takes more"))
     return errors
+
+
+def _line_lengths(source: SourceText, span: Span, edits: list[Edit]) -> list[int]:
+    """The lengths of the lines that line ``span`` becomes with ``edits``."""
+    length = _one_line_length(source, span, edits)
+    if length is not None:
+        return [length]
+    return [len(piece) for piece in re.split(r"\r\n|\r|\n", _rewritten_line(source, span, edits))]
+
+
+def _one_line_length(source: SourceText, span: Span, edits: list[Edit]) -> int | None:
+    """The length of a line after ``edits`` when they keep it one line, counted without splicing.
+
+    ``None`` when an edit adds a line break, reaches past the line or does not
+    match the text (splicing then adds the lines, or reports the mismatch).
+    """
+    length = span.end - span.start
+    text = source.text
+    for edit in edits:
+        start, end = edit.span.start, edit.span.end
+        if start < span.start or end > span.end or "\n" in edit.new_text or "\r" in edit.new_text:
+            return None
+        if text[start:end] != edit.old_text:
+            return None
+        length += len(edit.new_text) - (end - start)
+    return length
+
+
+def _rewritten_line(source: SourceText, span: Span, edits: list[Edit]) -> str:
+    """Line ``span`` of ``source`` with ``edits`` applied (with any lines they add)."""
+    shifted = [Edit(Span(e.span.start - span.start, e.span.end - span.start), e.old_text, e.new_text)
+               for e in edits]
+    return apply_edits(source.text[span.start:span.end], shifted)
 
 
 #: A controller's radius check for arcs (LinuxCNC: start and end radius within 0.002 mm / 0.0002 in).
@@ -292,16 +348,37 @@ def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
     pieces = [(plan.target, piece) for plan in planned for piece in plan.pieces]
     if len(again) != len(pieces):
         raise VerificationError(source.path, f"{len(pieces)} statements planned, {len(again)} read back")
-    for point, (target, piece) in zip(again, pieces):
-        expected = np.array([float(v) for v in piece])
-        if not np.allclose(point.nominal, expected, rtol=0, atol=1e-9 * max(1.0, np.abs(expected).max())):
+    expected = [np.array([float(v) for v in piece]) for _, piece in pieces]
+    close = _rows_close([point.nominal for point in again], expected)
+    # Only rows that fail or carry an arc need a look, in file order (the first problem is reported).
+    for row in (i for i, point in enumerate(again) if not close[i] or point.arc is not None):
+        point, target = again[row], pieces[row][0]
+        if not close[row]:
             raise VerificationError(
-                source.path, f"line {target.line}: read back {point.nominal.tolist()}, planned {expected.tolist()}")
-        if point.arc is not None:
-            _check_arc_radius(source.path, point)
+                source.path, f"line {target.line}: read back {point.nominal.tolist()}, planned {expected[row].tolist()}")
+        _check_arc_radius(source.path, point)
     for point, plan in zip([p for p in again if p.arc is not None],
                            [p for p in planned if p.interior is not None and p.interior.keep_arc]):
         _check_arc_sweep(source.path, point, plan)
+
+
+def _rows_close(read: list[np.ndarray], planned: list[np.ndarray]) -> list[bool]:
+    """Per row, ``np.allclose(read, planned, rtol=0, atol=1e-9 * max(1, max |planned|))``, all rows at once.
+
+    Rows of unequal length (which a read-back of another shape could give)
+    are compared one by one, with the same rule.
+    """
+    if not planned:
+        return []
+    if len({len(row) for row in read} | {len(row) for row in planned}) != 1:
+        return [bool(np.allclose(a, b, rtol=0, atol=1e-9 * max(1.0, np.abs(b).max()))) for a, b in zip(read, planned)]
+    a, b = np.array(read, dtype=float), np.array(planned, dtype=float)
+    atol = 1e-9 * np.maximum(1.0, np.abs(b).max(axis=1))
+    finite = np.isfinite(a) & np.isfinite(b)
+    # np.isclose: finite pairs within atol, infinite ones only when equal; NaN never.
+    with np.errstate(invalid="ignore"):
+        within = np.where(finite, np.abs(a - b) <= atol[:, None], a == b)
+    return within.all(axis=1).tolist()
 
 
 def _check_arc_sweep(path: str, point: Point, plan: PlannedTarget) -> None:

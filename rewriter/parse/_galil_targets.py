@@ -19,6 +19,7 @@ section 5), so the position of the last slot stops at the first top-level
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Sequence
 
@@ -39,7 +40,7 @@ from rewriter.ir import (
     UnresolvedValue,
     Value,
 )
-from rewriter.parse._galil_values import Node, classify, node_span, tokens
+from rewriter.parse._galil_values import Node, ValueForm, classify, form_of, node_span, tokens
 from rewriter.source import SourceText, Span
 
 #: Mnemonics whose numbers are positions (or CR's radius and angles).
@@ -66,6 +67,8 @@ _SEGMENT_SPEED = {"<", ">"}
 _NO_AXIS_FORM = {"VP", "CR"}  # no "VPA=" form in the command reference
 _AXIS_VARIABLE = re.compile(r"~[a-h]")
 _TEMPLATE_AXIS = re.compile(r"\$\{[^}]*\}")
+#: A list statement's written slots as (index, form), and whether a ``<``/``>``/``=`` suffix was cut.
+ListForms = tuple[tuple[tuple[int, ValueForm], ...], bool]
 
 
 def canonical_axis(letter: str) -> str | None:
@@ -122,24 +125,18 @@ class TargetBuilder:
         mnemonic: str,
         head: Token,
         span: Span,
-        args: Sequence[Tree | None],
+        forms: ListForms,
         base: int,
         terminator: bool = False,
     ) -> Item:
         """A list-form statement: ``PA 1000,,-50``, ``VP 1,2<5``, ``CD 1,2=3``.
 
-        ``terminator`` says a ``CD`` already had its ``=t`` suffix (``CD =0``).
+        ``forms`` are the statement's :func:`list_forms`; ``terminator`` says a
+        ``CD`` already had its ``=t`` suffix (``CD =0``).
         """
-        values: list[tuple[int, Value]] = []
-        suffix_seen = terminator
-        for index, arg in enumerate(args):
-            if arg is None:
-                continue
-            items, suffix = self._position_items(mnemonic, arg)
-            suffix_seen = suffix_seen or suffix
-            if items:
-                values.append((index, classify(items, self.text, base)))
-        if mnemonic == "CD" and suffix_seen and all(_is_zero(value) for _, value in values):
+        slot_forms, suffix_seen = forms
+        values = [(index, form.at(self.text, base)) for index, form in slot_forms]
+        if mnemonic == "CD" and (suffix_seen or terminator) and all(_is_zero(value) for _, value in values):
             # "CD 0,0=0" ends contour mode, "CD 0,0=-1" pauses it (DMC-4103 CD).
             return self._event(head, span, base, "CD")
         slots = [self._list_slot(mnemonic, index, value) for index, value in values]
@@ -166,20 +163,6 @@ class TargetBuilder:
         return self._target(mnemonic, head, span, base, [slot])
 
     # ---- helpers --------------------------------------------------------------
-
-    def _position_items(self, mnemonic: str, arg: Tree) -> tuple[list[Node], bool]:
-        """The items of ``arg`` that are the position, and whether a suffix was cut."""
-        items = _core_items(arg)
-        stops = {"=": {"CD"}, "<": {"LI", "VP", "CR"}, ">": {"LI", "VP", "CR"}}
-        for at, item in enumerate(items):
-            op = _operator(item)
-            if op is not None and mnemonic in stops.get(op, ()):
-                return items[:at], True
-        if len(items) == 1 and isinstance(items[0], Tree) and items[0].data == "prefixed":
-            op = _operator(items[0].children[0])
-            if op is not None and mnemonic in stops.get(op, ()):
-                return [], True  # "CD =0", "VP <5": only the suffix is written
-        return items, False
 
     def _list_slot(self, mnemonic: str, index: int, value: Value) -> Slot:
         if mnemonic == "CR":
@@ -223,6 +206,41 @@ class TargetBuilder:
         return Event(line, column, span, EventKind.MODE, command, text)
 
 
+def list_forms(mnemonic: str, args: Sequence[Tree | None]) -> ListForms:
+    """The forms of the written slots of a list statement, and whether a suffix was cut.
+
+    Text-independent (see :class:`ValueForm`), so the extractor computes it
+    once per shared parse tree.
+    """
+    forms: list[tuple[int, ValueForm]] = []
+    suffix_seen = False
+    for index, arg in enumerate(args):
+        if arg is None:
+            continue
+        items, suffix = _position_items(mnemonic, arg)
+        suffix_seen = suffix_seen or suffix
+        if items:
+            forms.append((index, form_of(items)))
+    return tuple(forms), suffix_seen
+
+
+_STOPS = {"=": {"CD"}, "<": {"LI", "VP", "CR"}, ">": {"LI", "VP", "CR"}}
+
+
+def _position_items(mnemonic: str, arg: Tree) -> tuple[list[Node], bool]:
+    """The items of ``arg`` that are the position, and whether a suffix was cut."""
+    items = _core_items(arg)
+    for at, item in enumerate(items):
+        op = _operator(item)
+        if op is not None and mnemonic in _STOPS.get(op, ()):
+            return items[:at], True
+    if len(items) == 1 and isinstance(items[0], Tree) and items[0].data == "prefixed":
+        op = _operator(items[0].children[0])
+        if op is not None and mnemonic in _STOPS.get(op, ()):
+            return [], True  # "CD =0", "VP <5": only the suffix is written
+    return items, False
+
+
 def _core_items(arg: Tree) -> list[Node]:
     """The flat items of an ``arg`` (format specifiers dropped), or ``[]`` for none."""
     cores = [child for child in arg.children if isinstance(child, Tree)]
@@ -248,19 +266,27 @@ def _is_zero(value: Value) -> bool:
 
 def _axis_value(axis: str, value: Value) -> Value:
     """``value``, made unresolvable when ``axis`` is known only at run time."""
-    if _AXIS_VARIABLE.fullmatch(axis):
-        reason, why = Unresolvable.AXIS_VARIABLE, f"axis {axis} is chosen at run time"
-    elif "${" in axis or "{{" in axis:
-        reason, why = Unresolvable.TEMPLATE, f"axis {axis} is a template placeholder"
-    elif axis == "*":
-        reason, why = Unresolvable.OTHER, "'*' applies the value to every axis"
-    elif canonical_axis(axis) is None:
-        reason, why = Unresolvable.OTHER, f"{axis!r} is not an axis"
-    else:
+    problem = _axis_problem(axis)
+    if problem is None:
         return value
+    reason, why = problem
     if isinstance(value, UnresolvedValue):
         why = f"{why}; value: {value.detail}"
     return UnresolvedValue(value.text, value.span, reason, why)
+
+
+@functools.cache  # a program names a handful of axes, once per slot
+def _axis_problem(axis: str) -> tuple[Unresolvable, str] | None:
+    """Why a slot on ``axis`` cannot be compensated, or ``None`` for a plain axis."""
+    if _AXIS_VARIABLE.fullmatch(axis):
+        return Unresolvable.AXIS_VARIABLE, f"axis {axis} is chosen at run time"
+    if "${" in axis or "{{" in axis:
+        return Unresolvable.TEMPLATE, f"axis {axis} is a template placeholder"
+    if axis == "*":
+        return Unresolvable.OTHER, "'*' applies the value to every axis"
+    if canonical_axis(axis) is None:
+        return Unresolvable.OTHER, f"{axis!r} is not an axis"
+    return None
 
 
 def _no_axis(value: Value, why: str) -> Value:

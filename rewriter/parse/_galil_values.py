@@ -11,6 +11,7 @@ else is an :class:`UnresolvedValue` with the reason a reader can act on
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 
 from lark import Token, Tree
 
@@ -32,6 +33,14 @@ _PRIMARY_REASONS: dict[str, tuple[Unresolvable, str]] = {
     "func": (Unresolvable.EXPRESSION, "function call"),
     "paren": (Unresolvable.EXPRESSION, "parenthesised expression"),
     "label_ref": (Unresolvable.OTHER, "label reference"),
+}
+
+# Why a lone argument node other than an operand is not a literal.
+_NODE_REASONS: dict[str, tuple[Unresolvable, str]] = {
+    "query": (Unresolvable.QUERY, "'?' asks for the value"),
+    "star": (Unresolvable.OTHER, "'*' (all)"),
+    "prefixed": (Unresolvable.OTHER, "relation-prefixed argument"),
+    "arg": (Unresolvable.OTHER, "argument with a format specifier"),
 }
 
 _NAMED_TOKENS = {"NAME", "OPERAND", "HASHNAME", "ASSIGN_HEAD"}
@@ -67,41 +76,61 @@ def is_template(node: Node) -> bool:
     )
 
 
+@dataclass(frozen=True, slots=True)
+class ValueForm:
+    """What one argument is, apart from its digits: where it lies and why it is no literal.
+
+    It depends only on the parse tree, so lines that share a tree (same
+    shape, see ``rewriter.parse.galil``) share their forms; :meth:`at` turns
+    a form into the :class:`~rewriter.ir.Value` of one line's text.
+    """
+
+    start: int  # offsets in the parsed piece
+    end: int
+    reason: Unresolvable | None  # None: a plain decimal literal
+    detail: str = ""
+
+    def at(self, text: str, base: int) -> Value:
+        """The value this form has in ``text`` for a piece parsed at offset ``base``."""
+        span = Span(base + self.start, base + self.end)
+        written = text[span.start : span.end]
+        if self.reason is None:
+            return NumberLiteral(written, span, float(written))
+        return UnresolvedValue(written, span, self.reason, self.detail)
+
+
 def classify(items: Sequence[Node], text: str, base: int) -> Value:
     """The value of one argument given as its flat ``expr`` items (or one node).
 
     ``text`` is the whole program text and ``base`` the offset the parsed
     piece started at, so spans index ``text`` directly.
     """
-    span = items_span(items, base)
-    written = text[span.start : span.end]
+    return form_of(items).at(text, base)
+
+
+def form_of(items: Sequence[Node]) -> ValueForm:
+    """The :class:`ValueForm` of one argument given as its flat ``expr`` items (or one node)."""
+    span = items_span(items, 0)
     if any(is_template(item) for item in items):
-        return UnresolvedValue(written, span, Unresolvable.TEMPLATE, "template placeholder")
+        return ValueForm(span.start, span.end, Unresolvable.TEMPLATE, "template placeholder")
     if len(items) > 1:
-        return UnresolvedValue(written, span, Unresolvable.EXPRESSION, "expression")
+        return ValueForm(span.start, span.end, Unresolvable.EXPRESSION, "expression")
     item = items[0]
     assert isinstance(item, Tree)
-    if item.data == "query":
-        return UnresolvedValue(written, span, Unresolvable.QUERY, "'?' asks for the value")
-    if item.data == "star":
-        return UnresolvedValue(written, span, Unresolvable.OTHER, "'*' (all)")
-    if item.data == "prefixed":
-        return UnresolvedValue(written, span, Unresolvable.OTHER, "relation-prefixed argument")
-    if item.data == "arg":
-        return UnresolvedValue(written, span, Unresolvable.OTHER, "argument with a format specifier")
-    return _classify_operand(item, written, span)
+    reason, detail = _NODE_REASONS[item.data] if item.data in _NODE_REASONS else _operand_reason(item)
+    return ValueForm(span.start, span.end, reason, detail)
 
 
-def _classify_operand(operand: Tree, written: str, span: Span) -> Value:
-    """A lone ``operand``: ``[sign] primary``."""
+def _operand_reason(operand: Tree) -> tuple[Unresolvable | None, str]:
+    """Why a lone ``operand`` (``[sign] primary``) is no literal; ``(None, "")`` when it is one."""
     sign, primary = operand.children
     assert isinstance(primary, Tree)
     if primary.data == "number":
         if sign is not None and node_span(sign, 0).end != node_span(primary, 0).start:
             # "- 50": Galil reads it, but the sign is not part of one literal.
-            return UnresolvedValue(written, span, Unresolvable.OTHER, "space between sign and digits")
-        return NumberLiteral(written, span, float(written))
+            return Unresolvable.OTHER, "space between sign and digits"
+        return None, ""
     reason, what = _PRIMARY_REASONS.get(primary.data, (Unresolvable.OTHER, primary.data))
     if primary.data in {"var", "stack_var"} and primary.children[-1] is not None:
         what = "array element"
-    return UnresolvedValue(written, span, reason, what)
+    return reason, what

@@ -14,6 +14,7 @@ mnemonic (PA, PR, IP, LI, VP, CR, CD, PV, DP, DE) as summarised in
 
 from __future__ import annotations
 
+import functools
 import re
 
 from lark import Lark, Token, Tree
@@ -36,8 +37,10 @@ from rewriter.parse._galil_text import (
 )
 from rewriter.parse._galil_targets import (
     POSITION_COMMANDS,
+    ListForms,
     TargetBuilder,
     axis_suffix,
+    list_forms,
     parse_axes,
 )
 from rewriter.parse._galil_values import node_span
@@ -67,6 +70,29 @@ _COMMANDS = frozenset(
 _BRANCHES = {"if_stmt": "IF", "else_stmt": "ELSE", "endif_stmt": "ENDIF"}
 _MOTION_HEAD = re.compile(r"\s*(%s)" % "|".join(sorted(POSITION_COMMANDS)))
 _FIRST_WORD = re.compile(r"\s*([A-Za-z_#~^][A-Za-z0-9_]*)")
+# Every digit becomes "0" in a line's *shape*. See _shape_tree for why lines of one shape share a tree.
+_ZERO_DIGITS = str.maketrans("123456789", "000000000")
+# Tokens whose text the extractor reads from the program text at the token's span, never
+# from the token: lines of one shape may differ in their digits.
+_TEXT_READ_TOKENS = frozenset({"NUMBER", "HASHNAME", "COMMENT", "NO_STMT", "REM_LINE"})
+# The start of a comment that runs to the end of the line; REM keeps the character that
+# ends the word (the grammar's REM_LINE needs one that is no identifier character).
+_WHOLE_LINE_COMMENT = re.compile(r"[ \t]*(?:'|//|NO|REM(?:[^A-Za-z0-9_]|$))")
+# Distinct shapes kept; a generated or CAM program has a few hundred, and the bound keeps memory flat.
+_SHAPE_CACHE_SIZE = 2048
+
+
+def shape_of(text: str) -> str:
+    """The shape of one line (or piece): its digits as ``0``, and the text of a
+    whole-line comment (``'``, ``//``, ``REM``, ``NO``) as ``0``s too.
+
+    Such a comment is one token to the end of the line whatever it says
+    (``COMMENT``, ``REM_LINE``, ``NO_STMT`` in the grammar), so only its
+    length and indent change the tree.
+    """
+    shape = text.translate(_ZERO_DIGITS)
+    head = _WHOLE_LINE_COMMENT.match(shape)
+    return shape if head is None else shape[: head.end()] + "0" * (len(shape) - head.end())
 
 
 def build_parser(strict: bool = False) -> Lark:
@@ -85,28 +111,34 @@ def build_parser(strict: bool = False) -> Lark:
     )
 
 
-def parse_galil(source: SourceText) -> Program:
+def parse_galil(source: SourceText, share_trees: bool = True) -> Program:
     """Parse a Galil DMC program into a :class:`~rewriter.ir.Program`.
 
     Never raises on program text: what the grammar cannot read becomes an
     ``UNPARSED`` event with an ``unparsed-line`` or ``unparsed-motion``
     warning. Every :class:`~rewriter.ir.NumberLiteral` span indexes
-    ``source.text`` exactly.
+    ``source.text`` exactly. ``share_trees=False`` parses every line with
+    lark instead of sharing the tree of lines of one shape; the result is
+    the same (the tests hold the two paths to that), only slower.
     """
-    return _Extractor(source).run()
+    return _Extractor(source, share_trees).run()
 
 
 class _Extractor:
     """One pass over a program: parse each line, collect items and diagnostics."""
 
-    def __init__(self, source: SourceText) -> None:
+    def __init__(self, source: SourceText, share_trees: bool = True) -> None:
         self.source = source
+        self.share_trees = share_trees
         self.text = source.text
         self.parser = build_parser()
         self.items: list[Item] = []
         self.diagnostics: list[Diagnostic] = []
         self.preprocessor = has_preprocessor_header(source.text)
         self.targets = TargetBuilder(source)
+        # What the walk found out about the nodes of the tree being walked, by node id;
+        # shared by every line of a shape (it lives as long as the tree).
+        self.memo: dict[int, ListForms] = {}
 
     def run(self) -> Program:
         """Parse every logical line and return the program."""
@@ -121,7 +153,7 @@ class _Extractor:
 
     def _line(self, line: str, base: int) -> None:
         try:
-            tree = self.parser.parse(line)
+            tree = self._parse(line)
         except UnexpectedInput:
             for piece in split_statements(line):
                 self._piece(line[piece.start : piece.end], base + piece.start)
@@ -130,11 +162,22 @@ class _Extractor:
 
     def _piece(self, piece: str, base: int) -> None:
         try:
-            tree = self.parser.parse(piece)
+            tree = self._parse(piece)
         except UnexpectedInput as error:
             self._unparsed(piece, base, error)
             return
         self._walk_line(tree, base)
+
+    def _parse(self, text: str) -> Tree:
+        """The tree of ``text``: shared with every text of the same shape, else with the same text.
+
+        Raises lark's ``UnexpectedInput`` like ``Lark.parse`` when ``text`` is not DMC.
+        """
+        if not self.share_trees:
+            self.memo = {}
+            return self.parser.parse(text)
+        tree, self.memo = _shape_tree(shape_of(text)) or _text_tree(text)
+        return tree
 
     def _walk_line(self, tree: Tree, base: int) -> None:
         for child in tree.children:
@@ -149,7 +192,8 @@ class _Extractor:
 
     def _line_token(self, token: Token, base: int) -> None:
         if token.type == "HASHNAME":
-            self._event(token, node_span(token, base), EventKind.LABEL, str(token))
+            span = node_span(token, base)
+            self._event(token, span, EventKind.LABEL, self.text[span.start : span.end])
         elif token.type == "COMMENT":
             self._comment(token, base)
         # REM_LINE and PREPROC_LINE are PC-side text: nothing to report.
@@ -167,22 +211,28 @@ class _Extractor:
         elif stmt.data in _BRANCHES:
             self._event(head, span, EventKind.BRANCH, _BRANCHES[stmt.data])
         elif stmt.data == "no_stmt":
-            self._scan_comment(str(head), base + (head.start_pos or 0))
+            self._scan_comment(self.text[span.start : span.end], span.start)
         elif stmt.data == "backslash":
             self._backslash(head, span)
 
     def _command(self, stmt: Tree, head: Token, span: Span, base: int) -> None:
         mnemonic = str(head)
-        args = _arglist(stmt.children[1])
         if mnemonic in POSITION_COMMANDS:
-            self._add(self.targets.from_list(mnemonic, head, span, args, base))
+            self._add(self.targets.from_list(mnemonic, head, span, self._list_forms(mnemonic, stmt), base))
             return
         kind = _EVENT_COMMANDS.get(mnemonic)
         if kind is None:
             return
         if mnemonic in ("LM", "VM", "CM"):
-            self.targets.set_axes(mnemonic, parse_axes(args, self.text, base))
+            self.targets.set_axes(mnemonic, parse_axes(_arglist(stmt.children[1]), self.text, base))
         self._event(head, span, kind, mnemonic)
+
+    def _list_forms(self, mnemonic: str, stmt: Tree) -> ListForms:
+        """The :func:`list_forms` of a command statement, worked out once per tree node."""
+        forms = self.memo.get(id(stmt))
+        if forms is None:
+            forms = self.memo[id(stmt)] = list_forms(mnemonic, _arglist(stmt.children[1]))
+        return forms
 
     def _assign(self, stmt: Tree, head: Token, span: Span, base: int) -> None:
         name = str(head)
@@ -206,7 +256,7 @@ class _Extractor:
         """``DC=decel``: a two-character command name used with ``=`` and no axis."""
         if name == "CD":
             # "CD =0" ends contour mode like "CD 0,0=0" (DMC-4103 CD).
-            self._add(self.targets.from_list("CD", head, span, [], base, terminator=True))
+            self._add(self.targets.from_list("CD", head, span, ((), False), base, terminator=True))
             return
         if name in POSITION_COMMANDS:
             text = self.text[span.start : span.end]
@@ -237,8 +287,9 @@ class _Extractor:
     # ---- comments -----------------------------------------------------------
 
     def _comment(self, token: Token, base: int) -> None:
-        start = base + (token.start_pos or 0)
-        if token.startswith("//"):
+        span = node_span(token, base)
+        start, comment = span.start, self.text[span.start : span.end]
+        if comment.startswith("//"):
             if not self.preprocessor:
                 self._note(
                     token,
@@ -248,7 +299,7 @@ class _Extractor:
                     " use ' or NO for the controller",
                 )
             return
-        self._scan_comment(str(token), start)
+        self._scan_comment(comment, start)
 
     def _scan_comment(self, comment: str, start: int) -> None:
         """Warn about a downloaded comment whose text after a ';' is a motion command.
@@ -334,6 +385,43 @@ class _Extractor:
         self.diagnostics.append(
             Diagnostic(line, column, Severity.WARNING, code, f"cannot read {text!r}: {why}; {tail}")
         )
+
+
+@functools.lru_cache(maxsize=_SHAPE_CACHE_SIZE)
+def _shape_tree(shape: str) -> tuple[Tree, dict[int, ListForms]] | None:
+    """The parse tree of every line whose :func:`shape_of` is ``shape`` (and its memo), or ``None``.
+
+    The grammar treats all ten digits alike: every terminal pattern that
+    matches one digit matches each of them (``\\d``, ``[0-9A-Fa-f]``,
+    ``[A-Za-z0-9_]``, negated classes without digits) and no keyword
+    contains one. So two lines that differ only in which digits they have
+    lex into tokens of the same types at the same offsets and parse into
+    the same tree, with different text in the tokens that hold digits; a
+    whole-line comment is one token whatever its text. Sharing the tree is
+    exact when those tokens are ones whose text the extractor reads from the
+    program (``_TEXT_READ_TOKENS``). Hence ``None`` (parse the line itself)
+    when a digit sits in any other token (a variable ``x2``, a command
+    ``T1``, a string) or the shape does not parse.
+    """
+    try:
+        tree = build_parser().parse(shape)
+    except UnexpectedInput:
+        return None
+    zeros_in_read_tokens = sum(
+        token.count("0")
+        for token in tree.scan_values(lambda v: isinstance(v, Token) and v.type in _TEXT_READ_TOKENS)
+    )
+    # Tokens are disjoint pieces of the line, so equal counts put every "0" in such a token.
+    return (tree, {}) if zeros_in_read_tokens == shape.count("0") else None
+
+
+@functools.lru_cache(maxsize=_SHAPE_CACHE_SIZE)
+def _text_tree(text: str) -> tuple[Tree, dict[int, ListForms]]:
+    """The parse tree (and memo) of a line that shares no shape: a comment, a label,
+    a line with digits in names. Kept, because the check of a rewrite reads the
+    same lines again. Raises ``UnexpectedInput`` (not cached) when ``text`` is no DMC.
+    """
+    return build_parser().parse(text), {}
 
 
 def _arglist(node: object) -> list[Tree | None]:
