@@ -483,6 +483,16 @@ def machine() -> dict[str, str]:
             "memory": f"{os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 1024**3:.1f} GiB"}
 
 
+def _byte_compile() -> None:
+    """Measure the rewriter as installed: byte-compiled, as ``pip install`` leaves it.
+
+    A shell with ``PYTHONDONTWRITEBYTECODE`` would make every child recompile
+    the package (about 60 ms of start-up here), which no installed copy does.
+    """
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+    subprocess.run([PY, "-m", "compileall", "-q", str(ROOT / "rewriter")], check=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Generate, measure, and write ``RESULTS.md`` (and the raw numbers to ``.work/results.json``)."""
     parser = argparse.ArgumentParser(description="issue 6 benchmark harness")
@@ -500,6 +510,7 @@ def main(argv: list[str] | None = None) -> int:
             peer_error = f"peers not installed: {error}"
             log(peer_error)
     files = make_inputs(sizes)
+    _byte_compile()
     data: dict[str, object] = {"machine": machine(), "sizes": asdict(sizes), "peer_error": peer_error,
                                "command": "python benchmarks/run.py" + (" --quick" if args.quick else "")}
     data["throughput"] = throughput(files, sizes, peer_py)

@@ -77,9 +77,9 @@ LANE_STAGES: tuple[tuple[str, str, str], ...] = (
 )
 
 #: Enclosing calls timed apart from the stages. ``rewrite_file`` is wrapped where the CLI
-#: calls it (``rewriter.commands.rewrite`` imported the name) and in its own module.
+#: imports it from (``rewriter.columnar``, at call time) and in its own module.
 LANE_SPANS: tuple[tuple[str, str, str], ...] = (
-    ("rewriter.commands.rewrite", "rewrite_file", "rewrite_file"),
+    ("rewriter.columnar", "rewrite_file", "rewrite_file"),
     ("rewriter.columnar.stream", "rewrite_file", "rewrite_file"),
     ("rewriter.columnar.lane", "Lane.rewrite", "Lane.rewrite"),
     ("rewriter.columnar.lane", "Lane.read", "Lane.read"),

@@ -6,11 +6,9 @@ import argparse
 import json
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from rewriter.columnar import Declined, rewrite_file
 from rewriter.commands._common import (
     add_dialect_argument,
     add_path_arguments,
@@ -124,6 +122,9 @@ def _execute(jobs: list[Job], workers: int):
     if workers <= 1 or len(jobs) <= 1:
         yield from map(process, jobs)
         return
+    # Imported here: only batches pay for it.
+    from concurrent.futures import ProcessPoolExecutor
+
     with ProcessPoolExecutor(max_workers=workers) as pool:
         yield from pool.map(process, jobs)
 
@@ -162,6 +163,10 @@ def _streamed(job: Job, signature: Signature) -> FileOutcome | None:
         return None
     if not Path(job.path).is_file() or (signature.is_identity and not options.identity_shortcut):
         return None  # the whole-file path reports unreadable inputs
+    from rewriter.columnar import (  # G-code only: Galil runs start faster without it
+        Declined,
+        rewrite_file,
+    )
     try:
         changed = rewrite_file(Path(job.path), None if job.output is None else Path(job.output), signature,
                                options.max_deviation, parallel=job.lane_worker)
