@@ -10,6 +10,7 @@ positions, last command) to be carried many times per program.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import subprocess
 import sys
@@ -214,10 +215,10 @@ def test_a_failure_in_a_late_chunk_leaves_no_output(tmp_path, monkeypatch, paral
     out.write_bytes(b"an older output that must survive\n")
     original = lane_module.Checker.check
 
-    def fail_late(self, text, commanded):  # the worker process inherits this patch (fork)
-        if self.line > 1500:
+    def fail_late(self, text, commanded, start):  # the worker process inherits this patch (fork)
+        if start.line > 1500:
             raise VerificationError(str(path), "injected failure in a late chunk")
-        original(self, text, commanded)
+        return original(self, text, commanded, start)
 
     monkeypatch.setattr(lane_module.Checker, "check", fail_late)
     with pytest.raises(VerificationError, match="injected"):
@@ -286,3 +287,18 @@ def test_spelling_many_numbers_matches_format_like_one_by_one(cases):
     for text, value, places, got, q in zip(texts, values, minimum, out, scaled):
         assert got == format_like(float(value), text, min_decimals=int(places))
         assert q == int(Decimal(got) * 10**SCALE_DECIMALS)  # the scaled value is what the text says
+
+
+def test_chunk_checks_must_chain(tmp_path, monkeypatch):
+    """A read-back that ends somewhere other than where the next chunk's starts fails the program."""
+    path = generate.write_gcode(tmp_path / "p.ngc", 3000, 4, "gantry", arcs=False)
+    original = lane_module.Checker.check
+
+    def lose_a_line(self, text, commanded, start):
+        end = original(self, text, commanded, start)
+        return dataclasses.replace(end, line=end.line + 1) if start.line > 1000 else end
+
+    monkeypatch.setattr(lane_module.Checker, "check", lose_a_line)
+    with pytest.raises(VerificationError, match="does not end where"):
+        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6, chunk_bytes=8192)
+    assert not (tmp_path / "out.ngc").exists()

@@ -136,6 +136,7 @@ class Pending:
     read: ChunkRead
     at: Positions | None
     rows: Rows | None
+    before: ReadState | None = None  # the input reader's state before the chunk (nominal: as written)
 
 
 class Tracker:
@@ -145,7 +146,8 @@ class Tracker:
         self.known = np.zeros(n, dtype=bool)
         self.nominal = np.zeros(n)
         self.has_start = False  # the last target's position is where the next move starts
-        self.system: object = _UNSET
+        self.system_set = False  # the first target fixed the robot's work coordinate system
+        self.system: str | None = None
 
     def positions(self, read: ChunkRead, tables: Tables, tokens: list[str], first_line: int) -> Positions:
         tids = read.transitions
@@ -182,8 +184,8 @@ class Tracker:
     def _check_systems(self, systems: np.ndarray, lines: np.ndarray, first_line: int) -> None:
         if not len(systems):
             return
-        if self.system is _UNSET:
-            self.system = systems[0]  # the robot's frame: the first target's work coordinate system
+        if not self.system_set:
+            self.system, self.system_set = systems[0], True  # the robot's frame: the first target's
         other = np.flatnonzero(systems != self.system)
         if len(other):
             raise Declined("the work coordinate system changes", first_line + int(lines[other[0]]))
@@ -198,8 +200,6 @@ class Tracker:
             self.known[:] = False
             self.has_start = False
 
-
-_UNSET = object()
 
 
 @dataclass(frozen=True, slots=True)
@@ -282,26 +282,53 @@ class Kinematics:
                 raise Declined("a segment that must be split to stay on its path", int(rows.lines[group[over[0]]]))
 
 
+@dataclass(frozen=True, slots=True)
+class ReadState:
+    """Where a reader of the output stands between two chunks (small and picklable).
+
+    Each chunk's read-back starts from one and ends in another; the chunks'
+    states must chain (see :func:`chained`), so the checks may run in any
+    process and still read the output as one reader would.
+    """
+
+    modal: ModalState
+    line: int
+    known: tuple[bool, ...]
+    nominal: tuple[float, ...]
+    has_start: bool
+    system_set: bool
+    system: str | None
+
+
+def chained(end: ReadState, start: ReadState) -> bool:
+    """Whether a chunk's read-back ended where the next one's began."""
+    known = np.array(end.known)
+    return (end.modal == start.modal and end.line == start.line and end.known == start.known
+            and end.has_start == start.has_start and (end.system_set, end.system) == (start.system_set, start.system)
+            and np.allclose(np.array(end.nominal)[known], np.array(start.nominal)[known], rtol=0, atol=1e-9))
+
+
 class Checker:
-    """Reads each rewritten chunk back, in file order, and compares it with the plan.
+    """Reads a rewritten chunk back and compares it with the plan.
 
     As :func:`rewriter.rewrite._verify`: the same number of targets, each at
     its planned position (to 1e-9 of the larger of 1 and its magnitude). It
-    has its own shapes, modal state and positions, so it reads the output as
-    a fresh reader would.
+    has its own shapes, so it reads the output as a fresh reader would.
     """
 
     def __init__(self, binding: Binding, path: str) -> None:
         self.book = ShapeBook(binding)
         self.reader = Reader(self.book)
-        self.tracker = Tracker(len(binding.letters))
-        self.modal = self.book.modal_id(ModalState())
-        self.line = 1
+        self.n = len(binding.letters)
         self.path = path
 
-    def check(self, out: str, commanded: np.ndarray) -> None:
-        read = self.reader.read(out, self.modal, self.line)
-        at = self.tracker.positions(read, self.reader.tables, read.parts[1::2], self.line)
+    def check(self, out: str, commanded: np.ndarray, start: ReadState) -> ReadState:
+        """Check one chunk read from ``start``; where the reader stands after it."""
+        tracker = Tracker(self.n)
+        tracker.known[:], tracker.nominal[:] = start.known, start.nominal
+        tracker.has_start, tracker.system_set, tracker.system = start.has_start, start.system_set, start.system
+        read = self.reader.read(out, self.book.modal_id(start.modal), start.line)
+        at = tracker.positions(read, self.reader.tables, read.parts[1::2], start.line)
         if len(at.lines) != len(commanded):
             raise VerificationError(self.path, f"{len(commanded)} targets planned, {len(at.lines)} read back")
         expected = commanded / _SCALE
@@ -309,10 +336,15 @@ class Checker:
         off = np.flatnonzero(np.any(np.abs(at.nominal - expected) > tolerance[:, None], axis=1))
         if len(off):
             i = int(off[0])
-            raise VerificationError(self.path, f"line {self.line + int(at.lines[i])}: read back "
+            raise VerificationError(self.path, f"line {start.line + int(at.lines[i])}: read back "
                                                f"{at.nominal[i].tolist()}, planned {expected[i].tolist()}")
-        self.modal = read.modal_after
-        self.line += len(read.transitions)
+        return _state(self.book.modals[read.modal_after], start.line + len(read.transitions), tracker)
+
+
+def _state(modal: ModalState, line: int, tracker: Tracker, nominal: np.ndarray | None = None) -> ReadState:
+    nominal = tracker.nominal if nominal is None else nominal
+    return ReadState(modal, line, tuple(tracker.known.tolist()), tuple(nominal.tolist()), tracker.has_start,
+                     tracker.system_set, tracker.system)
 
 
 class Lane:
@@ -337,6 +369,7 @@ class Lane:
 
     def read(self, text: str) -> Pending | None:
         """Read and track a chunk; what its kinematics need, or None when it has no target to rewrite."""
+        before = None if self.parse_only else _state(self.book.modals[self.modal], self.line, self.tracker)
         read = self.reader.read(text, self.modal, self.line, self.parse_only)
         first = self.line
         self.modal = read.modal_after
@@ -346,11 +379,19 @@ class Lane:
         tables = self.reader.tables
         at = self.tracker.positions(read, tables, read.parts[1::2], first)
         if not len(at.lines):
-            return Pending(text, read, at, None)
+            return Pending(text, read, at, None, before)
         tids = read.transitions[at.lines]
         rows = Rows(at.lines + first, at.nominal, at.starts, tables.line[tids] & at.has_start,
                     tables.units[tids].tolist())
-        return Pending(text, read, at, rows)
+        return Pending(text, read, at, rows, before)
+
+    def check_start(self, pending: Pending) -> ReadState:
+        """Where a reader of the output stands before this chunk: as the input's reader, at the
+        positions the previous chunks command (call before :meth:`spell` of this chunk)."""
+        before = pending.before
+        assert before is not None
+        return ReadState(before.modal, before.line, before.known, tuple((self.last_commanded / _SCALE).tolist()),
+                         before.has_start, before.system_set, before.system)
 
     def spell(self, pending: Pending, corrected: np.ndarray | None) -> tuple[str, np.ndarray]:
         """The rewritten chunk and what it commands (scaled integers), from its corrected values."""

@@ -22,9 +22,17 @@ from pathlib import Path
 import numpy as np
 
 from rewriter.binding import binding_for
-from rewriter.columnar.lane import Checker, Kinematics, Lane, Pending, Rows
+from rewriter.columnar.lane import (
+    Checker,
+    Kinematics,
+    Lane,
+    Pending,
+    ReadState,
+    Rows,
+    chained,
+)
 from rewriter.columnar.shapes import Declined
-from rewriter.errors import InputError
+from rewriter.errors import InputError, VerificationError
 from rewriter.files import AtomicFile
 from rewriter.ir import Dialect
 from rewriter.marker import MARKER_PHRASE, insertion_point, marker_text
@@ -110,7 +118,7 @@ def rewrite_file(path: Path, output: Path | None, signature: Signature, toleranc
 def _rewritten(lane: Lane, stages: Stages, texts: Iterator[str]) -> Iterator[str]:
     """Rewritten chunks in order, one chunk ahead: chunk i+1 is read while chunk i's kinematics run."""
     waiting: tuple[Pending, Future | None] | None = None
-    checks: list[Future] = []
+    checks: list[tuple[ReadState, Future]] = []
     for text in texts:
         pending = lane.read(text)
         ahead = (pending, None if pending.rows is None else stages.kinematics(pending.rows))
@@ -119,17 +127,29 @@ def _rewritten(lane: Lane, stages: Stages, texts: Iterator[str]) -> Iterator[str
         waiting = ahead
     if waiting is not None:
         yield _finish(lane, stages, *waiting, checks)
-    for check in checks:
-        check.result()
+    _settle(checks, 0, stages.checker.path)
 
 
-def _finish(lane: Lane, stages: Stages, pending: Pending, corrected: Future | None, checks: list[Future]) -> str:
+def _finish(lane: Lane, stages: Stages, pending: Pending, corrected: Future | None,
+            checks: list[tuple[ReadState, Future]]) -> str:
+    start = None if lane.parse_only else lane.check_start(pending)
     text, commanded = lane.spell(pending, None if corrected is None else corrected.result())
-    if not lane.parse_only:
-        checks.append(stages.check(text, commanded))
-    while len(checks) > 2:  # a failed check stops the program within two chunks; memory stays bounded
-        checks.pop(0).result()
+    if start is not None:
+        checks.append((start, stages.check(text, commanded, start)))
+        _settle(checks, 3, stages.checker.path)
     return text
+
+
+def _settle(checks: list[tuple[ReadState, Future]], keep: int, path: str) -> None:
+    """Wait for the oldest checks (all but ``keep``); each must end where the next one began."""
+    while len(checks) > max(keep, 1):
+        (_, first), (start, _) = checks[0], checks[1]
+        if not chained(first.result(), start):
+            raise VerificationError(path, f"the read-back of the chunk ending at line {start.line - 1} "
+                                          "does not end where the next chunk's begins")
+        checks.pop(0)
+    if keep == 0 and checks:
+        checks.pop(0)[1].result()
 
 
 class Stages:
@@ -138,6 +158,7 @@ class Stages:
     def __init__(self, kinematics: Kinematics, checker: Checker, parallel: bool) -> None:
         self.kinematics_stage, self.checker = kinematics, checker
         self.pool: ProcessPoolExecutor | None = None
+        self.checks = 0
         if parallel:
             # fork: the worker inherits the signature (not picklable) and runs every task in order.
             context = multiprocessing.get_context("fork")
@@ -149,10 +170,13 @@ class Stages:
             return self.pool.submit(_worker_kinematics, rows)
         return _done(self.kinematics_stage.run, rows)
 
-    def check(self, text: str, commanded: np.ndarray) -> Future:
-        if self.pool is not None:
-            return self.pool.submit(_worker_check, text, commanded)
-        return _done(self.checker.check, text, commanded)
+    def check(self, text: str, commanded: np.ndarray, start: ReadState) -> Future:
+        """A chunk's read-back; with a worker, every other chunk's runs here (the worker has the
+        kinematics too, so this balances the two processes)."""
+        self.checks += 1
+        if self.pool is not None and self.checks % 2 == 0:
+            return self.pool.submit(_worker_check, text, commanded, start)
+        return _done(self.checker.check, text, commanded, start)
 
     def __enter__(self) -> Stages:  # noqa: PYI034 - a private class, never subclassed
         return self
@@ -183,8 +207,8 @@ def _worker_kinematics(rows: Rows) -> np.ndarray:
     return _WORKER["kinematics"].run(rows)  # type: ignore[attr-defined]
 
 
-def _worker_check(text: str, commanded: np.ndarray) -> None:
-    _WORKER["checker"].check(text, commanded)  # type: ignore[attr-defined]
+def _worker_check(text: str, commanded: np.ndarray, start: ReadState) -> ReadState:
+    return _WORKER["checker"].check(text, commanded, start)  # type: ignore[attr-defined]
 
 
 def _output(path: Path | None) -> AtomicFile | _Nowhere:
