@@ -233,11 +233,14 @@ def test_a_worker_process_reports_its_own_stages(tmp_path: Path) -> None:
         pytest.skip("this lane ran its kinematics in process (no worker)")
     assert prof["path"] == "lane" and worker["processes"] == 1
     assert not list(tmp_path.glob("profile.json.worker-*"))  # merged into the profile, then removed
-    # the kinematics and the check ran in the worker, once per chunk; the fork's copies of the main
-    # process's totals were dropped (the worker never read or spelled a chunk)
-    assert worker["calls"]["Checker.check"] == worker["calls"]["Kinematics._check_interiors"] == n_chunks
-    assert worker["calls"]["Checker.check/Reader.read"] == n_chunks
-    assert "Checker.check" not in prof["calls"] and "Kinematics._check_interiors" not in prof["calls"]
+    # the kinematics ran in the worker once per chunk, the read-back checks alternately there and in
+    # the main process; the fork's copies of the main process's totals were dropped (the worker never
+    # read or spelled a chunk)
+    assert worker["calls"]["Kinematics._check_interiors"] == n_chunks
+    assert worker["calls"]["Checker.check"] == n_chunks // 2
+    assert prof["calls"]["Checker.check"] == n_chunks - n_chunks // 2
+    assert worker["calls"]["Checker.check/Reader.read"] == n_chunks // 2
+    assert "Kinematics._check_interiors" not in prof["calls"]
     assert "scan" not in worker["calls"] and "Lane._spell" not in worker["calls"]
     assert prof["calls"]["Reader.read"] == prof["calls"]["Lane._spell"] == n_chunks
     rows = "\n".join(report._lane_rows(prof))
