@@ -61,7 +61,7 @@ class Sizes:
 # huge_timeout: 10M lines at 25-50k lines/s (the columnar lane) is 200-400 s; 900 s leaves room for a
 # loaded machine without letting a run that fell back to the whole-file pipeline go on for an hour.
 FULL = Sizes(big=1_000_000, mid=100_000, huge_factor=10, galil=4000, batch_programs=200,
-             batch_lines=250, huge_timeout=900.0, rewrite_timeout=180.0, repeats=2)
+             batch_lines=2500, huge_timeout=900.0, rewrite_timeout=180.0, repeats=2)
 QUICK = Sizes(big=20_000, mid=5_000, huge_factor=10, galil=2000, batch_programs=40,
               batch_lines=100, huge_timeout=120.0, rewrite_timeout=60.0, repeats=2)
 

@@ -194,7 +194,7 @@ def _lane_keys(calls: dict) -> dict[str, str]:
 def test_stages_times_every_chunk_of_the_lane(tmp_path: Path) -> None:
     from rewriter.columnar.stream import chunks
 
-    program = generate.write_gcode(tmp_path / "p.ngc", 45_000, 3, "prexyt", False)  # ~1.6 MB: no worker
+    program = generate.write_gcode(tmp_path / "p.ngc", 25_000, 3, "prexyt", False)  # ~0.9 MB: no worker
     n_chunks = len(list(chunks(program)))
     assert n_chunks >= 2  # the file is larger than one chunk: state crosses chunks
     prof = _profile(tmp_path, program, "prexyt-ets")
@@ -223,8 +223,8 @@ def test_a_worker_process_reports_its_own_stages(tmp_path: Path) -> None:
 
     if (_os.cpu_count() or 1) < 2:
         pytest.skip("the lane uses a worker process only with two cores or more")
-    program = generate.write_gcode(tmp_path / "p.ngc", 130_000, 3, "prexyt", False)  # ~4.6 MB
-    if program.stat().st_size <= 4 * CHUNK_BYTES:
+    program = generate.write_gcode(tmp_path / "p.ngc", 60_000, 3, "prexyt", False)  # ~2.1 MB
+    if program.stat().st_size <= 2 * CHUNK_BYTES:
         pytest.skip("the lane's worker threshold moved above this file's size")
     n_chunks = len(list(chunks(program)))
     prof = _profile(tmp_path, program, "prexyt-ets")

@@ -302,3 +302,29 @@ def test_chunk_checks_must_chain(tmp_path, monkeypatch):
     with pytest.raises(VerificationError, match="does not end where"):
         rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6, chunk_bytes=8192)
     assert not (tmp_path / "out.ngc").exists()
+
+
+PRINT = """\
+; a slicer's habits: extruder words, G92 E0 resets, M codes, ; comments
+M82 ; absolute extrusion
+M104 S200
+G21
+G90
+G92 E0
+G1 X100 Y100 Z0.3 F3000
+G1 X120 Y100 E1.2345 F1500
+G1 X120 Y120 E2.4690
+G92 E0 ; reset: E is not a robot axis, so nothing is unknown
+G1 X100 Y120 E1.2345
+G1 Z0.6 F600 ; a layer change moves only Z
+G1 X100 Y100 E2.5
+M107
+"""
+
+
+def test_a_slicer_program_with_extruder_resets_agrees(tmp_path):
+    path = tmp_path / "print.gcode"
+    path.write_text(PRINT)
+    out = agree(path, tmp_path, GANTRY, chunk=80).decode()
+    lines = out.splitlines()
+    assert sum(line.startswith("G92 E0") for line in lines) == 2 and "E1.2345" in out  # passed through

@@ -30,7 +30,13 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from rewriter.binding import Binding
-from rewriter.columnar.shapes import PLACEHOLDER, TOKEN, Declined, ShapeBook
+from rewriter.columnar.shapes import (
+    PLACEHOLDER,
+    TOKEN,
+    Declined,
+    ShapeBook,
+    shared_book,
+)
 from rewriter.columnar.spelling import SCALE_DECIMALS, NotSpellable, spell
 from rewriter.correction import Correction, correct
 from rewriter.errors import VerificationError
@@ -201,7 +207,6 @@ class Tracker:
             self.has_start = False
 
 
-
 @dataclass(frozen=True, slots=True)
 class Rows:
     """What the kinematics stage needs of a chunk's targets (a small, picklable message)."""
@@ -313,11 +318,12 @@ class Checker:
 
     As :func:`rewriter.rewrite._verify`: the same number of targets, each at
     its planned position (to 1e-9 of the larger of 1 and its magnitude). It
-    has its own shapes, so it reads the output as a fresh reader would.
+    reads the output with the lane's reader and shapes (a shape's meaning is
+    the grammar's and the extractor's, whoever asked first).
     """
 
     def __init__(self, binding: Binding, path: str) -> None:
-        self.book = ShapeBook(binding)
+        self.book = shared_book(binding)
         self.reader = Reader(self.book)
         self.n = len(binding.letters)
         self.path = path
@@ -341,9 +347,8 @@ class Checker:
         return _state(self.book.modals[read.modal_after], start.line + len(read.transitions), tracker)
 
 
-def _state(modal: ModalState, line: int, tracker: Tracker, nominal: np.ndarray | None = None) -> ReadState:
-    nominal = tracker.nominal if nominal is None else nominal
-    return ReadState(modal, line, tuple(tracker.known.tolist()), tuple(nominal.tolist()), tracker.has_start,
+def _state(modal: ModalState, line: int, tracker: Tracker) -> ReadState:
+    return ReadState(modal, line, tuple(tracker.known.tolist()), tuple(tracker.nominal.tolist()), tracker.has_start,
                      tracker.system_set, tracker.system)
 
 
@@ -359,7 +364,7 @@ class Lane:
         self.binding = binding
         self.parse_only = parse_only  # an identity signature: the program is only read
         n = len(binding.letters)
-        self.book = ShapeBook(binding)
+        self.book = shared_book(binding)
         self.reader = Reader(self.book)
         self.tracker = Tracker(n)
         self.modal = self.book.modal_id(ModalState())  # LinuxCNC's start: G90, G17, units unknown
@@ -367,8 +372,8 @@ class Lane:
         self.last_commanded = np.zeros(n, dtype=np.int64)
         self.changed = False
 
-    def read(self, text: str) -> Pending | None:
-        """Read and track a chunk; what its kinematics need, or None when it has no target to rewrite."""
+    def read(self, text: str) -> Pending:
+        """Read and track a chunk: what its kinematics need (``rows``; None when it has no target)."""
         before = None if self.parse_only else _state(self.book.modals[self.modal], self.line, self.tracker)
         read = self.reader.read(text, self.modal, self.line, self.parse_only)
         first = self.line

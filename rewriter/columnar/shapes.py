@@ -44,6 +44,8 @@ TOKEN = re.compile(r"((?<=[A-FH-LN-Za-fh-ln-z])[-+]?(?:\d+\.?\d*|\.\d+)|\([^()\r
 PLACEHOLDER = "\x00"
 #: Events after which the program may arrive from anywhere (as in rewriter.track).
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.HOME}
+#: Targets that move robot axes their words do not name (rewriter.track: _moves_robot_implicitly).
+_MOVES_WITHOUT_WORDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.CIRCLE, MotionKind.HOME_VIA}
 _MAX_SHAPES = 200_000  # past this the lane's cache would grow with the file: decline
 
 
@@ -198,13 +200,14 @@ class ShapeBook:
         binding = self.binding
         if any(not isinstance(s.value, NumberLiteral) for s in target.slots):
             return self._new(after, f"a {target.command} with a computed or polar word")
-        # Arcs move their plane's axes without words; other kinds are the whole-file path's.
-        if target.kind not in (MotionKind.RAPID, MotionKind.LINEAR) or target.command not in ("G0", "G1"):
+        if target.kind in _MOVES_WITHOUT_WORDS:
             return self._new(after, f"a {target.command} ({target.kind.value}) target")
         robot_slots = {binding.index(s.axis): s for s in target.positions()}
         robot_slots.pop(None, None)
-        if not robot_slots:
-            return self._new(after, barrier=barrier)  # moves no robot axis: the tracker skips it
+        if not robot_slots:  # moves no robot axis (G92 E0, Z on a planar table): the tracker skips it
+            return self._new(after, barrier=barrier)
+        if target.kind not in (MotionKind.RAPID, MotionKind.LINEAR) or target.command not in ("G0", "G1"):
+            return self._new(after, f"a {target.command} ({target.kind.value}) target")
         if target.reference is not Reference.ABSOLUTE:
             return self._new(after, f"a {target.reference.value} target")
         starts = [m.start() for m in TOKEN.finditer(line)]
@@ -227,6 +230,22 @@ class ShapeBook:
         return transition
 
 
+_BOOKS: dict[Binding, ShapeBook] = {}
+
+
+def shared_book(binding: Binding) -> ShapeBook:
+    """One book per binding and process: a batch of programs reads each shape once, not once per file.
+
+    The book only caches what the grammar and the extractor say about a
+    shape, so sharing it changes no result. A book half full is replaced by
+    a fresh one before the next program, so a long batch never fills it.
+    """
+    book = _BOOKS.get(binding)
+    if book is None or len(book.shapes) > _MAX_SHAPES // 2:
+        book = _BOOKS[binding] = ShapeBook(binding)
+    return book
+
+
 def _word_style(line: str, number_start: int) -> tuple[bool, bool]:
     """As :func:`rewriter.words.word_style`, within one line: glued ``X1Y2``, lower-case ``x1``."""
     letter = number_start - 1
@@ -236,4 +255,4 @@ def _word_style(line: str, number_start: int) -> tuple[bool, bool]:
     return glued, line[letter].islower()
 
 
-__all__ = ["PLACEHOLDER", "TOKEN", "Declined", "Shape", "ShapeBook", "Transition"]
+__all__ = ["PLACEHOLDER", "TOKEN", "Declined", "Shape", "ShapeBook", "Transition", "shared_book"]

@@ -40,7 +40,7 @@ from rewriter.signature import Signature
 from rewriter.source import SourceText
 
 #: Bytes read per chunk: large enough for numpy to pay off, small enough to keep memory flat.
-CHUNK_BYTES = 1 << 20
+CHUNK_BYTES = 1 << 19
 
 
 @dataclass(frozen=True)
@@ -92,15 +92,15 @@ def rewrite_file(path: Path, output: Path | None, signature: Signature, toleranc
 
     Returns whether the program changed. Raises :class:`Declined` (before
     anything is written, or with the temporary output removed) when the
-    whole-file pipeline must do it. ``parallel`` runs the kinematics and the
-    read-back check of a program of several chunks in a worker process, beside
-    the reading and spelling here: the same work in the same order, on two cores.
+    whole-file pipeline must do it. ``parallel`` runs the kinematics and every
+    other chunk's read-back check of a program of several chunks in a worker
+    process, beside the reading and spelling here: the same work, on two cores.
     """
     marker = _marker_line(signature, scan(path))
     binding = binding_for(signature, Dialect.GCODE)
     lane = Lane(signature, binding, str(path), signature.is_identity)
     stages = Stages(Kinematics(signature, binding, tolerance), Checker(binding, str(path)),
-                    parallel and not lane.parse_only and path.stat().st_size > 4 * chunk_bytes)
+                    parallel and not lane.parse_only and path.stat().st_size > 2 * chunk_bytes)
     with _output(output) as out, stages:
         first = True
         for text in _rewritten(lane, stages, chunks(path, chunk_bytes)):
