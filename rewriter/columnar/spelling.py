@@ -92,9 +92,10 @@ def _spell_changed(q: np.ndarray, places: np.ndarray, keep: np.ndarray, values: 
         shown -= strip
     floats = q / _POW10[places]
     out = np.empty(len(q), dtype=object)
-    for decimals in np.unique(shown):
+    for decimals in range(int(shown.min(initial=0)), int(shown.max(initial=-1)) + 1):
         group = np.flatnonzero(shown == decimals)
-        out[group] = list(map(f"%.{decimals}f".__mod__, floats[group].tolist()))
+        if len(group):
+            out[group] = list(map(f"%.{decimals}f".__mod__, floats[group].tolist()))
     for k in np.flatnonzero(unusual).tolist():
         out[k] = format_like(float(values[k]), texts[k], min_decimals=int(places[k]))
     return out.tolist()
