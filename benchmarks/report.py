@@ -14,6 +14,7 @@ from typing import Any
 
 FLOOR = "regex floor (tokenize + re-emit)"
 TARGET_RATIO = 2.0  # issue 6: end to end no worse than 2x the floor's time
+TARGET_LINES = 1_000_000  # ... for a 1M-line CAM G-code file
 FLAT_MEMORY = 1.2  # issue 6: 10M-line peak RSS within 20% of the 1M-line one
 
 #: Top-level stages of ``rewrite_text`` as ``stages.py`` books them, in pipeline order.
@@ -334,16 +335,19 @@ def _summary(data: dict[str, Any]) -> list[str]:
                 continue
             path = f" [{path_of(r)}]"
             ratio = r["seconds"] / floor["seconds"]
-            met = "met" if ratio <= TARGET_RATIO else "**not met**"
+            # Issue 6 states its throughput target for a 1M-line file; smaller files show the trend
+            # (start-up weighs more there) and are not judged.
+            judged = block["lines"] >= TARGET_LINES
+            met = ("met" if ratio <= TARGET_RATIO else "**not met**") if judged else "not judged below 1M lines"
             peers = [p for p in rows if p["tool"].endswith("parse+emit")]
             behind = [p["tool"].split()[0] for p in peers if p["lines_per_s"] and p["lines_per_s"] > r["lines_per_s"]]
             failed = [p["tool"].split()[0] for p in peers if p["lines_per_s"] is None]
             if not peers:
                 versus = "no peers ran on this file"
             elif behind:
-                versus = f"behind {', '.join(behind)} (ahead of every peer: **not met**)"
+                versus = f"behind {', '.join(behind)}" + (" (ahead of every peer: **not met**)" if judged else "")
             else:
-                versus = "ahead of every peer that ran (met)"
+                versus = "ahead of every peer that ran" + (" (met)" if judged else "")
             out.append(f"- {r['tool']} on {block['file']}{path}: {r['lines_per_s']:,.0f} lines/s, "
                        f"{ratio:.1f}x the floor's time (target ≤ {TARGET_RATIO:.0f}x: {met}); " + versus
                        + (f"; peers that failed or did not run: {', '.join(failed)}" if failed else "") + ".")
