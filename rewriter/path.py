@@ -24,6 +24,17 @@ import numpy as np
 #: Samples per piece when measuring a deviation; the deviation of a compensated
 #: move is smooth (a bulge), so this finds its peak to well under a percent.
 SAMPLES = 24
+
+
+def interior_samples(samples: int = SAMPLES) -> np.ndarray:
+    """Parameters strictly inside a piece, ``k / samples`` for ``k = 1 .. samples - 1``.
+
+    A piece's two ends are commanded exactly (fake targets, residual ~1e-12
+    m), so they never hold its largest deviation: leaving them out changes
+    no decision for a tolerance above the solver's residual, and saves two
+    of every 25 kinematics evaluations.
+    """
+    return np.linspace(0.0, 1.0, samples + 1)[1:-1]
 #: Depth of bisection: 2**12 pieces per segment at the most.
 MAX_DEPTH = 12
 
@@ -134,7 +145,7 @@ def deviations(pieces: list[Piece], starts: np.ndarray, ends: np.ndarray, arcs: 
     """
     if not pieces:
         return np.zeros(0), np.zeros(0)
-    u = np.linspace(0.0, 1.0, samples + 1)
+    u = interior_samples(samples)
     segment = np.array([p.segment for p in pieces])
     s0, s1 = np.array([p.s0 for p in pieces]), np.array([p.s1 for p in pieces])
     piece_starts, piece_ends, piece_arcs = starts[segment], ends[segment], [arcs[i] for i in segment]
@@ -158,7 +169,7 @@ def line_deviations(starts: np.ndarray, ends: np.ndarray, start_commands: np.nda
     columnar lane, which has corrected every end point in one batch already.
     Segments are measured a block at a time, so every temporary stays in the cache.
     """
-    step = max(1, BLOCK_ROWS // (samples + 1))
+    step = max(1, BLOCK_ROWS // (samples - 1))
     return np.concatenate([
         _line_block(starts[i : i + step], ends[i : i + step], start_commands[i : i + step],
                     end_commands[i : i + step], intended, landing, lengths, samples)
@@ -168,7 +179,7 @@ def line_deviations(starts: np.ndarray, ends: np.ndarray, start_commands: np.nda
 
 def _line_block(starts: np.ndarray, ends: np.ndarray, start_commands: np.ndarray, end_commands: np.ndarray,
                 intended: PoseMap, landing: PoseMap, lengths: list[int], samples: int) -> np.ndarray:
-    u = np.linspace(0.0, 1.0, samples + 1)
+    u = interior_samples(samples)
     n = starts.shape[1]
     wanted = starts[:, None, :] + u[None, :, None] * (ends - starts)[:, None, :]
     interpolated = start_commands[:, None] + u[None, :, None] * (end_commands - start_commands)[:, None]
