@@ -4,7 +4,7 @@ The file is read in line-aligned chunks of about :data:`CHUNK_BYTES` and
 each rewritten chunk is written to a temporary file beside the output, which
 is renamed over the output only when the whole program has been rewritten
 and verified: an error on the last line still leaves no output file
-(:mod:`rewriter.files`). Memory holds one chunk, not the file.
+(:mod:`rewriter.files`). Memory holds a few chunks, not the file.
 
 What the marker needs from the whole file (its line break, its comment
 habit) comes from a first, cheap pass over the bytes.
@@ -159,8 +159,9 @@ class Stages:
         self.kinematics_stage, self.checker = kinematics, checker
         self.pool: ProcessPoolExecutor | None = None
         self.checks = 0
-        if parallel:
+        if parallel and "fork" in multiprocessing.get_all_start_methods():
             # fork: the worker inherits the signature (not picklable) and runs every task in order.
+            # Where there is no fork (Windows), everything runs in this process.
             context = multiprocessing.get_context("fork")
             self.pool = ProcessPoolExecutor(1, mp_context=context, initializer=_start_worker,
                                             initargs=(kinematics, checker))
