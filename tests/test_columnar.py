@@ -107,8 +107,8 @@ n30 g1 x202.5 y211.5 c9.1
 G1X202.75Y211.25C9.15
 G1 X+202.8 Y211.3 C9.2
 G1 X203. Y211. C9.
-X203.1 Y211.1 ; only X and Y: C must be added
-x203.2 y211.2 (lower case, so c is added in lower case)
+X203.1 Y211.1 ; only X and Y: C is carried (added only if it must move)
+x203.2 y211.2 (lower case)
 X203.3Y211.3
 G1 X203.4 Y211.4 C.5 M3 S1000
 M30
