@@ -124,7 +124,7 @@ def _plan_group(points: list[Point], indices: list[int], units: str | None, maps
             interiors[index].deviation_before = float(deviation)
     if arcs == "keep":  # Galil CR arcs are always linearized into VP segments
         keepable = [i for i in indices if interiors[i].arc is not None and points[i].arc.sweep is None]
-        _try_keep([points[i] for i in keepable], [interiors[i] for i in keepable], units, maps, tolerance)
+        try_keep_arcs([points[i] for i in keepable], [interiors[i] for i in keepable], units, maps, tolerance)
     if tolerance is None:
         return interiors
     open_ = [i for i in indices if not interiors[i].keep_arc]
@@ -152,7 +152,7 @@ def _as_written(points: list[Point], arcs: list[Arc | None], units: str | None, 
     return maps.deviation(wanted, wanted, units).reshape(len(points), -1).max(axis=1)
 
 
-def _try_keep(points: list[Point], interiors: list[Interior], units: str | None, maps: PathMaps,
+def try_keep_arcs(points: list[Point], interiors: list[Interior], units: str | None, maps: PathMaps,
               tolerance: float | None) -> None:
     """Keep arcs whose correction is a similarity within tolerance and whose kept path stays on path.
 

@@ -161,7 +161,8 @@ def test_a_barrier_makes_positions_unknown_again(tmp_path):
 
 
 @pytest.mark.parametrize("line, why", [
-    ("G2 X30 Y20 I5 J0", "arc"),
+    ("G2 I5 J0", "full circle"),
+    ("G2 X30 Y20 I5 J0 P2", "turns"),
     ("G91 G1 X1", "relative"),
     ("G92 X0 Y0", "define position"),
     ("G55 G1 X30 Y20", "coordinate system"),
@@ -328,3 +329,57 @@ def test_a_slicer_program_with_extruder_resets_agrees(tmp_path):
     out = agree(path, tmp_path, GANTRY, chunk=80).decode()
     lines = out.splitlines()
     assert sum(line.startswith("G92 E0") for line in lines) == 2 and "E1.2345" in out  # passed through
+
+
+@pytest.mark.parametrize("profile, signature", [("prexyt", PREXYT), ("gantry", GANTRY)])
+@pytest.mark.parametrize("chunk", [300, 1 << 20])
+def test_programs_with_arcs_agree_byte_for_byte(tmp_path, profile, signature, chunk):
+    """The generator's arcs: I/J, helical (with Z), and R form, kept as arcs by both paths."""
+    path = generate.write_gcode(tmp_path / f"{profile}.ngc", 3000, 12, profile, arcs=True)
+    assert sum(line.startswith(("G2", "G3")) for line in path.read_text().splitlines()) > 30
+    agree(path, tmp_path, signature, chunk=chunk)
+
+
+def test_arcs_through_the_worker_process(tmp_path):
+    path = generate.write_gcode(tmp_path / "p.ngc", 4000, 13, "prexyt", arcs=True)
+    out = tmp_path / "out.ngc"
+    assert rewrite_file(path, out, PREXYT, 5e-6, chunk_bytes=4096, parallel=True)
+    assert out.read_bytes() == whole_file(path, PREXYT)
+
+
+ARCS = """\
+G21 G90 G17
+G0 X100 Y100 Z10
+G1 X110 Y100 F500
+G2 X120 Y110 I0 J10 (centre relative to the start)
+G3 X110 Y120 R10 (radius form)
+G90.1
+G2 X100 Y110 I110 J110 (absolute centre)
+G91.1
+G3 X110 Y100 R-10 Z12 (negative R: the long way round, helical)
+G1 X120 Y100
+"""
+
+
+ARCS_INCH = """\
+G20 G90 G17
+G0 X4 Y4 Z0.4
+G1 X4.4 Y4 F20
+G2 X4.8 Y4.4 I0 J0.4
+G3 X4.4 Y4.8 R0.4
+G3 X4 Y4.4 I-0.4 J0 Z0.45
+"""
+
+
+@pytest.mark.parametrize("text", [ARCS, ARCS_INCH], ids=["mm", "inch"])
+def test_arc_forms_agree(tmp_path, text):
+    path = tmp_path / "arcs.ngc"
+    path.write_text(text)
+    agree(path, tmp_path, GANTRY, chunk=64)
+
+
+def test_an_arc_both_paths_linearize_is_declined(tmp_path):
+    """--arcs linearize turns every arc into chords: the whole-file path's job."""
+    path = generate.write_gcode(tmp_path / "p.ngc", 500, 14, "gantry", arcs=True)
+    with pytest.raises(Declined, match="linearize"):
+        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6, arcs="linearize")

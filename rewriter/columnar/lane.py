@@ -25,7 +25,7 @@ does not reproduce raises :class:`~rewriter.columnar.shapes.Declined`.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -33,17 +33,25 @@ from rewriter.binding import Binding
 from rewriter.columnar.shapes import (
     PLACEHOLDER,
     TOKEN,
+    ArcShape,
     Declined,
     ShapeBook,
     shared_book,
 )
-from rewriter.columnar.spelling import SCALE_DECIMALS, NotSpellable, spell
+from rewriter.columnar.spelling import (
+    SCALE_DECIMALS,
+    NotSpellable,
+    quantize_scaled,
+    spell,
+)
 from rewriter.correction import Correction, correct
 from rewriter.errors import VerificationError
-from rewriter.interior import PathMaps
+from rewriter.interior import Interior, PathMaps, arc_of, try_keep_arcs
 from rewriter.ir import ModalState
-from rewriter.path import BLOCK_ROWS, line_deviations
+from rewriter.path import BLOCK_ROWS, arc_sweep, centre_from_radius, line_deviations
+from rewriter.rewrite import ARC_RADIUS_TOLERANCE
 from rewriter.signature import Signature
+from rewriter.track import ArcWords, Point
 
 _SCALE = 10.0**SCALE_DECIMALS
 
@@ -76,6 +84,7 @@ class Tables:
         self.last = np.array([t.last for t in ts], dtype=np.int64)
         self.glued = np.array([t.glued for t in ts], dtype=bool)
         self.lower = np.array([t.lower for t in ts], dtype=bool)
+        self.arc = [t.arc for t in ts]  # ArcShape or None, by transition id
 
 
 class Reader:
@@ -216,6 +225,23 @@ class Rows:
     starts: np.ndarray  # (k, n)
     checked: np.ndarray  # (k,) a G1 with a known start: its path is checked
     units: list
+    arcs: dict[int, Point] = field(default_factory=dict)  # row -> the arc target, as rewriter.track builds it
+
+
+@dataclass(frozen=True, slots=True)
+class Corrected:
+    """The kinematics stage's answer for a chunk: corrected values (k, n), and the kept arcs by row."""
+
+    values: np.ndarray
+    arcs: dict[int, Interior]
+
+
+@dataclass(frozen=True, slots=True)
+class Plan:
+    """What a rewritten chunk commands: each target's position (scaled integers), each kept arc's sweep."""
+
+    commanded: np.ndarray  # (k, n), units of 10**-SCALE_DECIMALS
+    sweeps: dict[int, float]  # row -> the intended arc's sweep (rad)
 
 
 class Kinematics:
@@ -225,23 +251,43 @@ class Kinematics:
     start of a chunk's first segment.
     """
 
-    def __init__(self, signature: Signature, binding: Binding, tolerance: float | None) -> None:
+    def __init__(self, signature: Signature, binding: Binding, tolerance: float | None, arcs: str = "keep") -> None:
         self.signature = signature
         self.binding = binding
         self.tolerance = tolerance
+        self.arcs = arcs  # --arcs: "keep" or "linearize"
         self.maps = PathMaps(binding, signature)
         self.last_corrected = np.zeros(len(binding.letters))
         self.last_units: str | None = None
 
-    def run(self, rows: Rows) -> np.ndarray:
-        """Corrected values (k, n) in program units; :class:`Declined` for what the lane does not do."""
+    def run(self, rows: Rows) -> Corrected:
+        """Corrected values in program units, and kept arcs; :class:`Declined` for what the lane does not do."""
         correction = self._correct(rows.nominal, rows.units)
         self._check_limits(correction, rows)
+        arcs = self._keep_arcs(rows)
         if self.tolerance is not None:
             self._check_interiors(rows, correction.values)
         self.last_corrected = correction.values[-1].copy()
         self.last_units = rows.units[-1]
-        return correction.values
+        return Corrected(correction.values, arcs)
+
+    def _keep_arcs(self, rows: Rows) -> dict[int, Interior]:
+        """Each arc kept as an arc, as :func:`rewriter.interior.plan_interiors` decides (one batch per unit
+        system); an arc it would linearize, or give new turns, is the whole-file path's."""
+        if not rows.arcs:
+            return {}
+        if self.arcs != "keep":
+            raise Declined("arcs with --arcs linearize", int(rows.lines[next(iter(rows.arcs))]))
+        kept: dict[int, Interior] = {}
+        for unit in {p.units for p in rows.arcs.values()}:
+            group = [r for r, p in rows.arcs.items() if p.units == unit]
+            interiors = [Interior(arc=arc_of(rows.arcs[r])) for r in group]
+            try_keep_arcs([rows.arcs[r] for r in group], interiors, unit, self.maps, self.tolerance)
+            for r, interior in zip(group, interiors):
+                if not interior.keep_arc or interior.turns != 1:
+                    raise Declined("an arc that would be linearized", int(rows.lines[r]))
+                kept[r] = interior
+        return kept
 
     def _correct(self, nominal: np.ndarray, units: list) -> Correction:
         """:func:`rewriter.correction.correct` a block of rows at a time (rows are independent here:
@@ -328,8 +374,9 @@ class Checker:
         self.n = len(binding.letters)
         self.path = path
 
-    def check(self, out: str, commanded: np.ndarray, start: ReadState) -> ReadState:
+    def check(self, out: str, plan: Plan, start: ReadState) -> ReadState:
         """Check one chunk read from ``start``; where the reader stands after it."""
+        commanded = plan.commanded
         tracker = Tracker(self.n)
         tracker.known[:], tracker.nominal[:] = start.known, start.nominal
         tracker.has_start, tracker.system_set, tracker.system = start.has_start, start.system_set, start.system
@@ -344,12 +391,65 @@ class Checker:
             i = int(off[0])
             raise VerificationError(self.path, f"line {start.line + int(at.lines[i])}: read back "
                                                f"{at.nominal[i].tolist()}, planned {expected[i].tolist()}")
+        self._check_arcs(at, read, plan, start.line)
         return _state(self.book.modals[read.modal_after], start.line + len(read.transitions), tracker)
+
+
+    def _check_arcs(self, at: Positions, read: ChunkRead, plan: Plan, first_line: int) -> None:
+        """As :func:`rewriter.rewrite._check_arc_radius` and ``_check_arc_sweep``: every arc read back
+        passes a controller's radius check and turns as far as the intended one."""
+        tids = read.transitions[at.lines]
+        try:
+            arcs = arc_points(at, self.reader.tables, tids, read.parts[1::2], first_line)
+        except Declined as error:
+            raise VerificationError(self.path, f"an arc read back is not an arc: {error}") from None
+        if sorted(arcs) != sorted(plan.sweeps):
+            raise VerificationError(self.path, f"{len(plan.sweeps)} arcs planned, {len(arcs)} read back")
+        for row, point in arcs.items():
+            words, plane = point.arc, list(point.arc.plane)
+            r0, r1 = (float(np.hypot(*(p[plane] - words.centre))) for p in (point.start, point.nominal))
+            line = first_line + int(at.lines[row])
+            if abs(r0 - r1) > ARC_RADIUS_TOLERANCE.get(point.units, 0.002):
+                raise VerificationError(self.path, f"line {line}: the arc's start and end radii differ by "
+                                                   f"{abs(r0 - r1):.6g}, more than a controller accepts")
+            sweep = arc_sweep(point.start[plane], point.nominal[plane], words.centre, words.clockwise, 1)
+            if abs(sweep - plan.sweeps[row]) > np.pi / 2:
+                raise VerificationError(self.path, f"line {line}: the kept arc would turn {np.degrees(sweep):.1f}°, "
+                                                   f"the program means {np.degrees(plan.sweeps[row]):.1f}°")
 
 
 def _state(modal: ModalState, line: int, tracker: Tracker) -> ReadState:
     return ReadState(modal, line, tuple(tracker.known.tolist()), tuple(tracker.nominal.tolist()), tracker.has_start,
                      tracker.system_set, tracker.system)
+
+
+def arc_points(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str], first_line: int) -> dict[int, Point]:
+    """The chunk's arc targets as :class:`rewriter.track.Point` with their :class:`ArcWords`, by row.
+
+    As ``Tracker._arc_words``: the centre is absolute, from I/J/K (from the
+    start unless G90.1) or from R; an arc must start where every axis is known.
+    """
+    points: dict[int, Point] = {}
+    for row in np.flatnonzero([tables.arc[t] is not None for t in tids.tolist()]).tolist():
+        shape: ArcShape = tables.arc[int(tids[row])]
+        line = first_line + int(at.lines[row])
+        if not at.has_start[row]:
+            raise Declined("an arc whose start is not known", line)
+        start, end = at.starts[row], at.nominal[row]
+        plane = list(shape.plane)
+        first = int(at.first_token[row])
+        try:
+            if shape.radius >= 0:
+                centre = centre_from_radius(start[plane], end[plane], float(tokens[first + shape.radius]),
+                                            shape.clockwise)
+            else:
+                offsets = np.array([float(tokens[first + t]) if t >= 0 else 0.0 for t in shape.centre])
+                centre = offsets if shape.absolute_centre else start[plane] + offsets
+        except ValueError as error:
+            raise Declined(str(error), line) from None
+        words = ArcWords(shape.plane, shape.letters, centre, shape.clockwise, 1, {}, None, shape.absolute_centre)
+        points[row] = Point(end, (), arc=words, start=start, units=tables.units[int(tids[row])])
+    return points
 
 
 class Lane:
@@ -387,7 +487,7 @@ class Lane:
             return Pending(text, read, at, None, before)
         tids = read.transitions[at.lines]
         rows = Rows(at.lines + first, at.nominal, at.starts, tables.line[tids] & at.has_start,
-                    tables.units[tids].tolist())
+                    tables.units[tids].tolist(), arc_points(at, tables, tids, read.parts[1::2], first))
         return Pending(text, read, at, rows, before)
 
     def check_start(self, pending: Pending) -> ReadState:
@@ -398,22 +498,73 @@ class Lane:
         return ReadState(before.modal, before.line, before.known, tuple((self.last_commanded / _SCALE).tolist()),
                          before.has_start, before.system_set, before.system)
 
-    def spell(self, pending: Pending, corrected: np.ndarray | None) -> tuple[str, np.ndarray]:
-        """The rewritten chunk and what it commands (scaled integers), from its corrected values."""
+    def spell(self, pending: Pending, corrected: Corrected | None) -> tuple[str, Plan]:
+        """The rewritten chunk and what it commands, from its corrected values."""
         at, rows = pending.at, pending.rows
         if rows is None or corrected is None:
-            return pending.text, np.zeros((0, len(self.binding.letters)), dtype=np.int64)
+            return pending.text, Plan(np.zeros((0, len(self.binding.letters)), dtype=np.int64), {})
         parts = np.array(pending.read.parts, dtype=object)
+        tables = self.reader.tables
         tids = pending.read.transitions[at.lines]
-        commanded = self._spell(at, rows, corrected, self.reader.tables, tids, parts)
+        commanded, appended = self._spell(at, rows, corrected.values, tables, tids, parts)
+        if corrected.arcs:  # the planner's order: numbers, arc words, added words
+            self._arc_words(at, rows, corrected.arcs, commanded, tables, tids, parts[1::2])
+        if any(len(added) for added, _, _ in appended):
+            self._append_words(at, tables, tids, parts[1::2], appended)
         self.last_commanded = commanded[-1].copy()
-        return "".join(parts.tolist()), commanded
+        return "".join(parts.tolist()), Plan(commanded, {r: i.arc.sweep for r, i in corrected.arcs.items()})
+
+    def _arc_words(self, at: Positions, rows: Rows, arcs: dict[int, Interior], commanded: np.ndarray,
+                   tables: Tables, tids: np.ndarray, tokens: np.ndarray) -> None:
+        """Kept arcs' centre words, as :meth:`rewriter.plan.Planner._arc_words` writes them: the
+        quantised centre, relative to the quantised start (unless G90.1), or the radius it gives.
+        All arcs of the chunk are quantised and spelled in one batch."""
+        order = sorted(arcs)
+        shapes: list[ArcShape] = [tables.arc[int(tids[r])] for r in order]
+        places = np.array([[int(self._min_decimals(i, np.array([rows.units[r] == "in"]))[0]) for i in shape.plane]
+                           for r, shape in zip(order, shapes)], dtype=np.int64).reshape(-1, 2)
+        centres = np.array([arcs[r].centre for r in order], dtype=float).reshape(-1, 2)
+        try:
+            scaled = quantize_scaled(centres.ravel(), places.ravel()).reshape(-1, 2)
+        except NotSpellable as error:
+            raise Declined(str(error), int(rows.lines[order[0]])) from None
+        centre = scaled * 10 ** (SCALE_DECIMALS - places)
+        where: list[int] = []
+        values: list[float] = []
+        minimum: list[int] = []
+        for k, (row, shape) in enumerate(zip(order, shapes)):
+            start = commanded[row - 1] if row > 0 else self.last_commanded
+            relative = [int(centre[k, m]) - int(start[i]) for m, i in enumerate(shape.plane)]
+            first = int(at.first_token[row])
+            if shape.radius >= 0:
+                radius = float(np.hypot(*[d / _SCALE for d in relative]))
+                where.append(first + shape.radius)
+                values.append(-radius if float(tokens[first + shape.radius]) < 0 else radius)
+                minimum.append(int(places[k].max()))
+                continue
+            for m, token in enumerate(shape.centre):
+                offset = int(centre[k, m]) if shape.absolute_centre else relative[m]
+                if token < 0:
+                    if offset != 0:
+                        raise Declined("an arc whose centre needs a word it lacks", int(rows.lines[row]))
+                    continue
+                where.append(first + token)
+                values.append(offset / _SCALE)
+                minimum.append(int(places[k, m]))
+        try:
+            changed, spelled, _ = spell(np.array(values), [tokens[g] for g in where], np.array(minimum))
+        except NotSpellable as error:
+            raise Declined(str(error), int(rows.lines[order[0]])) from None
+        for i, text in zip(changed.tolist(), spelled):
+            tokens[where[i]] = text
+        self.changed = self.changed or bool(len(changed))
 
     # --- quantising and spelling --------------------------------------------
 
     def _spell(self, at: Positions, rows: Rows, corrected: np.ndarray, tables: Tables, tids: np.ndarray,
-               parts: np.ndarray) -> np.ndarray:
-        """Quantise and spell the chunk's corrected values into ``parts``; the commanded values, scaled."""
+               parts: np.ndarray) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, list[str]]]]:
+        """Quantise and spell the chunk's corrected values into ``parts``: the commanded values
+        (scaled), and the robot words lines lack, to be added after the arcs' words."""
         k, n = corrected.shape
         inch = np.array([u == "in" for u in rows.units])
         tokens = parts[1::2]  # a view: assigning a token edits the chunk
@@ -433,9 +584,7 @@ class Lane:
                     appended.append(self._missing(j, missing, corrected[missing, j], minimum[missing], commanded))
         except NotSpellable as error:
             raise Declined(str(error), int(rows.lines[0])) from None
-        if any(len(added) for added, _, _ in appended):
-            self._append_words(at, tables, tids, tokens, appended)
-        return commanded
+        return commanded, appended
 
     def _missing(self, j: int, rows: np.ndarray, values: np.ndarray, minimum: np.ndarray,
                  commanded: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str]]:

@@ -46,7 +46,11 @@ PLACEHOLDER = "\x00"
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.HOME}
 #: Targets that move robot axes their words do not name (rewriter.track: _moves_robot_implicitly).
 _MOVES_WITHOUT_WORDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.CIRCLE, MotionKind.HOME_VIA}
-_MAX_SHAPES = 200_000  # past this the lane's cache would grow with the file: decline
+_MAX_SHAPES = 200_000
+#: Slot roles the lane reads: positions, and an arc's centre and radius.
+_TAKEN_ROLES = {Role.POSITION, Role.CENTRE, Role.RADIUS, Role.TURNS}  # TURNS: refused in _arc_shape
+_PLANE_AXES = {"XY": ("X", "Y"), "ZX": ("Z", "X"), "YZ": ("Y", "Z")}
+_CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}  # past this the lane's cache would grow with the file: decline
 
 
 class Declined(Exception):
@@ -84,6 +88,19 @@ class Transition:
     last: int = -1
     glued: bool = False
     lower: bool = False
+    arc: ArcShape | None = None  # a G2/G3 in the robot's plane
+
+
+@dataclass(frozen=True, slots=True)
+class ArcShape:
+    """The geometry words of an arc line: token indices of its centre (per plane axis) or radius."""
+
+    plane: tuple[int, int]  # model coordinates of the arc plane's axes
+    letters: tuple[str, str]
+    centre: tuple[int, int]  # token of I/J/K per plane axis, -1 when absent
+    radius: int  # token of R, -1 when absent
+    clockwise: bool
+    absolute_centre: bool  # G90.1
 
 
 @dataclass(slots=True)
@@ -200,28 +217,53 @@ class ShapeBook:
         binding = self.binding
         if any(not isinstance(s.value, NumberLiteral) for s in target.slots):
             return self._new(after, f"a {target.command} with a computed or polar word")
-        if target.kind in _MOVES_WITHOUT_WORDS:
+        arc = target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW) and target.command in ("G2", "G3")
+        if target.kind in _MOVES_WITHOUT_WORDS and not arc:
             return self._new(after, f"a {target.command} ({target.kind.value}) target")
         robot_slots = {binding.index(s.axis): s for s in target.positions()}
         robot_slots.pop(None, None)
+        if not robot_slots and arc:
+            return self._new(after, "a full circle (an arc without end point words)")
         if not robot_slots:  # moves no robot axis (G92 E0, Z on a planar table): the tracker skips it
             return self._new(after, barrier=barrier)
-        if target.kind not in (MotionKind.RAPID, MotionKind.LINEAR) or target.command not in ("G0", "G1"):
+        if not arc and (target.kind not in (MotionKind.RAPID, MotionKind.LINEAR)
+                        or target.command not in ("G0", "G1")):
             return self._new(after, f"a {target.command} ({target.kind.value}) target")
         if target.reference is not Reference.ABSOLUTE:
             return self._new(after, f"a {target.reference.value} target")
         starts = [m.start() for m in TOKEN.finditer(line)]
         where = {start: i for i, start in enumerate(starts)}
         for slot in target.slots:
-            if slot.value.span.start not in where or slot.role is not Role.POSITION:
+            if slot.value.span.start not in where or slot.role not in _TAKEN_ROLES:
                 return self._new(after, f"the {slot.word or slot.axis} word is not a plain number")
+        shape = self._arc_shape(target, where) if arc else None
+        if isinstance(shape, str):
+            return self._new(after, shape)
         robot = tuple(where[robot_slots[i].value.span.start] if i in robot_slots else -1
                       for i in range(len(binding.letters)))
         last = max(target.slots, key=lambda s: s.value.span.end)
         glued, lower = _word_style(line, last.value.span.start)
         return self._new(after, point=True, line=target.kind is MotionKind.LINEAR, barrier=barrier,
                          units=target.modal.units, coordinate_system=target.modal.coordinate_system,
-                         robot=robot, last=where[last.value.span.start], glued=glued, lower=lower)
+                         robot=robot, last=where[last.value.span.start], glued=glued, lower=lower, arc=shape)
+
+    def _arc_shape(self, target: Target, where: dict[int, int]) -> ArcShape | str:
+        """The arc's words as tokens, or why the lane leaves this arc to the whole-file path."""
+        letters = _PLANE_AXES.get(target.modal.plane)
+        plane = tuple(self.binding.index(a) for a in letters) if letters else (None, None)
+        if letters is None or None in plane or any(self.binding.revolute[i] for i in plane):  # type: ignore[index]
+            return f"an arc in the {target.modal.plane} plane, not the robot's"
+        words = {s.axis.upper(): s for s in target.slots if s.role is not Role.POSITION}
+        if "P" in words:
+            return "an arc with a P word (turns)"
+        centre = {w: words[w] for w in "IJK" if w in words}
+        if any(_CENTRE_AXIS[w] not in letters for w in centre) or ("R" in words and centre):
+            return "an arc whose centre words are not its plane's"
+        tokens = tuple(where[centre[w].value.span.start] if w in centre else -1
+                       for a in letters for w in "IJK" if _CENTRE_AXIS[w] == a)
+        radius = where[words["R"].value.span.start] if "R" in words else -1
+        return ArcShape(plane, letters, tokens, radius, target.kind is MotionKind.ARC_CW,  # type: ignore[arg-type]
+                        target.modal.arc_distance is Reference.ABSOLUTE)
 
     def _new(self, modal_after: ModalState, declined: str = "", **fields: object) -> Transition:
         after = self.modal_id(modal_after)
@@ -255,4 +297,4 @@ def _word_style(line: str, number_start: int) -> tuple[bool, bool]:
     return glued, line[letter].islower()
 
 
-__all__ = ["PLACEHOLDER", "TOKEN", "Declined", "Shape", "ShapeBook", "Transition", "shared_book"]
+__all__ = ["PLACEHOLDER", "TOKEN", "ArcShape", "Declined", "Shape", "ShapeBook", "Transition", "shared_book"]

@@ -19,14 +19,14 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from rewriter.binding import binding_for
 from rewriter.columnar.lane import (
     Checker,
+    Corrected,
     Kinematics,
     Lane,
     Pending,
+    Plan,
     ReadState,
     Rows,
     chained,
@@ -87,7 +87,7 @@ def scan(path: Path) -> Scan:
 
 
 def rewrite_file(path: Path, output: Path | None, signature: Signature, tolerance: float | None,
-                 chunk_bytes: int = CHUNK_BYTES, parallel: bool = False) -> bool:
+                 chunk_bytes: int = CHUNK_BYTES, parallel: bool = False, arcs: str = "keep") -> bool:
     """Rewrite a G-code program file through the lane; ``output=None`` writes nothing.
 
     Returns whether the program changed. Raises :class:`Declined` (before
@@ -99,7 +99,7 @@ def rewrite_file(path: Path, output: Path | None, signature: Signature, toleranc
     marker = _marker_line(signature, scan(path))
     binding = binding_for(signature, Dialect.GCODE)
     lane = Lane(signature, binding, str(path), signature.is_identity)
-    stages = Stages(Kinematics(signature, binding, tolerance), Checker(binding, str(path)),
+    stages = Stages(Kinematics(signature, binding, tolerance, arcs), Checker(binding, str(path)),
                     parallel and not lane.parse_only and path.stat().st_size > 2 * chunk_bytes)
     with _output(output) as out, stages:
         first = True
@@ -133,9 +133,9 @@ def _rewritten(lane: Lane, stages: Stages, texts: Iterator[str]) -> Iterator[str
 def _finish(lane: Lane, stages: Stages, pending: Pending, corrected: Future | None,
             checks: list[tuple[ReadState, Future]]) -> str:
     start = None if lane.parse_only else lane.check_start(pending)
-    text, commanded = lane.spell(pending, None if corrected is None else corrected.result())
+    text, plan = lane.spell(pending, None if corrected is None else corrected.result())
     if start is not None:
-        checks.append((start, stages.check(text, commanded, start)))
+        checks.append((start, stages.check(text, plan, start)))
         _settle(checks, 3, stages.checker.path)
     return text
 
@@ -171,13 +171,13 @@ class Stages:
             return self.pool.submit(_worker_kinematics, rows)
         return _done(self.kinematics_stage.run, rows)
 
-    def check(self, text: str, commanded: np.ndarray, start: ReadState) -> Future:
+    def check(self, text: str, plan: Plan, start: ReadState) -> Future:
         """A chunk's read-back; with a worker, every other chunk's runs here (the worker has the
         kinematics too, so this balances the two processes)."""
         self.checks += 1
         if self.pool is not None and self.checks % 2 == 0:
-            return self.pool.submit(_worker_check, text, commanded, start)
-        return _done(self.checker.check, text, commanded, start)
+            return self.pool.submit(_worker_check, text, plan, start)
+        return _done(self.checker.check, text, plan, start)
 
     def __enter__(self) -> Stages:  # noqa: PYI034 - a private class, never subclassed
         return self
@@ -204,12 +204,12 @@ def _start_worker(kinematics: Kinematics, checker: Checker) -> None:
     _WORKER["kinematics"], _WORKER["checker"] = kinematics, checker
 
 
-def _worker_kinematics(rows: Rows) -> np.ndarray:
+def _worker_kinematics(rows: Rows) -> Corrected:
     return _WORKER["kinematics"].run(rows)  # type: ignore[attr-defined]
 
 
-def _worker_check(text: str, commanded: np.ndarray, start: ReadState) -> ReadState:
-    return _WORKER["checker"].check(text, commanded, start)  # type: ignore[attr-defined]
+def _worker_check(text: str, plan: Plan, start: ReadState) -> ReadState:
+    return _WORKER["checker"].check(text, plan, start)  # type: ignore[attr-defined]
 
 
 def _output(path: Path | None) -> AtomicFile | _Nowhere:

@@ -169,7 +169,7 @@ def _streamed(job: Job, signature: Signature) -> FileOutcome | None:
     )
     try:
         changed = rewrite_file(Path(job.path), None if job.output is None else Path(job.output), signature,
-                               options.max_deviation, parallel=job.lane_worker)
+                               options.max_deviation, parallel=job.lane_worker, arcs=options.arcs)
     except Declined:
         return None
     return FileOutcome(job.path, Status.CHANGED if changed else Status.UNCHANGED, output=job.output or "")
