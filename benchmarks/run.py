@@ -242,7 +242,7 @@ def throughput(files: dict[str, Path], sizes: Sizes, peer_py: Path | None) -> di
         "mid_gantry_noarcs": ([gantry], True),
         "cam_prexyt_noarcs": ([ets, ("prexyt-ets", NO_PATH_CHECK), nominal], True),
         "cam_gantry_noarcs": ([gantry, ("cartesian-example", NO_PATH_CHECK)], False),
-        "cam_prexyt": ([nominal], True),
+        "cam_prexyt": ([ets, nominal], True),
     }
     for name, (sigs, with_peers) in plan.items():
         path = files[name]
