@@ -25,7 +25,7 @@ import numpy as np
 
 from rewriter.binding import Binding, angular_poses
 from rewriter.correction import correct, intended_poses, landing_poses, to_si
-from rewriter.path import Arc, arc_sweep, bisector_centre, points_on, sample_paths, similarity_fit, subdivide
+from rewriter.path import Arc, arc_sweep, bisector_centre, points_on, sample_paths, similarity_fits, subdivide
 from rewriter.signature import Signature
 from rewriter.track import ARC_KINDS, LINE_KINDS, Point
 
@@ -167,15 +167,18 @@ def try_keep_arcs(points: list[Point], interiors: list[Interior], units: str | N
     n = starts.shape[1]
     commanded = maps.command(wanted.reshape(-1, n), units).reshape(wanted.shape)
     limit = maps.in_program_units(tolerance, units) if tolerance is not None else np.inf
+    fits = _fits([i.arc for i in interiors], wanted, commanded)
     candidates = []
     for k, (point, interior) in enumerate(zip(points, interiors)):
-        kept = _kept_arc(point, interior.arc, wanted[k], commanded[k], units, limit)
+        kept = _kept_arc(point, interior.arc, fits[k], commanded[k], units, limit)
         if kept is not None:
             candidates.append((k, *kept))
     if not candidates:
         return
-    paths = np.concatenate([points_on(commanded[k, 0], commanded[k, -1], arc, s[0]) for k, arc, _ in candidates])
-    wanted_kept = np.concatenate([wanted[k] for k, _, _ in candidates])
+    chosen = [k for k, _, _ in candidates]
+    paths = sample_paths(commanded[chosen, 0], commanded[chosen, -1], [arc for _, arc, _ in candidates],
+                         s[: len(chosen)]).reshape(-1, n)
+    wanted_kept = wanted[chosen].reshape(-1, n)
     deviation = maps.deviation(paths, wanted_kept, units).reshape(len(candidates), -1).max(axis=1)
     for (k, arc, turns), worst in zip(candidates, deviation):
         if tolerance is None or worst <= tolerance:
@@ -184,11 +187,23 @@ def try_keep_arcs(points: list[Point], interiors: list[Interior], units: str | N
             interiors[k].turns = turns
 
 
-def _kept_arc(point: Point, arc: Arc, wanted: np.ndarray, commanded: np.ndarray, units: str | None,
+def _fits(arcs: list[Arc], wanted: np.ndarray, commanded: np.ndarray) -> list[tuple]:
+    """The similarity fit of each arc's corrected samples to its intended ones, in one batch per plane."""
+    fits: list[tuple] = [None] * len(arcs)  # type: ignore[list-item]
+    for plane in {arc.plane for arc in arcs}:
+        rows = [k for k, arc in enumerate(arcs) if arc.plane == plane]
+        axes = list(plane)
+        batch = similarity_fits(wanted[rows][:, :, axes], commanded[rows][:, :, axes])
+        for r, fit in zip(rows, zip(*batch)):
+            fits[r] = fit
+    return fits
+
+
+def _kept_arc(point: Point, arc: Arc, fit: tuple, commanded: np.ndarray, units: str | None,
               limit: float) -> tuple[Arc, int] | None:
     """The arc a controller would run for the corrected samples, if the correction is a similarity."""
     plane = list(arc.plane)
-    scale, rotation, translation, residual = similarity_fit(wanted[:, plane], commanded[:, plane])
+    scale, rotation, translation, residual = fit
     if residual > limit:
         return None
     start, end = commanded[0], commanded[-1]

@@ -83,6 +83,15 @@ def arc_sweep(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise:
     return delta + 2 * np.pi * (turns - 1)
 
 
+def arc_sweeps(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise: np.ndarray) -> np.ndarray:
+    """:func:`arc_sweep` (one turn) for k arcs at once: plane points (k, 2), ``clockwise`` (k,)."""
+    a0 = np.arctan2(start[:, 1] - centre[:, 1], start[:, 0] - centre[:, 0])
+    a1 = np.arctan2(end[:, 1] - centre[:, 1], end[:, 0] - centre[:, 0])
+    delta = (a1 - a0) % (2 * np.pi)
+    return np.where(clockwise, np.where(delta > 0, delta - 2 * np.pi, -2 * np.pi),
+                    np.where(delta > 1e-12, delta, 2 * np.pi))
+
+
 def centre_from_radius(start: np.ndarray, end: np.ndarray, radius: float, clockwise: bool) -> np.ndarray:
     """The centre of an R-form arc; a negative R asks for the arc over 180° (RS-274/NGC §3.5.3)."""
     chord = end - start
@@ -117,9 +126,17 @@ def sample_paths(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], s
     Lines are computed together; arcs (a few percent of CAM moves) one by one.
     """
     values = starts[:, None, :] + s[:, :, None] * (ends - starts)[:, None, :]
-    for k, arc in enumerate(arcs):
-        if arc is not None:
-            values[k] = points_on(starts[k], ends[k], arc, s[k])
+    for plane in {arc.plane for arc in arcs if arc is not None}:
+        rows = np.array([k for k, arc in enumerate(arcs) if arc is not None and arc.plane == plane])
+        i, j = plane
+        centre = np.array([arcs[k].centre for k in rows])
+        sweep = np.array([arcs[k].sweep for k in rows])
+        # points_on's arithmetic, element by element, for every arc of the plane at once
+        radius = np.hypot(starts[rows, i] - centre[:, 0], starts[rows, j] - centre[:, 1])
+        a0 = np.arctan2(starts[rows, j] - centre[:, 1], starts[rows, i] - centre[:, 0])
+        angle = a0[:, None] + sweep[:, None] * s[rows]
+        values[rows, :, i] = centre[:, :1] + radius[:, None] * np.cos(angle)
+        values[rows, :, j] = centre[:, 1:] + radius[:, None] * np.sin(angle)
     return values
 
 
@@ -212,22 +229,25 @@ def subdivide(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], tole
     return [sorted(s) for s in splits]
 
 
-def similarity_fit(source: np.ndarray, target: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, float]:
-    """The rotation, uniform scale and translation that best map 2-D ``source`` onto ``target``.
+def similarity_fits(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The rotation, uniform scale and translation that best map each 2-D ``source`` onto its ``target``.
 
-    Umeyama's closed form (reflection excluded). Returns ``(scale, rotation
-    (2, 2), translation (2,), worst residual)``.
+    Umeyama's closed form (reflection excluded), for k point sets at once:
+    ``source``, ``target`` of shape (k, m, 2). Returns scales (k,),
+    rotations (k, 2, 2), translations (k, 2) and worst residuals (k,).
     """
-    mu_s, mu_t = source.mean(axis=0), target.mean(axis=0)
-    a, b = source - mu_s, target - mu_t
-    u, sigma, vt = np.linalg.svd(b.T @ a / len(a))
-    d = np.diag([1.0, np.sign(np.linalg.det(u @ vt))])
-    rotation = u @ d @ vt
-    variance = (a**2).sum() / len(a)
-    scale = float((sigma * np.diag(d)).sum() / variance) if variance > 0 else 1.0
-    translation = mu_t - scale * rotation @ mu_s
-    residual = target - (scale * source @ rotation.T + translation)
-    return scale, rotation, translation, float(np.linalg.norm(residual, axis=1).max())
+    m = source.shape[1]
+    mu_s, mu_t = source.mean(axis=1), target.mean(axis=1)
+    a, b = source - mu_s[:, None], target - mu_t[:, None]
+    u, sigma, vt = np.linalg.svd(np.swapaxes(b, 1, 2) @ a / m)
+    d = np.ones((len(source), 2))
+    d[:, 1] = np.sign(np.linalg.det(u @ vt))
+    rotation = u @ (d[:, :, None] * vt)
+    variance = (a**2).sum(axis=(1, 2)) / m
+    scale = np.where(variance > 0, (sigma * d).sum(axis=1) / np.where(variance > 0, variance, 1.0), 1.0)
+    translation = mu_t - scale[:, None] * (rotation @ mu_s[:, :, None])[..., 0]
+    fitted = scale[:, None, None] * (source @ np.swapaxes(rotation, 1, 2)) + translation[:, None]
+    return scale, rotation, translation, np.linalg.norm(target - fitted, axis=2).max(axis=1)
 
 
 def bisector_centre(start: np.ndarray, end: np.ndarray, centre: np.ndarray) -> np.ndarray:

@@ -383,3 +383,13 @@ def test_an_arc_both_paths_linearize_is_declined(tmp_path):
     path = generate.write_gcode(tmp_path / "p.ngc", 500, 14, "gantry", arcs=True)
     with pytest.raises(Declined, match="linearize"):
         rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6, arcs="linearize")
+
+
+def test_the_read_back_catches_an_arc_whose_centre_was_not_rewritten(tmp_path, monkeypatch):
+    """Without its new centre words a compensated arc fails a controller's radius check: the check must see it."""
+    path = tmp_path / "arcs.ngc"
+    path.write_text(ARCS)
+    monkeypatch.setattr(lane_module.Lane, "_arc_words", lambda self, *args: None)
+    with pytest.raises(VerificationError, match="radii differ"):
+        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6)
+    assert not (tmp_path / "out.ngc").exists()

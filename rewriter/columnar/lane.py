@@ -48,7 +48,7 @@ from rewriter.correction import Correction, correct
 from rewriter.errors import VerificationError
 from rewriter.interior import Interior, PathMaps, arc_of, try_keep_arcs
 from rewriter.ir import ModalState
-from rewriter.path import BLOCK_ROWS, arc_sweep, centre_from_radius, line_deviations
+from rewriter.path import BLOCK_ROWS, arc_sweeps, centre_from_radius, line_deviations
 from rewriter.rewrite import ARC_RADIUS_TOLERANCE
 from rewriter.signature import Signature
 from rewriter.track import ArcWords, Point
@@ -405,17 +405,26 @@ class Checker:
             raise VerificationError(self.path, f"an arc read back is not an arc: {error}") from None
         if sorted(arcs) != sorted(plan.sweeps):
             raise VerificationError(self.path, f"{len(plan.sweeps)} arcs planned, {len(arcs)} read back")
-        for row, point in arcs.items():
-            words, plane = point.arc, list(point.arc.plane)
-            r0, r1 = (float(np.hypot(*(p[plane] - words.centre))) for p in (point.start, point.nominal))
-            line = first_line + int(at.lines[row])
-            if abs(r0 - r1) > ARC_RADIUS_TOLERANCE.get(point.units, 0.002):
+        if not arcs:
+            return
+        rows = sorted(arcs)
+        points = [arcs[r] for r in rows]
+        plane = [list(p.arc.plane) for p in points]
+        start = np.array([p.start[axes] for p, axes in zip(points, plane)])
+        end = np.array([p.nominal[axes] for p, axes in zip(points, plane)])
+        centre = np.array([p.arc.centre for p in points])
+        r0 = np.hypot(*(start - centre).T)
+        r1 = np.hypot(*(end - centre).T)
+        limit = np.array([ARC_RADIUS_TOLERANCE.get(p.units, 0.002) for p in points])
+        sweep = arc_sweeps(start, end, centre, np.array([p.arc.clockwise for p in points]))
+        planned = np.array([plan.sweeps[r] for r in rows])
+        for k in np.flatnonzero((np.abs(r0 - r1) > limit) | (np.abs(sweep - planned) > np.pi / 2))[:1].tolist():
+            line = first_line + int(at.lines[rows[k]])
+            if abs(r0[k] - r1[k]) > limit[k]:
                 raise VerificationError(self.path, f"line {line}: the arc's start and end radii differ by "
-                                                   f"{abs(r0 - r1):.6g}, more than a controller accepts")
-            sweep = arc_sweep(point.start[plane], point.nominal[plane], words.centre, words.clockwise, 1)
-            if abs(sweep - plan.sweeps[row]) > np.pi / 2:
-                raise VerificationError(self.path, f"line {line}: the kept arc would turn {np.degrees(sweep):.1f}°, "
-                                                   f"the program means {np.degrees(plan.sweeps[row]):.1f}°")
+                                                   f"{abs(r0[k] - r1[k]):.6g}, more than a controller accepts")
+            raise VerificationError(self.path, f"line {line}: the kept arc would turn {np.degrees(sweep[k]):.1f}°, "
+                                               f"the program means {np.degrees(planned[k]):.1f}°")
 
 
 def _state(modal: ModalState, line: int, tracker: Tracker) -> ReadState:
