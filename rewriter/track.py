@@ -53,8 +53,9 @@ _COMPENSATED = {
 #: rapids and Galil's independent PA/PR moves have no defined path between end points.
 LINE_KINDS = {MotionKind.LINEAR, MotionKind.SEGMENT, MotionKind.VECTOR}
 ARC_KINDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.CIRCLE}
-_PLANE_AXES = {"XY": ("X", "Y"), "ZX": ("Z", "X"), "YZ": ("Y", "Z")}
-_CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}
+#: The axes of each G17/G18/G19 plane, in order, and the axis each centre word belongs to.
+PLANE_AXES = {"XY": ("X", "Y"), "ZX": ("Z", "X"), "YZ": ("Y", "Z")}
+CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}
 _UNSUPPORTED = {
     MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
@@ -240,7 +241,7 @@ class Tracker:
         if target.kind is MotionKind.CIRCLE:
             return any(self.binding.index(a) is not None for a in target.modal.motion_axes)
         if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW):
-            return any(self.binding.index(a) is not None for a in _PLANE_AXES.get(target.modal.plane, ()))
+            return any(self.binding.index(a) is not None for a in PLANE_AXES.get(target.modal.plane, ()))
         return target.kind is MotionKind.HOME_VIA
 
     def _why_unresolved(self, target: Target, slots: dict[int, Slot]) -> str:
@@ -304,7 +305,7 @@ class Tracker:
         if target.kind is MotionKind.CIRCLE:
             axes = target.modal.motion_axes[:2]
             return len(axes) == 2 and all(self.binding.index(a) is not None for a in axes)
-        letters = _PLANE_AXES.get(target.modal.plane)
+        letters = PLANE_AXES.get(target.modal.plane)
         return letters is not None and all(self.binding.index(a) is not None for a in letters)
 
     def _circle(self, target: Target, start: np.ndarray) -> tuple[ArcWords, list[float]]:
@@ -330,11 +331,11 @@ class Tracker:
         """The arc's absolute geometry (G90.1/G91.1 centres, R form, P turns), or None after an issue."""
         from rewriter.path import centre_from_radius
 
-        letters = _PLANE_AXES[target.modal.plane]
+        letters = PLANE_AXES[target.modal.plane]
         plane = (self.binding.index(letters[0]), self.binding.index(letters[1]))
         absolute = target.modal.arc_distance is Reference.ABSOLUTE
         words = {s.axis.upper(): s for s in target.slots}
-        centre_slots = {k: words[w] for w, a in _CENTRE_AXIS.items() if w in words
+        centre_slots = {k: words[w] for w, a in CENTRE_AXIS.items() if w in words
                         for k, letter in enumerate(letters) if letter == a}
         turns = int(words["P"].value.value) if "P" in words else 1
         clockwise = target.kind is MotionKind.ARC_CW

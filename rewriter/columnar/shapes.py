@@ -37,6 +37,7 @@ from rewriter.ir import (
 from rewriter.parse._gcode_block import BlockKind, LineSyntaxError, lark_block
 from rewriter.parse.gcode import _Extractor
 from rewriter.source import Span
+from rewriter.track import CENTRE_AXIS, PLANE_AXES
 
 #: A number after a word letter other than G or M, a ( ) comment, or a ; comment.
 #: Everything else of a line stays in its skeleton, so G and M codes are part of the shape.
@@ -46,11 +47,9 @@ PLACEHOLDER = "\x00"
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.HOME}
 #: Targets that move robot axes their words do not name (rewriter.track: _moves_robot_implicitly).
 _MOVES_WITHOUT_WORDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.CIRCLE, MotionKind.HOME_VIA}
-_MAX_SHAPES = 200_000
+_MAX_SHAPES = 200_000  # past this the lane's cache would grow with the file: decline
 #: Slot roles the lane reads: positions, and an arc's centre and radius.
 _TAKEN_ROLES = {Role.POSITION, Role.CENTRE, Role.RADIUS, Role.TURNS}  # TURNS: refused in _arc_shape
-_PLANE_AXES = {"XY": ("X", "Y"), "ZX": ("Z", "X"), "YZ": ("Y", "Z")}
-_CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}  # past this the lane's cache would grow with the file: decline
 
 
 class Declined(Exception):
@@ -249,7 +248,7 @@ class ShapeBook:
 
     def _arc_shape(self, target: Target, where: dict[int, int]) -> ArcShape | str:
         """The arc's words as tokens, or why the lane leaves this arc to the whole-file path."""
-        letters = _PLANE_AXES.get(target.modal.plane)
+        letters = PLANE_AXES.get(target.modal.plane)
         plane = tuple(self.binding.index(a) for a in letters) if letters else (None, None)
         if letters is None or None in plane or any(self.binding.revolute[i] for i in plane):  # type: ignore[index]
             return f"an arc in the {target.modal.plane} plane, not the robot's"
@@ -257,10 +256,10 @@ class ShapeBook:
         if "P" in words:
             return "an arc with a P word (turns)"
         centre = {w: words[w] for w in "IJK" if w in words}
-        if any(_CENTRE_AXIS[w] not in letters for w in centre) or ("R" in words and centre):
+        if any(CENTRE_AXIS[w] not in letters for w in centre) or ("R" in words and centre):
             return "an arc whose centre words are not its plane's"
         tokens = tuple(where[centre[w].value.span.start] if w in centre else -1
-                       for a in letters for w in "IJK" if _CENTRE_AXIS[w] == a)
+                       for a in letters for w in "IJK" if CENTRE_AXIS[w] == a)
         radius = where[words["R"].value.span.start] if "R" in words else -1
         return ArcShape(plane, letters, tokens, radius, target.kind is MotionKind.ARC_CW,  # type: ignore[arg-type]
                         target.modal.arc_distance is Reference.ABSOLUTE)
