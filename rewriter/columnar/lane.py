@@ -49,6 +49,7 @@ from rewriter.errors import VerificationError
 from rewriter.interior import Interior, PathMaps, arc_of, try_keep_arcs
 from rewriter.ir import ModalState
 from rewriter.path import BLOCK_ROWS, arc_sweeps, centre_from_radius, line_deviations
+from rewriter.plan import decimals_for
 from rewriter.rewrite import ARC_RADIUS_TOLERANCE
 from rewriter.signature import Signature
 from rewriter.track import ArcWords, Point
@@ -610,10 +611,8 @@ class Lane:
         return rows[moves], np.full(int(moves.sum()), j), words[moves].tolist()
 
     def _min_decimals(self, j: int, inch: np.ndarray) -> np.ndarray:
-        """As :func:`rewriter.plan.decimals_for`: 0.1 µm in mm, 0.25 µm in inch, 1e-4 degree."""
-        if self.binding.revolute[j]:
-            return np.full(len(inch), 4 if self.binding.angle_scale != 1.0 else 6)
-        return np.where(inch, 5, 4)
+        """:func:`rewriter.plan.decimals_for` per row: the resolution coordinate ``j`` is written to."""
+        return np.where(inch, decimals_for(self.binding, j, "in"), decimals_for(self.binding, j, "mm"))
 
     def _append_words(self, at: Positions, tables: Tables, tids: np.ndarray, tokens: np.ndarray,
                       appended: list[tuple[np.ndarray, np.ndarray, list[str]]]) -> None:
