@@ -25,7 +25,17 @@ import numpy as np
 
 from rewriter.binding import Binding, angular_poses
 from rewriter.correction import correct, intended_poses, landing_poses, to_si
-from rewriter.path import Arc, arc_sweep, bisector_centre, points_on, sample_paths, similarity_fits, subdivide
+from rewriter.path import (
+    Arc,
+    arc_sweep,
+    arc_sweeps,
+    bisector_centres,
+    points_on,
+    sample_arcs,
+    sample_paths,
+    similarity_fits,
+    subdivide,
+)
 from rewriter.signature import Signature
 from rewriter.track import ARC_KINDS, LINE_KINDS, Point
 
@@ -152,96 +162,111 @@ def _as_written(points: list[Point], arcs: list[Arc | None], units: str | None, 
     return maps.deviation(wanted, wanted, units).reshape(len(points), -1).max(axis=1)
 
 
-def try_keep_arcs(points: list[Point], interiors: list[Interior], units: str | None, maps: PathMaps,
-              tolerance: float | None) -> None:
-    """Keep arcs whose correction is a similarity within tolerance and whose kept path stays on path.
+@dataclass(frozen=True)
+class ArcBatch:
+    """Arcs of one unit system as arrays of program values: what deciding to keep them needs."""
 
-    All arcs of a unit system go through the kinematics in two batches: the
-    corrected samples for the fits, then the real paths of the kept arcs.
-    """
+    starts: np.ndarray  # (k, n)
+    ends: np.ndarray  # (k, n)
+    planes: np.ndarray  # (k, 2) model coordinates of each arc's plane
+    centres: np.ndarray  # (k, 2) absolute intended centres, in the plane
+    clockwise: np.ndarray  # (k,)
+    sweeps: np.ndarray  # (k,) intended sweeps (rad), full turns included
+
+    @classmethod
+    def of(cls, points: list[Point], arcs: list[Arc]) -> ArcBatch:
+        return cls(np.array([p.start for p in points]), np.array([p.nominal for p in points]),
+                   np.array([a.plane for a in arcs], dtype=np.int64).reshape(-1, 2),
+                   np.array([a.centre for a in arcs], dtype=float).reshape(-1, 2),
+                   np.array([p.arc.clockwise for p in points], dtype=bool), np.array([a.sweep for a in arcs]))
+
+
+@dataclass(frozen=True)
+class KeptArcs:
+    """Which arcs of an :class:`ArcBatch` stay arcs, with their compensated centres and P words."""
+
+    keep: np.ndarray  # (k,)
+    centres: np.ndarray  # (k, 2), meaningful where ``keep``
+    turns: np.ndarray  # (k,)
+
+
+def try_keep_arcs(points: list[Point], interiors: list[Interior], units: str | None, maps: PathMaps,
+                  tolerance: float | None) -> None:
+    """:func:`keep_arcs` for arc targets, recorded in their interiors."""
     if not points:
         return
-    s = np.broadcast_to(np.linspace(0.0, 1.0, ARC_SAMPLES), (len(points), ARC_SAMPLES))
-    starts, ends = np.array([p.start for p in points]), np.array([p.nominal for p in points])
-    wanted = sample_paths(starts, ends, [i.arc for i in interiors], s)
-    n = starts.shape[1]
+    kept = keep_arcs(ArcBatch.of(points, [i.arc for i in interiors]), units, maps, tolerance)
+    for k in np.flatnonzero(kept.keep).tolist():
+        interiors[k].keep_arc, interiors[k].centre, interiors[k].turns = True, kept.centres[k], int(kept.turns[k])
+
+
+def keep_arcs(batch: ArcBatch, units: str | None, maps: PathMaps, tolerance: float | None) -> KeptArcs:
+    """Keep arcs whose correction is a similarity within tolerance and whose kept path stays on path.
+
+    All arcs go through the kinematics in two batches: the corrected samples
+    for the fits, then the real paths of the candidate arcs.
+    """
+    k = len(batch.sweeps)
+    s = np.broadcast_to(np.linspace(0.0, 1.0, ARC_SAMPLES), (k, ARC_SAMPLES))
+    wanted = sample_arcs(batch.starts, batch.ends, batch.planes, batch.centres, batch.sweeps, s)
+    n = batch.starts.shape[1]
     commanded = maps.command(wanted.reshape(-1, n), units).reshape(wanted.shape)
     limit = maps.in_program_units(tolerance, units) if tolerance is not None else np.inf
-    fits = _fits([i.arc for i in interiors], wanted, commanded)
-    candidates = []
-    for k, (point, interior) in enumerate(zip(points, interiors)):
-        kept = _kept_arc(point, interior.arc, fits[k], commanded[k], units, limit)
-        if kept is not None:
-            candidates.append((k, *kept))
-    if not candidates:
-        return
-    chosen = [k for k, _, _ in candidates]
-    paths = sample_paths(commanded[chosen, 0], commanded[chosen, -1], [arc for _, arc, _ in candidates],
-                         s[: len(chosen)]).reshape(-1, n)
-    wanted_kept = wanted[chosen].reshape(-1, n)
-    deviation = maps.deviation(paths, wanted_kept, units).reshape(len(candidates), -1).max(axis=1)
-    for (k, arc, turns), worst in zip(candidates, deviation):
-        if tolerance is None or worst <= tolerance:
-            interiors[k].keep_arc = True
-            interiors[k].centre = arc.centre
-            interiors[k].turns = turns
+    centres, turns, sweeps, candidate = _kept_arcs(batch, wanted, commanded, units, limit)
+    keep = np.zeros(k, dtype=bool)
+    chosen = np.flatnonzero(candidate)
+    if len(chosen):
+        paths = sample_arcs(commanded[chosen, 0], commanded[chosen, -1], batch.planes[chosen], centres[chosen],
+                            sweeps[chosen], s[: len(chosen)]).reshape(-1, n)
+        worst = maps.deviation(paths, wanted[chosen].reshape(-1, n), units).reshape(len(chosen), -1).max(axis=1)
+        keep[chosen] = True if tolerance is None else worst <= tolerance
+    return KeptArcs(keep, centres, turns)
 
 
-def _fits(arcs: list[Arc], wanted: np.ndarray, commanded: np.ndarray) -> list[tuple]:
-    """The similarity fit of each arc's corrected samples to its intended ones, in one batch per plane."""
-    fits: list[tuple] = [None] * len(arcs)  # type: ignore[list-item]
-    for plane in {arc.plane for arc in arcs}:
-        rows = [k for k, arc in enumerate(arcs) if arc.plane == plane]
-        axes = list(plane)
-        batch = similarity_fits(wanted[rows][:, :, axes], commanded[rows][:, :, axes])
-        for r, fit in zip(rows, zip(*batch)):
-            fits[r] = fit
-    return fits
+def _kept_arcs(batch: ArcBatch, wanted: np.ndarray, commanded: np.ndarray, units: str | None,
+               limit: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The arcs a controller would run for the corrected samples, where the correction is a similarity:
+    their centres, P words and sweeps, and which arcs qualify."""
+    axes = batch.planes[:, None, :]
+    scale, rotation, translation, residual = similarity_fits(np.take_along_axis(wanted, axes, axis=2),
+                                                             np.take_along_axis(commanded, axes, axis=2))
+    start = np.take_along_axis(commanded[:, 0], batch.planes, axis=1)
+    end = np.take_along_axis(commanded[:, -1], batch.planes, axis=1)
+    mapped = ((scale[:, None, None] * rotation) @ batch.centres[:, :, None])[..., 0] + translation
+    centres, near = consistent_centres(start, end, mapped, RADIUS_AGREEMENT[units], limit)
+    turns = turns_for(start, end, centres, batch.clockwise, batch.sweeps)
+    sweeps = arc_sweeps(start, end, centres, batch.clockwise, turns)
+    return centres, turns, sweeps, (residual <= limit) & near & (turns >= 1)
 
 
-def _kept_arc(point: Point, arc: Arc, fit: tuple, commanded: np.ndarray, units: str | None,
-              limit: float) -> tuple[Arc, int] | None:
-    """The arc a controller would run for the corrected samples, if the correction is a similarity."""
-    plane = list(arc.plane)
-    scale, rotation, translation, residual = fit
-    if residual > limit:
-        return None
-    start, end = commanded[0], commanded[-1]
-    centre = consistent_centre(start[plane], end[plane], scale * rotation @ arc.centre + translation,
-                               RADIUS_AGREEMENT[units], limit)
-    if centre is None:
-        return None
-    turns = turns_for(start[plane], end[plane], centre, point.arc.clockwise, arc.sweep)
-    if turns < 1:
-        return None
-    return Arc(arc.plane, centre, arc_sweep(start[plane], end[plane], centre, point.arc.clockwise, turns)), turns
+def consistent_centres(start: np.ndarray, end: np.ndarray, centre: np.ndarray, agreement: float,
+                       limit: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (k, 2) whose start and end radii agree, near the corrected ones, and which exist.
 
-
-def consistent_centre(start: np.ndarray, end: np.ndarray, centre: np.ndarray, agreement: float,
-                      limit: float) -> np.ndarray | None:
-    """A centre whose start and end radii agree, near the corrected one, or None.
-
-    The corrected centre is kept when its radii already agree; otherwise it
+    A corrected centre is kept when its radii already agree; otherwise it
     moves onto the chord's perpendicular bisector, if that is a move of at
     most ``limit``. (For a nearly full circle the chord is tiny and the
     bisector far away: such an arc is linearized rather than bent.)
     """
-    mismatch = abs(np.hypot(*(start - centre)) - np.hypot(*(end - centre)))
-    if mismatch <= agreement:
-        return centre
-    moved = bisector_centre(start, end, centre)
-    return moved if np.hypot(*(moved - centre)) <= limit else None
+    r0 = np.hypot(start[:, 0] - centre[:, 0], start[:, 1] - centre[:, 1])
+    r1 = np.hypot(end[:, 0] - centre[:, 0], end[:, 1] - centre[:, 1])
+    agree = np.abs(r0 - r1) <= agreement
+    moved = bisector_centres(start, end, centre)
+    near = agree | (np.hypot(moved[:, 0] - centre[:, 0], moved[:, 1] - centre[:, 1]) <= limit)
+    return np.where(agree[:, None], centre, moved), near
 
 
-def turns_for(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise: bool, sweep: float) -> int:
-    """The P word that makes a controller sweep closest to ``sweep`` from ``start`` to ``end``.
+def turns_for(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise: np.ndarray,
+              sweep: np.ndarray) -> np.ndarray:
+    """The P words (k,) that make a controller sweep closest to ``sweep`` from ``start`` to ``end``.
 
     A full circle whose corrected end no longer meets its start (a helix on a
     machine with a tilted Z, say) is read by a controller as a short arc plus
     P-1 turns: without a new P it would lose a turn.
     """
-    one = arc_sweep(start, end, centre, clockwise, 1)
-    return int(round((abs(sweep) - abs(one)) / (2 * np.pi))) + 1
+    one = arc_sweeps(start, end, centre, clockwise)
+    turns = np.rint((np.abs(sweep) - np.abs(one)) / (2 * np.pi))
+    return np.where(np.isfinite(turns), turns, 0).astype(np.int64) + 1
 
 
 @dataclass(frozen=True)
@@ -299,4 +324,5 @@ def _controller_path(segment: Commanded, previous: np.ndarray, command: np.ndarr
     return points_on(previous, command, Arc(interior.arc.plane, segment.centre, sweep), u)
 
 
-__all__ = ["Commanded", "Interior", "PathMaps", "commanded_deviations", "plan_interiors"]
+__all__ = ["ArcBatch", "Commanded", "Interior", "KeptArcs", "PathMaps", "commanded_deviations", "keep_arcs",
+           "plan_interiors", "try_keep_arcs"]

@@ -71,39 +71,45 @@ def arc_sweep(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise:
     """The signed sweep of an arc from ``start`` to ``end`` about ``centre`` (plane points).
 
     Coincident start and end mean a full circle, as in RS-274/NGC; ``turns``
-    is the G2/G3 ``P`` word.
+    is the G2/G3 ``P`` word. (One arc of :func:`arc_sweeps`.)
     """
-    a0 = np.arctan2(*(start - centre)[::-1])
-    a1 = np.arctan2(*(end - centre)[::-1])
-    delta = (a1 - a0) % (2 * np.pi)
-    if clockwise:
-        delta = delta - 2 * np.pi if delta > 0 else -2 * np.pi
-        return delta - 2 * np.pi * (turns - 1)
-    delta = delta if delta > 1e-12 else 2 * np.pi
-    return delta + 2 * np.pi * (turns - 1)
+    return float(arc_sweeps(start[None], end[None], centre[None], np.array([clockwise]), np.array([turns]))[0])
 
 
-def arc_sweeps(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise: np.ndarray) -> np.ndarray:
-    """:func:`arc_sweep` (one turn) for k arcs at once: plane points (k, 2), ``clockwise`` (k,)."""
+def arc_sweeps(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise: np.ndarray,
+               turns: np.ndarray | None = None) -> np.ndarray:
+    """Signed sweeps of k arcs: plane points (k, 2), ``clockwise`` (k,), ``turns`` (k,) or one turn each."""
     a0 = np.arctan2(start[:, 1] - centre[:, 1], start[:, 0] - centre[:, 0])
     a1 = np.arctan2(end[:, 1] - centre[:, 1], end[:, 0] - centre[:, 0])
     delta = (a1 - a0) % (2 * np.pi)
-    return np.where(clockwise, np.where(delta > 0, delta - 2 * np.pi, -2 * np.pi),
-                    np.where(delta > 1e-12, delta, 2 * np.pi))
+    one = np.where(clockwise, np.where(delta > 0, delta - 2 * np.pi, -2 * np.pi),
+                   np.where(delta > 1e-12, delta, 2 * np.pi))
+    if turns is None:
+        return one
+    extra = 2 * np.pi * (turns - 1)
+    return np.where(clockwise, one - extra, one + extra)
 
 
 def centre_from_radius(start: np.ndarray, end: np.ndarray, radius: float, clockwise: bool) -> np.ndarray:
     """The centre of an R-form arc; a negative R asks for the arc over 180° (RS-274/NGC §3.5.3)."""
+    centre, ok = centres_from_radius(start[None], end[None], np.array([radius]), np.array([clockwise]))
+    if not ok[0]:
+        raise ValueError(f"no arc of radius {abs(radius):g} joins points {float(np.hypot(*(end - start))):g} apart")
+    return centre[0]
+
+
+def centres_from_radius(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
+                        clockwise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centres of k R-form arcs (plane points (k, 2)), and which radii can join their end points."""
     chord = end - start
-    length = float(np.hypot(*chord))
+    length = np.hypot(chord[:, 0], chord[:, 1])
     half = length / 2
-    if length == 0 or abs(radius) < half - 1e-9:
-        raise ValueError(f"no arc of radius {abs(radius):g} joins points {length:g} apart")
-    offset = np.sqrt(max(radius * radius - half * half, 0.0))
-    normal = np.array([-chord[1], chord[0]]) / length  # left of the chord
+    ok = (length != 0) & (np.abs(radius) >= half - 1e-9)
+    offset = np.sqrt(np.maximum(radius * radius - half * half, 0.0))
+    normal = np.column_stack([-chord[:, 1], chord[:, 0]]) / np.where(ok, length, 1.0)[:, None]  # left of the chord
     # A small counterclockwise arc has its centre on the left of the chord.
-    side = 1.0 if (radius > 0) != clockwise else -1.0
-    return start + chord / 2 + side * offset * normal
+    side = np.where((radius > 0) != clockwise, 1.0, -1.0)
+    return start + chord / 2 + (side * offset)[:, None] * normal, ok
 
 
 def points_on(start: np.ndarray, end: np.ndarray, arc: Arc | None, s: np.ndarray) -> np.ndarray:
@@ -121,23 +127,35 @@ def points_on(start: np.ndarray, end: np.ndarray, arc: Arc | None, s: np.ndarray
 
 
 def sample_paths(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], s: np.ndarray) -> np.ndarray:
-    """Points of many lines and arcs at parameters ``s`` (k, m): shape (k, m, n).
-
-    Lines are computed together; arcs (a few percent of CAM moves) one by one.
-    """
+    """Points of many lines and arcs at parameters ``s`` (k, m): shape (k, m, n)."""
     values = starts[:, None, :] + s[:, :, None] * (ends - starts)[:, None, :]
     for plane in {arc.plane for arc in arcs if arc is not None}:
         rows = np.array([k for k, arc in enumerate(arcs) if arc is not None and arc.plane == plane])
-        i, j = plane
         centre = np.array([arcs[k].centre for k in rows])
         sweep = np.array([arcs[k].sweep for k in rows])
-        # points_on's arithmetic, element by element, for every arc of the plane at once
-        radius = np.hypot(starts[rows, i] - centre[:, 0], starts[rows, j] - centre[:, 1])
-        a0 = np.arctan2(starts[rows, j] - centre[:, 1], starts[rows, i] - centre[:, 0])
-        angle = a0[:, None] + sweep[:, None] * s[rows]
-        values[rows, :, i] = centre[:, :1] + radius[:, None] * np.cos(angle)
-        values[rows, :, j] = centre[:, 1:] + radius[:, None] * np.sin(angle)
+        _arc_points(values, rows, plane, starts, centre, sweep, s)
     return values
+
+
+def sample_arcs(starts: np.ndarray, ends: np.ndarray, planes: np.ndarray, centres: np.ndarray, sweeps: np.ndarray,
+                s: np.ndarray) -> np.ndarray:
+    """:func:`sample_paths` of k arcs given as arrays: ``planes`` (k, 2), ``centres`` (k, 2), ``sweeps`` (k,)."""
+    values = starts[:, None, :] + s[:, :, None] * (ends - starts)[:, None, :]
+    for plane in {tuple(p) for p in np.unique(planes, axis=0).tolist()}:
+        rows = np.flatnonzero((planes[:, 0] == plane[0]) & (planes[:, 1] == plane[1]))
+        _arc_points(values, rows, plane, starts, centres[rows], sweeps[rows], s)
+    return values
+
+
+def _arc_points(values: np.ndarray, rows: np.ndarray, plane: tuple[int, int], starts: np.ndarray,
+                centre: np.ndarray, sweep: np.ndarray, s: np.ndarray) -> None:
+    """Overwrite the plane coordinates of ``values[rows]`` with points on the arcs (points_on's arithmetic)."""
+    i, j = plane
+    radius = np.hypot(starts[rows, i] - centre[:, 0], starts[rows, j] - centre[:, 1])
+    a0 = np.arctan2(starts[rows, j] - centre[:, 1], starts[rows, i] - centre[:, 0])
+    angle = a0[:, None] + sweep[:, None] * s[rows]
+    values[rows, :, i] = centre[:, :1] + radius[:, None] * np.cos(angle)
+    values[rows, :, j] = centre[:, 1:] + radius[:, None] * np.sin(angle)
 
 
 @dataclass(frozen=True)
@@ -250,8 +268,8 @@ def similarity_fits(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray,
     return scale, rotation, translation, np.linalg.norm(target - fitted, axis=2).max(axis=1)
 
 
-def bisector_centre(start: np.ndarray, end: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """The point nearest ``centre`` that is equally far from ``start`` and ``end``.
+def bisector_centres(start: np.ndarray, end: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """The points nearest ``centre`` (k, 2) that are equally far from ``start`` and ``end``.
 
     A controller checks that an arc's start and end radii agree (LinuxCNC:
     within 0.002 mm); moving the centre onto the chord's perpendicular
@@ -259,9 +277,10 @@ def bisector_centre(start: np.ndarray, end: np.ndarray, centre: np.ndarray) -> n
     centre is kept.
     """
     chord = end - start
-    length = float(np.hypot(*chord))
-    if length < 1e-12:
-        return centre
-    direction = chord / length
+    length = np.hypot(chord[:, 0], chord[:, 1])
+    circle = length < 1e-12
+    direction = chord / np.where(circle, 1.0, length)[:, None]
     middle = (start + end) / 2
-    return centre - direction * float(np.dot(centre - middle, direction))
+    along = (centre - middle) * direction
+    moved = centre - direction * (along[:, 0] + along[:, 1])[:, None]
+    return np.where(circle[:, None], centre, moved)

@@ -371,11 +371,32 @@ G3 X4 Y4.4 I-0.4 J0 Z0.45
 """
 
 
-@pytest.mark.parametrize("text", [ARCS, ARCS_INCH], ids=["mm", "inch"])
+ARCS_PLANES = """\
+G21 G90
+G0 X100 Y100 Z10
+G18 G1 X110 Z10 F500
+G2 X120 Z20 I0 K10 (ZX plane)
+G19 G3 Y110 Z30 J0 K10 (YZ plane)
+G17 G2 X130 Y120 I10 J0
+G1 X120 Y100
+"""
+
+
+@pytest.mark.parametrize("text", [ARCS, ARCS_INCH, ARCS_PLANES], ids=["mm", "inch", "planes"])
 def test_arc_forms_agree(tmp_path, text):
     path = tmp_path / "arcs.ngc"
     path.write_text(text)
     agree(path, tmp_path, GANTRY, chunk=64)
+
+
+def test_an_arc_whose_new_centre_needs_a_word_the_line_lacks_is_declined(tmp_path):
+    """The compensated centre has a J offset; the lane does not add centre words (the whole-file path does)."""
+    path = tmp_path / "arcs.ngc"
+    path.write_text(ARCS_PLANES.replace("I10 J0", "I10"))
+    with pytest.raises(Declined, match="line 6: an arc whose centre needs a word it lacks"):
+        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6)
+    assert not (tmp_path / "out.ngc").exists()
+    assert whole_file(path, GANTRY) is not None
 
 
 def test_an_arc_both_paths_linearize_is_declined(tmp_path):

@@ -25,7 +25,7 @@ does not reproduce raises :class:`~rewriter.columnar.shapes.Declined`.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -33,7 +33,6 @@ from rewriter.binding import Binding
 from rewriter.columnar.shapes import (
     PLACEHOLDER,
     TOKEN,
-    ArcShape,
     Declined,
     ShapeBook,
     shared_book,
@@ -46,15 +45,21 @@ from rewriter.columnar.spelling import (
 )
 from rewriter.correction import Correction, correct
 from rewriter.errors import VerificationError
-from rewriter.interior import Interior, PathMaps, arc_of, try_keep_arcs
+from rewriter.interior import ArcBatch, PathMaps, keep_arcs
 from rewriter.ir import ModalState
-from rewriter.path import BLOCK_ROWS, arc_sweeps, centre_from_radius, line_deviations
+from rewriter.path import (
+    BLOCK_ROWS,
+    arc_sweeps,
+    centre_from_radius,
+    centres_from_radius,
+    line_deviations,
+)
 from rewriter.plan import decimals_for
 from rewriter.rewrite import ARC_RADIUS_TOLERANCE
 from rewriter.signature import Signature
-from rewriter.track import ArcWords, Point
 
 _SCALE = 10.0**SCALE_DECIMALS
+_NO_ROWS = np.zeros(0, dtype=np.int64)
 
 
 @dataclass(slots=True)
@@ -85,7 +90,14 @@ class Tables:
         self.last = np.array([t.last for t in ts], dtype=np.int64)
         self.glued = np.array([t.glued for t in ts], dtype=bool)
         self.lower = np.array([t.lower for t in ts], dtype=bool)
-        self.arc = [t.arc for t in ts]  # ArcShape or None, by transition id
+        # arc lines' geometry words, by transition id (see ArcShape)
+        arcs = [t.arc for t in ts]
+        self.is_arc = np.array([a is not None for a in arcs], dtype=bool)
+        self.arc_plane = np.array([a.plane if a else (0, 1) for a in arcs], dtype=np.int64).reshape(-1, 2)
+        self.arc_centre = np.array([a.centre if a else (-1, -1) for a in arcs], dtype=np.int64).reshape(-1, 2)
+        self.arc_radius = np.array([a.radius if a else -1 for a in arcs], dtype=np.int64)
+        self.arc_clockwise = np.array([bool(a and a.clockwise) for a in arcs], dtype=bool)
+        self.arc_absolute = np.array([bool(a and a.absolute_centre) for a in arcs], dtype=bool)
 
 
 class Reader:
@@ -226,15 +238,34 @@ class Rows:
     starts: np.ndarray  # (k, n)
     checked: np.ndarray  # (k,) a G1 with a known start: its path is checked
     units: list
-    arcs: dict[int, Point] = field(default_factory=dict)  # row -> the arc target, as rewriter.track builds it
+    arcs: ArcRows | None = None  # the chunk's arc targets
+
+
+@dataclass(frozen=True, slots=True)
+class ArcRows:
+    """A chunk's arc targets, as :class:`rewriter.track.ArcWords` reads them, in arrays."""
+
+    rows: np.ndarray  # (a,) row (among the chunk's targets) of each arc
+    planes: np.ndarray  # (a, 2) model coordinates of the arc plane
+    centres: np.ndarray  # (a, 2) absolute centres in the plane
+    clockwise: np.ndarray  # (a,)
+
+
+@dataclass(frozen=True, slots=True)
+class KeptArcRows:
+    """A chunk's arcs, every one kept as an arc: compensated centres, intended sweeps."""
+
+    rows: np.ndarray  # (a,)
+    centres: np.ndarray  # (a, 2) program values in the arc plane
+    sweeps: np.ndarray  # (a,) rad
 
 
 @dataclass(frozen=True, slots=True)
 class Corrected:
-    """The kinematics stage's answer for a chunk: corrected values (k, n), and the kept arcs by row."""
+    """The kinematics stage's answer for a chunk: corrected values (k, n), and its kept arcs."""
 
     values: np.ndarray
-    arcs: dict[int, Interior]
+    arcs: KeptArcRows | None
 
 
 @dataclass(frozen=True, slots=True)
@@ -242,7 +273,8 @@ class Plan:
     """What a rewritten chunk commands: each target's position (scaled integers), each kept arc's sweep."""
 
     commanded: np.ndarray  # (k, n), units of 10**-SCALE_DECIMALS
-    sweeps: dict[int, float]  # row -> the intended arc's sweep (rad)
+    arc_rows: np.ndarray  # (a,) rows of the kept arcs
+    sweeps: np.ndarray  # (a,) the intended arcs' sweeps (rad)
 
 
 class Kinematics:
@@ -272,23 +304,31 @@ class Kinematics:
         self.last_units = rows.units[-1]
         return Corrected(correction.values, arcs)
 
-    def _keep_arcs(self, rows: Rows) -> dict[int, Interior]:
+    def _keep_arcs(self, rows: Rows) -> KeptArcRows | None:
         """Each arc kept as an arc, as :func:`rewriter.interior.plan_interiors` decides (one batch per unit
         system); an arc it would linearize, or give new turns, is the whole-file path's."""
-        if not rows.arcs:
-            return {}
+        arcs = rows.arcs
+        if arcs is None:
+            return None
         if self.arcs != "keep":
-            raise Declined("arcs with --arcs linearize", int(rows.lines[next(iter(rows.arcs))]))
-        kept: dict[int, Interior] = {}
-        for unit in {p.units for p in rows.arcs.values()}:
-            group = [r for r, p in rows.arcs.items() if p.units == unit]
-            interiors = [Interior(arc=arc_of(rows.arcs[r])) for r in group]
-            try_keep_arcs([rows.arcs[r] for r in group], interiors, unit, self.maps, self.tolerance)
-            for r, interior in zip(group, interiors):
-                if not interior.keep_arc or interior.turns != 1:
-                    raise Declined("an arc that would be linearized", int(rows.lines[r]))
-                kept[r] = interior
-        return kept
+            raise Declined("arcs with --arcs linearize", int(rows.lines[arcs.rows[0]]))
+        starts, ends = rows.starts[arcs.rows], rows.nominal[arcs.rows]
+        # the intended sweeps, as interior.arc_of gives them (the lane declines P words: one turn)
+        sweeps = arc_sweeps(np.take_along_axis(starts, arcs.planes, axis=1),
+                            np.take_along_axis(ends, arcs.planes, axis=1), arcs.centres, arcs.clockwise,
+                            np.ones(len(arcs.rows), dtype=np.int64))
+        centres = np.empty_like(arcs.centres)
+        units = np.array(rows.units, dtype=object)[arcs.rows]
+        for unit in set(units.tolist()):
+            pick = np.flatnonzero(units == unit)
+            batch = ArcBatch(starts[pick], ends[pick], arcs.planes[pick], arcs.centres[pick], arcs.clockwise[pick],
+                             sweeps[pick])
+            kept = keep_arcs(batch, unit, self.maps, self.tolerance)
+            lost = np.flatnonzero(~kept.keep | (kept.turns != 1))
+            if len(lost):
+                raise Declined("an arc that would be linearized", int(rows.lines[arcs.rows[pick[lost[0]]]]))
+            centres[pick] = kept.centres
+        return KeptArcRows(arcs.rows, centres, sweeps)
 
     def _correct(self, nominal: np.ndarray, units: list) -> Correction:
         """:func:`rewriter.correction.correct` a block of rows at a time (rows are independent here:
@@ -400,32 +440,31 @@ class Checker:
         """As :func:`rewriter.rewrite._check_arc_radius` and ``_check_arc_sweep``: every arc read back
         passes a controller's radius check and turns as far as the intended one."""
         tids = read.transitions[at.lines]
+        tables = self.reader.tables
         try:
-            arcs = arc_points(at, self.reader.tables, tids, read.parts[1::2], first_line)
+            arcs = arc_rows(at, tables, tids, read.parts[1::2], first_line)
         except Declined as error:
             raise VerificationError(self.path, f"an arc read back is not an arc: {error}") from None
-        if sorted(arcs) != sorted(plan.sweeps):
-            raise VerificationError(self.path, f"{len(plan.sweeps)} arcs planned, {len(arcs)} read back")
-        if not arcs:
+        if arcs is None:
+            if len(plan.arc_rows):
+                raise VerificationError(self.path, f"{len(plan.arc_rows)} arcs planned, none read back")
             return
-        rows = sorted(arcs)
-        points = [arcs[r] for r in rows]
-        plane = [list(p.arc.plane) for p in points]
-        start = np.array([p.start[axes] for p, axes in zip(points, plane)])
-        end = np.array([p.nominal[axes] for p, axes in zip(points, plane)])
-        centre = np.array([p.arc.centre for p in points])
-        r0 = np.hypot(*(start - centre).T)
-        r1 = np.hypot(*(end - centre).T)
-        limit = np.array([ARC_RADIUS_TOLERANCE.get(p.units, 0.002) for p in points])
-        sweep = arc_sweeps(start, end, centre, np.array([p.arc.clockwise for p in points]))
-        planned = np.array([plan.sweeps[r] for r in rows])
-        for k in np.flatnonzero((np.abs(r0 - r1) > limit) | (np.abs(sweep - planned) > np.pi / 2))[:1].tolist():
-            line = first_line + int(at.lines[rows[k]])
+        if not np.array_equal(arcs.rows, plan.arc_rows):
+            raise VerificationError(self.path, f"{len(plan.arc_rows)} arcs planned, {len(arcs.rows)} read back")
+        start = np.take_along_axis(at.starts[arcs.rows], arcs.planes, axis=1)
+        end = np.take_along_axis(at.nominal[arcs.rows], arcs.planes, axis=1)
+        centre = arcs.centres
+        r0 = np.hypot(start[:, 0] - centre[:, 0], start[:, 1] - centre[:, 1])
+        r1 = np.hypot(end[:, 0] - centre[:, 0], end[:, 1] - centre[:, 1])
+        limit = np.array([ARC_RADIUS_TOLERANCE.get(u, 0.002) for u in tables.units[tids[arcs.rows]].tolist()])
+        sweep = arc_sweeps(start, end, centre, arcs.clockwise)
+        for k in np.flatnonzero((np.abs(r0 - r1) > limit) | (np.abs(sweep - plan.sweeps) > np.pi / 2))[:1].tolist():
+            line = first_line + int(at.lines[arcs.rows[k]])
             if abs(r0[k] - r1[k]) > limit[k]:
                 raise VerificationError(self.path, f"line {line}: the arc's start and end radii differ by "
                                                    f"{abs(r0[k] - r1[k]):.6g}, more than a controller accepts")
             raise VerificationError(self.path, f"line {line}: the kept arc would turn {np.degrees(sweep[k]):.1f}°, "
-                                               f"the program means {np.degrees(planned[k]):.1f}°")
+                                               f"the program means {np.degrees(plan.sweeps[k]):.1f}°")
 
 
 def _state(modal: ModalState, line: int, tracker: Tracker) -> ReadState:
@@ -433,33 +472,50 @@ def _state(modal: ModalState, line: int, tracker: Tracker) -> ReadState:
                      tracker.system_set, tracker.system)
 
 
-def arc_points(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str], first_line: int) -> dict[int, Point]:
-    """The chunk's arc targets as :class:`rewriter.track.Point` with their :class:`ArcWords`, by row.
+def arc_rows(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str], first_line: int) -> ArcRows | None:
+    """The chunk's arc targets (None when it has none), as ``Tracker._arc_words`` reads them.
 
-    As ``Tracker._arc_words``: the centre is absolute, from I/J/K (from the
-    start unless G90.1) or from R; an arc must start where every axis is known.
+    The centre is absolute, from I/J/K (from the start unless G90.1) or from
+    R; an arc must start where every axis is known.
     """
-    points: dict[int, Point] = {}
-    for row in np.flatnonzero([tables.arc[t] is not None for t in tids.tolist()]).tolist():
-        shape: ArcShape = tables.arc[int(tids[row])]
-        line = first_line + int(at.lines[row])
-        if not at.has_start[row]:
-            raise Declined("an arc whose start is not known", line)
-        start, end = at.starts[row], at.nominal[row]
-        plane = list(shape.plane)
-        first = int(at.first_token[row])
-        try:
-            if shape.radius >= 0:
-                centre = centre_from_radius(start[plane], end[plane], float(tokens[first + shape.radius]),
-                                            shape.clockwise)
-            else:
-                offsets = np.array([float(tokens[first + t]) if t >= 0 else 0.0 for t in shape.centre])
-                centre = offsets if shape.absolute_centre else start[plane] + offsets
-        except ValueError as error:
-            raise Declined(str(error), line) from None
-        words = ArcWords(shape.plane, shape.letters, centre, shape.clockwise, 1, {}, None, shape.absolute_centre)
-        points[row] = Point(end, (), arc=words, start=start, units=tables.units[int(tids[row])])
-    return points
+    rows = np.flatnonzero(tables.is_arc[tids])
+    if not len(rows):
+        return None
+    unknown = np.flatnonzero(~at.has_start[rows])
+    if len(unknown):
+        raise Declined("an arc whose start is not known", first_line + int(at.lines[rows[unknown[0]]]))
+    arc = tids[rows]
+    planes, clockwise = tables.arc_plane[arc], tables.arc_clockwise[arc]
+    start = np.take_along_axis(at.starts[rows], planes, axis=1)
+    end = np.take_along_axis(at.nominal[rows], planes, axis=1)
+    first = at.first_token[rows]
+    centres = np.empty((len(rows), 2))
+    radius_token = tables.arc_radius[arc]
+    by_radius = np.flatnonzero(radius_token >= 0)
+    if len(by_radius):
+        radius = _floats(tokens, first[by_radius] + radius_token[by_radius])
+        centres[by_radius], ok = centres_from_radius(start[by_radius], end[by_radius], radius, clockwise[by_radius])
+        for k in np.flatnonzero(~ok)[:1].tolist():
+            i = by_radius[k]
+            try:  # for its message
+                centre_from_radius(start[i], end[i], float(radius[k]), bool(clockwise[i]))
+            except ValueError as error:
+                raise Declined(str(error), first_line + int(at.lines[rows[i]])) from None
+    by_centre = np.flatnonzero(radius_token < 0)
+    if len(by_centre):
+        offsets = np.zeros((len(by_centre), 2))
+        for m in range(2):
+            token = tables.arc_centre[arc[by_centre], m]
+            given = token >= 0
+            offsets[given, m] = _floats(tokens, first[by_centre[given]] + token[given])
+        absolute = tables.arc_absolute[arc[by_centre]]
+        centres[by_centre] = np.where(absolute[:, None], offsets, start[by_centre] + offsets)
+    return ArcRows(rows, planes, centres, clockwise)
+
+
+def _floats(tokens: list[str], where: np.ndarray) -> np.ndarray:
+    """The numbers of the tokens at ``where``."""
+    return np.fromiter(map(float, map(tokens.__getitem__, where.tolist())), float, len(where))
 
 
 class Lane:
@@ -481,6 +537,9 @@ class Lane:
         self.line = 1  # number of the chunk's first line
         self.last_commanded = np.zeros(n, dtype=np.int64)
         self.changed = False
+        # decimals_for by coordinate, for mm (column 0) and inch (column 1)
+        self._decimals = np.array([[decimals_for(binding, j, u) for u in ("mm", "in")] for j in range(n)],
+                                  dtype=np.int64)
 
     def read(self, text: str) -> Pending:
         """Read and track a chunk: what its kinematics need (``rows``; None when it has no target)."""
@@ -497,7 +556,7 @@ class Lane:
             return Pending(text, read, at, None, before)
         tids = read.transitions[at.lines]
         rows = Rows(at.lines + first, at.nominal, at.starts, tables.line[tids] & at.has_start,
-                    tables.units[tids].tolist(), arc_points(at, tables, tids, read.parts[1::2], first))
+                    tables.units[tids].tolist(), arc_rows(at, tables, tids, read.parts[1::2], first))
         return Pending(text, read, at, rows, before)
 
     def check_start(self, pending: Pending) -> ReadState:
@@ -512,61 +571,61 @@ class Lane:
         """The rewritten chunk and what it commands, from its corrected values."""
         at, rows = pending.at, pending.rows
         if rows is None or corrected is None:
-            return pending.text, Plan(np.zeros((0, len(self.binding.letters)), dtype=np.int64), {})
+            return pending.text, Plan(np.zeros((0, len(self.binding.letters)), dtype=np.int64), _NO_ROWS, np.zeros(0))
         parts = np.array(pending.read.parts, dtype=object)
         tables = self.reader.tables
         tids = pending.read.transitions[at.lines]
         commanded, appended = self._spell(at, rows, corrected.values, tables, tids, parts)
-        if corrected.arcs:  # the planner's order: numbers, arc words, added words
-            self._arc_words(at, rows, corrected.arcs, commanded, tables, tids, parts[1::2])
+        arcs = corrected.arcs
+        if arcs is not None:  # the planner's order: numbers, arc words, added words
+            self._arc_words(at, rows, arcs, commanded, tables, tids, parts[1::2])
         if any(len(added) for added, _, _ in appended):
             self._append_words(at, tables, tids, parts[1::2], appended)
         self.last_commanded = commanded[-1].copy()
-        return "".join(parts.tolist()), Plan(commanded, {r: i.arc.sweep for r, i in corrected.arcs.items()})
+        if arcs is None:
+            return "".join(parts.tolist()), Plan(commanded, _NO_ROWS, np.zeros(0))
+        return "".join(parts.tolist()), Plan(commanded, arcs.rows, arcs.sweeps)
 
-    def _arc_words(self, at: Positions, rows: Rows, arcs: dict[int, Interior], commanded: np.ndarray,
+    def _arc_words(self, at: Positions, rows: Rows, arcs: KeptArcRows, commanded: np.ndarray,
                    tables: Tables, tids: np.ndarray, tokens: np.ndarray) -> None:
         """Kept arcs' centre words, as :meth:`rewriter.plan.Planner._arc_words` writes them: the
         quantised centre, relative to the quantised start (unless G90.1), or the radius it gives.
         All arcs of the chunk are quantised and spelled in one batch."""
-        order = sorted(arcs)
-        shapes: list[ArcShape] = [tables.arc[int(tids[r])] for r in order]
-        places = np.array([[int(self._min_decimals(i, np.array([rows.units[r] == "in"]))[0]) for i in shape.plane]
-                           for r, shape in zip(order, shapes)], dtype=np.int64).reshape(-1, 2)
-        centres = np.array([arcs[r].centre for r in order], dtype=float).reshape(-1, 2)
+        r, arc = arcs.rows, tids[arcs.rows]
+        planes = tables.arc_plane[arc]
+        inch = (np.array(rows.units, dtype=object)[r] == "in").astype(np.int64)
+        places = self._decimals[planes, inch[:, None]]
         try:
-            scaled = quantize_scaled(centres.ravel(), places.ravel()).reshape(-1, 2)
+            centre = quantize_scaled(arcs.centres.ravel(), places.ravel()).reshape(-1, 2)
         except NotSpellable as error:
-            raise Declined(str(error), int(rows.lines[order[0]])) from None
-        centre = scaled * 10 ** (SCALE_DECIMALS - places)
-        where: list[int] = []
-        values: list[float] = []
-        minimum: list[int] = []
-        for k, (row, shape) in enumerate(zip(order, shapes)):
-            start = commanded[row - 1] if row > 0 else self.last_commanded
-            relative = [int(centre[k, m]) - int(start[i]) for m, i in enumerate(shape.plane)]
-            first = int(at.first_token[row])
-            if shape.radius >= 0:
-                radius = float(np.hypot(*[d / _SCALE for d in relative]))
-                where.append(first + shape.radius)
-                values.append(-radius if float(tokens[first + shape.radius]) < 0 else radius)
-                minimum.append(int(places[k].max()))
-                continue
-            for m, token in enumerate(shape.centre):
-                offset = int(centre[k, m]) if shape.absolute_centre else relative[m]
-                if token < 0:
-                    if offset != 0:
-                        raise Declined("an arc whose centre needs a word it lacks", int(rows.lines[row]))
-                    continue
-                where.append(first + token)
-                values.append(offset / _SCALE)
-                minimum.append(int(places[k, m]))
+            raise Declined(str(error), int(rows.lines[r[0]])) from None
+        centre *= 10 ** (SCALE_DECIMALS - places)
+        before = np.where((r > 0)[:, None], commanded[np.maximum(r - 1, 0)], self.last_commanded)
+        relative = centre - np.take_along_axis(before, planes, axis=1)
+        first = at.first_token[r]
+        radius_token = tables.arc_radius[arc]
+        by_radius = np.flatnonzero(radius_token >= 0)
+        where = [first[by_radius] + radius_token[by_radius]]
+        radius = np.hypot(relative[by_radius, 0] / _SCALE, relative[by_radius, 1] / _SCALE)
+        negative = np.array([float(t) < 0 for t in tokens[where[0]].tolist()], dtype=bool)
+        values = [np.where(negative, -radius, radius)]
+        minimum = [places[by_radius].max(axis=1, initial=0)]
+        by_centre = np.flatnonzero(radius_token < 0)
+        token = tables.arc_centre[arc[by_centre]]
+        offset = np.where(tables.arc_absolute[arc[by_centre], None], centre[by_centre], relative[by_centre])
+        lacking = np.flatnonzero(np.any((token < 0) & (offset != 0), axis=1))
+        if len(lacking):
+            raise Declined("an arc whose centre needs a word it lacks", int(rows.lines[r[by_centre[lacking[0]]]]))
+        given = token >= 0
+        where.append((first[by_centre, None] + token)[given])
+        values.append(offset[given] / _SCALE)
+        minimum.append(places[by_centre][given])
+        where_all = np.concatenate(where)
         try:
-            changed, spelled, _ = spell(np.array(values), [tokens[g] for g in where], np.array(minimum))
+            changed, spelled, _ = spell(np.concatenate(values), tokens[where_all].tolist(), np.concatenate(minimum))
         except NotSpellable as error:
-            raise Declined(str(error), int(rows.lines[order[0]])) from None
-        for i, text in zip(changed.tolist(), spelled):
-            tokens[where[i]] = text
+            raise Declined(str(error), int(rows.lines[r[0]])) from None
+        tokens[where_all[changed]] = spelled
         self.changed = self.changed or bool(len(changed))
 
     # --- quantising and spelling --------------------------------------------
@@ -612,7 +671,7 @@ class Lane:
 
     def _min_decimals(self, j: int, inch: np.ndarray) -> np.ndarray:
         """:func:`rewriter.plan.decimals_for` per row: the resolution coordinate ``j`` is written to."""
-        return np.where(inch, decimals_for(self.binding, j, "in"), decimals_for(self.binding, j, "mm"))
+        return self._decimals[j, inch.astype(np.int64)]
 
     def _append_words(self, at: Positions, tables: Tables, tids: np.ndarray, tokens: np.ndarray,
                       appended: list[tuple[np.ndarray, np.ndarray, list[str]]]) -> None:
