@@ -66,6 +66,8 @@ class PathMaps:
         self.binding = binding
         self.signature = signature
         self.lengths = [i for i, angle in enumerate(angular_poses(signature)) if not angle]
+        # no lookup table: deviations are smooth, and their measure may be screened (path.peaks)
+        self.smooth = not signature.has_tables
 
     def intended(self, values: np.ndarray, units: str | None) -> np.ndarray:
         """The pose the nominal robot takes for program values (what the program means)."""
@@ -144,7 +146,7 @@ def _plan_group(points: list[Point], indices: list[int], units: str | None, maps
     ends = np.array([points[i].nominal for i in open_]).reshape(len(open_), -1)
     splits = subdivide(starts, ends, [interiors[i].arc for i in open_], tolerance,
                        lambda v: maps.intended(v, units), lambda v: maps.command(v, units),
-                       lambda c: maps.landing(c, units), maps.lengths)
+                       lambda c: maps.landing(c, units), maps.lengths, screened=maps.smooth)
     for k, index in enumerate(open_):
         interior = interiors[index]
         interior.splits = splits[k]

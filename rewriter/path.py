@@ -24,31 +24,67 @@ import numpy as np
 #: Samples per piece when measuring a deviation; the deviation of a compensated
 #: move is smooth (a bulge), so this finds its peak to well under a percent.
 SAMPLES = 24
+#: The coarse first look of a screened measure: the samples at k/8, every third of the above.
+COARSE_EVERY = 3
+#: A screened piece whose coarse peak is below this share of the tolerance is within it
+#: without its other samples (see :func:`peaks`).
+SCREEN_SHARE = 0.25
+#: Depth of bisection: 2**12 pieces per segment at the most.
+MAX_DEPTH = 12
+
+PoseMap = Callable[[np.ndarray], np.ndarray]  # (k, n) program values -> (k, p) SI poses
+#: Per piece and parameter: the distances (rows, len(u)) of pieces ``rows`` at parameters ``u``.
+Distance = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: Rows per numpy pass when sampling paths: the kinematics' temporaries then stay in the cache.
+#: Measured here: landing poses cost ~600 ns a row in one pass over 750k rows, ~80 ns in passes of 16k.
+BLOCK_ROWS = 16384
 
 
-def interior_samples(samples: int = SAMPLES) -> np.ndarray:
-    """Parameters strictly inside a piece, ``k / samples`` for ``k = 1 .. samples - 1``.
+def interior_samples() -> np.ndarray:
+    """Parameters strictly inside a piece, ``k / SAMPLES`` for ``k = 1 .. SAMPLES - 1``.
 
     A piece's two ends are commanded exactly (fake targets, residual ~1e-12
     m), so they never hold its largest deviation: leaving them out changes
     no decision for a tolerance above the solver's residual, and saves two
     of every 25 kinematics evaluations.
     """
-    return np.linspace(0.0, 1.0, samples + 1)[1:-1]
-#: Depth of bisection: 2**12 pieces per segment at the most.
-MAX_DEPTH = 12
-
-PoseMap = Callable[[np.ndarray], np.ndarray]  # (k, n) program values -> (k, p) SI poses
-#: Rows per numpy pass when sampling paths: the kinematics' temporaries then stay in the cache.
-#: Measured here: landing poses cost ~600 ns a row in one pass over 750k rows, ~80 ns in passes of 16k.
-BLOCK_ROWS = 16384
+    return np.linspace(0.0, 1.0, SAMPLES + 1)[1:-1]
 
 
-def in_blocks(pose_map: PoseMap, values: np.ndarray, rows: int = BLOCK_ROWS) -> np.ndarray:
-    """``pose_map(values)`` computed ``rows`` rows at a time (for maps that treat rows independently)."""
-    if len(values) <= rows:
-        return pose_map(values)
-    return np.concatenate([pose_map(values[i : i + rows]) for i in range(0, len(values), rows)])
+def peaks(distance: Distance, count: int, screen: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """The largest sampled deviation of each of ``count`` pieces, and the parameter where it is.
+
+    With a ``screen`` (a length below the tolerance), every piece is first
+    measured at its 7 coarse samples, which are among the 23: a piece whose
+    coarse peak stays under the screen is decided within tolerance from
+    them; only the others are measured at all 23. For a smooth deviation
+    (a model without lookup tables) the peak cannot be several times the
+    coarse samples' largest, so no decision against the tolerance changes;
+    the caller passes no screen where lookup tables make it only piecewise
+    smooth. Most CAM segments are far inside the tolerance: this measures
+    them at a third of the cost.
+    """
+    u = interior_samples()
+    everything = np.arange(count)
+    if screen is None:
+        d = _in_row_blocks(distance, everything, u)
+        return d.max(axis=1), u[d.argmax(axis=1)]
+    coarse = u[COARSE_EVERY - 1 :: COARSE_EVERY]
+    d = _in_row_blocks(distance, everything, coarse)
+    worst, at = d.max(axis=1), coarse[d.argmax(axis=1)]
+    doubt = np.flatnonzero(worst > screen)
+    if len(doubt):
+        d = _in_row_blocks(distance, doubt, u)
+        worst[doubt], at[doubt] = d.max(axis=1), u[d.argmax(axis=1)]
+    return worst, at
+
+
+def _in_row_blocks(distance: Distance, rows: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``distance(rows, u)`` for blocks of rows of about :data:`BLOCK_ROWS` evaluations each."""
+    step = max(1, BLOCK_ROWS // len(u))
+    if len(rows) <= step:
+        return distance(rows, u)
+    return np.concatenate([distance(rows[i : i + step], u) for i in range(0, len(rows), step)])
 
 
 @dataclass(frozen=True)
@@ -169,72 +205,72 @@ class Piece:
 
 def deviations(pieces: list[Piece], starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None],
                intended: PoseMap, command: PoseMap, landing: PoseMap, lengths: list[int],
-               samples: int = SAMPLES) -> tuple[np.ndarray, np.ndarray]:
+               screen: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Largest deviation of each piece when its compensated end points are commanded.
 
     For every piece, the controller interpolates linearly between the
     commands of its two end points; the robot lands at ``landing`` of that;
     the deviation is the distance (position components ``lengths``) from
     where the program meant the robot to be at the same parameter.
-    Returns the max deviation (SI) and the parameter where it occurs, both (len(pieces),).
+    Returns the max deviation (SI) and the parameter where it occurs, both
+    (len(pieces),), sampled as :func:`peaks` does with ``screen``.
     """
     if not pieces:
         return np.zeros(0), np.zeros(0)
-    u = interior_samples(samples)
     segment = np.array([p.segment for p in pieces])
     s0, s1 = np.array([p.s0 for p in pieces]), np.array([p.s1 for p in pieces])
     piece_starts, piece_ends, piece_arcs = starts[segment], ends[segment], [arcs[i] for i in segment]
     n = starts.shape[1]
-    wanted = sample_paths(piece_starts, piece_ends, piece_arcs, s0[:, None] + (s1 - s0)[:, None] * u)
     ends_cmd = sample_paths(piece_starts, piece_ends, piece_arcs, np.column_stack([s0, s1]))
     commands = command(ends_cmd.reshape(-1, n)).reshape(len(pieces), 2, -1)
-    interpolated = commands[:, :1] + u[None, :, None] * (commands[:, 1:] - commands[:, :1])
-    real = in_blocks(landing, interpolated.reshape(-1, n))
-    error = (real - in_blocks(intended, wanted.reshape(-1, n)))[:, lengths]
-    distance = np.linalg.norm(error, axis=1).reshape(len(pieces), -1)
-    worst = distance.argmax(axis=1)
-    return distance.max(axis=1), s0 + (s1 - s0) * u[worst]
+
+    def distance(rows: np.ndarray, u: np.ndarray) -> np.ndarray:
+        wanted = sample_paths(piece_starts[rows], piece_ends[rows], [piece_arcs[r] for r in rows.tolist()],
+                              s0[rows, None] + (s1 - s0)[rows, None] * u)
+        ends_of = commands[rows]
+        interpolated = ends_of[:, :1] + u[None, :, None] * (ends_of[:, 1:] - ends_of[:, :1])
+        error = (landing(interpolated.reshape(-1, n)) - intended(wanted.reshape(-1, n)))[:, lengths]
+        return np.linalg.norm(error, axis=1).reshape(len(rows), -1)
+
+    worst, at = peaks(distance, len(pieces), screen)
+    return worst, s0 + (s1 - s0) * at
 
 
 def line_deviations(starts: np.ndarray, ends: np.ndarray, start_commands: np.ndarray, end_commands: np.ndarray,
-                    intended: PoseMap, landing: PoseMap, lengths: list[int], samples: int = SAMPLES) -> np.ndarray:
+                    intended: PoseMap, landing: PoseMap, lengths: list[int], screen: float | None = None) -> np.ndarray:
     """Largest deviation (SI) of whole line segments whose end commands are already known.
 
     The same measure as :func:`deviations` on the pieces ``[0, 1]``, for the
     columnar lane, which has corrected every end point in one batch already.
-    Segments are measured a block at a time, so every temporary stays in the cache.
     """
-    step = max(1, BLOCK_ROWS // (samples - 1))
-    return np.concatenate([
-        _line_block(starts[i : i + step], ends[i : i + step], start_commands[i : i + step],
-                    end_commands[i : i + step], intended, landing, lengths, samples)
-        for i in range(0, len(starts), step)
-    ]) if len(starts) else np.zeros(0)
-
-
-def _line_block(starts: np.ndarray, ends: np.ndarray, start_commands: np.ndarray, end_commands: np.ndarray,
-                intended: PoseMap, landing: PoseMap, lengths: list[int], samples: int) -> np.ndarray:
-    u = interior_samples(samples)
     n = starts.shape[1]
-    wanted = starts[:, None, :] + u[None, :, None] * (ends - starts)[:, None, :]
-    interpolated = start_commands[:, None] + u[None, :, None] * (end_commands - start_commands)[:, None]
-    error = (landing(interpolated.reshape(-1, n)) - intended(wanted.reshape(-1, n)))[:, lengths]
-    return np.linalg.norm(error, axis=1).reshape(len(starts), -1).max(axis=1)
+
+    def distance(rows: np.ndarray, u: np.ndarray) -> np.ndarray:
+        wanted = starts[rows, None, :] + u[None, :, None] * (ends[rows] - starts[rows])[:, None, :]
+        first = start_commands[rows]
+        interpolated = first[:, None] + u[None, :, None] * (end_commands[rows] - first)[:, None]
+        error = (landing(interpolated.reshape(-1, n)) - intended(wanted.reshape(-1, n)))[:, lengths]
+        return np.linalg.norm(error, axis=1).reshape(len(rows), -1)
+
+    return peaks(distance, len(starts), screen)[0]
 
 
 def subdivide(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], tolerance: float,
-              intended: PoseMap, command: PoseMap, landing: PoseMap, lengths: list[int]) -> list[list[float]]:
+              intended: PoseMap, command: PoseMap, landing: PoseMap, lengths: list[int],
+              screened: bool = False) -> list[list[float]]:
     """Split points (parameters in (0, 1)) per segment that keep it within ``tolerance``.
 
     Greedy bisection at the worst point: a piece whose deviation exceeds the
     tolerance is split where its deviation peaks, which is where a split
     removes the most deviation; all pieces of all segments are measured in
-    one batch per level.
+    one batch per level. ``screened``: measure as :func:`peaks` does with a
+    screen at :data:`SCREEN_SHARE` of the tolerance (for smooth models).
     """
     splits: list[list[float]] = [[] for _ in range(len(starts))]
     pieces = [Piece(i, 0.0, 1.0) for i in range(len(starts))]
     for _ in range(MAX_DEPTH):
-        worst, at = deviations(pieces, starts, ends, arcs, intended, command, landing, lengths)
+        worst, at = deviations(pieces, starts, ends, arcs, intended, command, landing, lengths,
+                               SCREEN_SHARE * tolerance if screened else None)
         over = [(p, s) for p, w, s in zip(pieces, worst, at) if w > tolerance]
         if not over:
             break

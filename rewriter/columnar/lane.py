@@ -49,6 +49,7 @@ from rewriter.interior import ArcBatch, PathMaps, keep_arcs
 from rewriter.ir import ModalState
 from rewriter.path import (
     BLOCK_ROWS,
+    SCREEN_SHARE,
     arc_sweeps,
     centre_from_radius,
     centres_from_radius,
@@ -368,7 +369,7 @@ class Kinematics:
             worst = line_deviations(
                 rows.starts[group], rows.nominal[group], start_commands[pick], corrected[group],
                 functools.partial(self.maps.intended, units=unit), functools.partial(self.maps.landing, units=unit),
-                self.maps.lengths)
+                self.maps.lengths, SCREEN_SHARE * self.tolerance if self.maps.smooth else None)
             over = np.flatnonzero(worst > self.tolerance)
             if len(over):
                 raise Declined("a segment that must be split to stay on its path", int(rows.lines[group[over[0]]]))

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Literal
 
 from rewriter.drive import Actuator
-from rewriter.kinematics import KinematicModel, VectorParameters
+from rewriter.kinematics import KinematicModel, Table, VectorParameters
 
 __all__ = ["GcodeMapping", "Signature"]
 
@@ -80,6 +80,13 @@ class Signature:
     def is_identity(self) -> bool:
         """Identified equals nominal and every drive is ideal: rewriting changes nothing."""
         return self.identified == self.nominal and all(a.is_ideal for a in self.actuators)
+
+    @property
+    def has_tables(self) -> bool:
+        """Whether a lookup table enters the model or a drive: its maps are then only piecewise smooth."""
+        values = [getattr(p, f.name) for p in (self.nominal, self.identified) for f in fields(p)]
+        return any(isinstance(v, Table) for v in values) or any(
+            a.error_table is not None or a.error_table_reverse is not None for a in self.actuators)
 
     @property
     def short_hash(self) -> str:
