@@ -78,14 +78,15 @@ def spell(values: np.ndarray, texts: list[str], min_decimals: np.ndarray,
         originals = np.fromiter(map(float, texts), float, len(texts))
     original = np.rint(originals * _POW10[places]).astype(np.int64)
     changed = np.flatnonzero(q != original)
-    spelled = _spell_changed(q[changed], places[changed], original_decimals[changed], values[changed],
-                             [texts[i] for i in changed.tolist()], unusual[changed])
+    spelled = _spell_changed(q[changed], places[changed], original_decimals[changed])
+    for k in np.flatnonzero(unusual[changed]).tolist():
+        i = int(changed[k])
+        spelled[k] = format_like(float(values[i]), texts[i], min_decimals=int(places[i]))
     return changed, spelled, q * _IPOW10[SCALE_DECIMALS - places]
 
 
-def _spell_changed(q: np.ndarray, places: np.ndarray, keep: np.ndarray, values: np.ndarray,
-                   texts: list[str], unusual: np.ndarray) -> list[str]:
-    """Spell changed values; trailing zeros go down to the original's decimals (``keep``)."""
+def _spell_changed(q: np.ndarray, places: np.ndarray, keep: np.ndarray) -> list[str]:
+    """Spell changed values in the usual style; trailing zeros go down to the original's decimals (``keep``)."""
     shown = places.copy()
     for t in range(1, int((places - keep).max(initial=0)) + 1):
         strip = (places - keep >= t) & (q % _IPOW10[t] == 0) & (shown == places - t + 1)
@@ -95,9 +96,8 @@ def _spell_changed(q: np.ndarray, places: np.ndarray, keep: np.ndarray, values: 
     for decimals in range(int(shown.min(initial=0)), int(shown.max(initial=-1)) + 1):
         group = np.flatnonzero(shown == decimals)
         if len(group):
-            out[group] = list(map(f"%.{decimals}f".__mod__, floats[group].tolist()))
-    for k in np.flatnonzero(unusual).tolist():
-        out[k] = format_like(float(values[k]), texts[k], min_decimals=int(places[k]))
+            numbers = floats[group].tolist()  # one % over all of them: a third faster than one call each
+            out[group] = (f"%.{decimals}f\n" * len(numbers) % tuple(numbers)).split("\n")[:-1]
     return out.tolist()
 
 

@@ -158,7 +158,7 @@ class Stages:
     def __init__(self, kinematics: Kinematics, checker: Checker, parallel: bool) -> None:
         self.kinematics_stage, self.checker = kinematics, checker
         self.pool: ProcessPoolExecutor | None = None
-        self.checks = 0
+        self.queued: list[Future] = []  # the worker's tasks not known to be done
         if parallel and "fork" in multiprocessing.get_all_start_methods():
             # fork: the worker inherits the signature (not picklable) and runs every task in order.
             # Where there is no fork (Windows), everything runs in this process.
@@ -168,16 +168,23 @@ class Stages:
 
     def kinematics(self, rows: Rows) -> Future:
         if self.pool is not None:
-            return self.pool.submit(_worker_kinematics, rows)
+            return self._submit(_worker_kinematics, rows)
         return _done(self.kinematics_stage.run, rows)
 
     def check(self, text: str, plan: Plan, start: ReadState) -> Future:
-        """A chunk's read-back; with a worker, every other chunk's runs here (the worker has the
-        kinematics too, so this balances the two processes)."""
-        self.checks += 1
-        if self.pool is not None and self.checks % 2 == 0:
-            return self.pool.submit(_worker_check, text, plan, start)
+        """A chunk's read-back: in the worker when it has no more than the next chunk's kinematics
+        queued, else here, so whichever process has time takes it (the worker has the kinematics
+        too). Where it ran changes nothing but the time: the checks chain through their states."""
+        self.queued = [f for f in self.queued if not f.done()]
+        if self.pool is not None and len(self.queued) <= 2:
+            return self._submit(_worker_check, text, plan, start)
         return _done(self.checker.check, text, plan, start)
+
+    def _submit(self, function: Callable[..., object], *args: object) -> Future:
+        assert self.pool is not None
+        future = self.pool.submit(function, *args)
+        self.queued.append(future)
+        return future
 
     def __enter__(self) -> Stages:  # noqa: PYI034 - a private class, never subclassed
         return self
