@@ -92,9 +92,9 @@ def rewrite_file(path: Path, output: Path | None, signature: Signature, toleranc
 
     Returns whether the program changed. Raises :class:`Declined` (before
     anything is written, or with the temporary output removed) when the
-    whole-file pipeline must do it. ``parallel`` runs the kinematics and every
-    other chunk's read-back check of a program of several chunks in a worker
-    process, beside the reading and spelling here: the same work, on two cores.
+    whole-file pipeline must do it. ``parallel`` runs the kinematics of a
+    program of several chunks, and the read-back checks it has time for, in a
+    worker process beside the reading and spelling here: the same work, on two cores.
     """
     marker = _marker_line(signature, scan(path))
     binding = binding_for(signature, Dialect.GCODE)
