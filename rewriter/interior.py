@@ -23,10 +23,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rewriter.binding import Binding, angular_poses
+from rewriter.binding import Binding, Space, angular_poses
 from rewriter.correction import correct, intended_poses, landing_poses, to_si
 from rewriter.path import (
     Arc,
+    Screen,
     arc_sweep,
     arc_sweeps,
     bisector_centres,
@@ -68,6 +69,17 @@ class PathMaps:
         self.lengths = [i for i, angle in enumerate(angular_poses(signature)) if not angle]
         # no lookup table: deviations are smooth, and their measure may be screened (path.peaks)
         self.smooth = not signature.has_tables
+
+    def turn_scale(self) -> np.ndarray:
+        """Radians per program unit of each coordinate, 0 for lengths (see :class:`rewriter.path.Screen`)."""
+        if self.binding.space is Space.COUNTS:
+            per_count = [a.joint_per_count for a in self.signature.actuators]
+            return np.array([c if r else 0.0 for c, r in zip(per_count, self.binding.revolute)])
+        return np.array([self.binding.angle_scale if r else 0.0 for r in self.binding.revolute])
+
+    def screen(self, tolerance: float) -> Screen | None:
+        """How a path measure may be screened for ``tolerance``: not at all for a model with tables."""
+        return Screen.for_tolerance(tolerance, self.turn_scale()) if self.smooth else None
 
     def intended(self, values: np.ndarray, units: str | None) -> np.ndarray:
         """The pose the nominal robot takes for program values (what the program means)."""
@@ -146,7 +158,7 @@ def _plan_group(points: list[Point], indices: list[int], units: str | None, maps
     ends = np.array([points[i].nominal for i in open_]).reshape(len(open_), -1)
     splits = subdivide(starts, ends, [interiors[i].arc for i in open_], tolerance,
                        lambda v: maps.intended(v, units), lambda v: maps.command(v, units),
-                       lambda c: maps.landing(c, units), maps.lengths, screened=maps.smooth)
+                       lambda c: maps.landing(c, units), maps.lengths, maps.turn_scale() if maps.smooth else None)
     for k, index in enumerate(open_):
         interior = interiors[index]
         interior.splits = splits[k]
@@ -209,6 +221,8 @@ def keep_arcs(batch: ArcBatch, units: str | None, maps: PathMaps, tolerance: flo
     for the fits, then the real paths of the candidate arcs.
     """
     k = len(batch.sweeps)
+    if not k:
+        return KeptArcs(np.zeros(0, dtype=bool), np.zeros((0, 2)), np.zeros(0, dtype=np.int64))
     s = np.broadcast_to(np.linspace(0.0, 1.0, ARC_SAMPLES), (k, ARC_SAMPLES))
     wanted = sample_arcs(batch.starts, batch.ends, batch.planes, batch.centres, batch.sweeps, s)
     n = batch.starts.shape[1]

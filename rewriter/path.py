@@ -29,6 +29,10 @@ COARSE_EVERY = 3
 #: A screened piece whose coarse peak is below this share of the tolerance is within it
 #: without its other samples (see :func:`peaks`).
 SCREEN_SHARE = 0.25
+#: Only a piece that turns at most this much (rad: an arc's sweep, a revolute coordinate's travel)
+#: is screened. A deviation that repeats with the turn would alias at the coarse samples: over 8
+#: turns all seven fall on one phase, and read ~0 however far the path strays in between.
+SCREEN_TURN = np.pi / 2
 #: Depth of bisection: 2**12 pieces per segment at the most.
 MAX_DEPTH = 12
 
@@ -51,37 +55,63 @@ def interior_samples() -> np.ndarray:
     return np.linspace(0.0, 1.0, SAMPLES + 1)[1:-1]
 
 
-def peaks(distance: Distance, count: int, screen: float | None) -> tuple[np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class Screen:
+    """How :func:`peaks` may screen a measure: under ``limit`` (SI) a coarse peak is within the
+    tolerance; ``turn_scale`` gives radians per program unit of each coordinate (0 for lengths)."""
+
+    limit: float
+    turn_scale: np.ndarray
+
+    @classmethod
+    def for_tolerance(cls, tolerance: float, turn_scale: np.ndarray) -> Screen:
+        return cls(SCREEN_SHARE * tolerance, turn_scale)
+
+    def allows(self, starts: np.ndarray, ends: np.ndarray, span: np.ndarray | float,
+               sweeps: np.ndarray | float = 0.0) -> np.ndarray:
+        """Which pieces (k,) turn little enough to be screened: ``span`` of their segments from
+        ``starts`` to ``ends`` (k, n), on arcs of ``sweeps`` (rad; 0 for lines)."""
+        turning = np.maximum((np.abs(ends - starts) * self.turn_scale).max(axis=1, initial=0.0), np.abs(sweeps))
+        return span * turning <= SCREEN_TURN
+
+
+def peaks(distance: Distance, count: int, screen: Screen | None = None,
+          allowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The largest sampled deviation of each of ``count`` pieces, and the parameter where it is.
 
-    With a ``screen`` (a length below the tolerance), every piece is first
+    With a ``screen``, every piece it ``allowed`` (all by default) is first
     measured at its 7 coarse samples, which are among the 23: a piece whose
-    coarse peak stays under the screen is decided within tolerance from
-    them; only the others are measured at all 23. For a smooth deviation
-    (a model without lookup tables) the peak cannot be several times the
-    coarse samples' largest, so no decision against the tolerance changes;
-    the caller passes no screen where lookup tables make it only piecewise
-    smooth. Most CAM segments are far inside the tolerance: this measures
+    coarse peak stays under ``screen.limit`` is decided within tolerance from
+    them; every other piece is measured at all 23. For a smooth deviation
+    that does not repeat within the piece (a model without lookup tables, a
+    piece that turns at most :data:`SCREEN_TURN`) the peak cannot be several
+    times the coarse samples' largest, so no decision against the tolerance
+    changes. Most CAM segments are far inside the tolerance: this measures
     them at a third of the cost.
     """
     u = interior_samples()
-    everything = np.arange(count)
-    if screen is None:
-        d = _in_row_blocks(distance, everything, u)
-        return d.max(axis=1), u[d.argmax(axis=1)]
-    coarse = u[COARSE_EVERY - 1 :: COARSE_EVERY]
-    d = _in_row_blocks(distance, everything, coarse)
-    worst, at = d.max(axis=1), coarse[d.argmax(axis=1)]
-    doubt = np.flatnonzero(worst > screen)
-    if len(doubt):
-        d = _in_row_blocks(distance, doubt, u)
-        worst[doubt], at[doubt] = d.max(axis=1), u[d.argmax(axis=1)]
+    worst, at = np.zeros(count), np.zeros(count)
+    full = np.arange(count)
+    if screen is not None:
+        screened = full if allowed is None else np.flatnonzero(allowed)
+        coarse = u[COARSE_EVERY - 1 :: COARSE_EVERY]
+        d = _in_row_blocks(distance, screened, coarse)
+        if len(screened):
+            worst[screened], at[screened] = d.max(axis=1), coarse[d.argmax(axis=1)]
+        clear = np.zeros(count, dtype=bool)
+        clear[screened[worst[screened] <= screen.limit]] = True
+        full = np.flatnonzero(~clear)
+    if len(full):
+        d = _in_row_blocks(distance, full, u)
+        worst[full], at[full] = d.max(axis=1), u[d.argmax(axis=1)]
     return worst, at
 
 
 def _in_row_blocks(distance: Distance, rows: np.ndarray, u: np.ndarray) -> np.ndarray:
     """``distance(rows, u)`` for blocks of rows of about :data:`BLOCK_ROWS` evaluations each."""
     step = max(1, BLOCK_ROWS // len(u))
+    if not len(rows):
+        return np.zeros((0, len(u)))
     if len(rows) <= step:
         return distance(rows, u)
     return np.concatenate([distance(rows[i : i + step], u) for i in range(0, len(rows), step)])
@@ -205,7 +235,7 @@ class Piece:
 
 def deviations(pieces: list[Piece], starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None],
                intended: PoseMap, command: PoseMap, landing: PoseMap, lengths: list[int],
-               screen: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+               screen: Screen | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Largest deviation of each piece when its compensated end points are commanded.
 
     For every piece, the controller interpolates linearly between the
@@ -232,12 +262,16 @@ def deviations(pieces: list[Piece], starts: np.ndarray, ends: np.ndarray, arcs: 
         error = (landing(interpolated.reshape(-1, n)) - intended(wanted.reshape(-1, n)))[:, lengths]
         return np.linalg.norm(error, axis=1).reshape(len(rows), -1)
 
-    worst, at = peaks(distance, len(pieces), screen)
+    allowed = None
+    if screen is not None:
+        sweeps = np.array([0.0 if arc is None else arc.sweep for arc in piece_arcs])
+        allowed = screen.allows(piece_starts, piece_ends, s1 - s0, sweeps)
+    worst, at = peaks(distance, len(pieces), screen, allowed)
     return worst, s0 + (s1 - s0) * at
 
 
 def line_deviations(starts: np.ndarray, ends: np.ndarray, start_commands: np.ndarray, end_commands: np.ndarray,
-                    intended: PoseMap, landing: PoseMap, lengths: list[int], screen: float | None = None) -> np.ndarray:
+                    intended: PoseMap, landing: PoseMap, lengths: list[int], screen: Screen | None = None) -> np.ndarray:
     """Largest deviation (SI) of whole line segments whose end commands are already known.
 
     The same measure as :func:`deviations` on the pieces ``[0, 1]``, for the
@@ -252,25 +286,27 @@ def line_deviations(starts: np.ndarray, ends: np.ndarray, start_commands: np.nda
         error = (landing(interpolated.reshape(-1, n)) - intended(wanted.reshape(-1, n)))[:, lengths]
         return np.linalg.norm(error, axis=1).reshape(len(rows), -1)
 
-    return peaks(distance, len(starts), screen)[0]
+    allowed = None if screen is None else screen.allows(starts, ends, 1.0)
+    return peaks(distance, len(starts), screen, allowed)[0]
 
 
 def subdivide(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], tolerance: float,
               intended: PoseMap, command: PoseMap, landing: PoseMap, lengths: list[int],
-              screened: bool = False) -> list[list[float]]:
+              turn_scale: np.ndarray | None = None) -> list[list[float]]:
     """Split points (parameters in (0, 1)) per segment that keep it within ``tolerance``.
 
     Greedy bisection at the worst point: a piece whose deviation exceeds the
     tolerance is split where its deviation peaks, which is where a split
     removes the most deviation; all pieces of all segments are measured in
-    one batch per level. ``screened``: measure as :func:`peaks` does with a
-    screen at :data:`SCREEN_SHARE` of the tolerance (for smooth models).
+    one batch per level. With ``turn_scale`` (radians per program unit of
+    each coordinate, for a smooth model) pieces are measured as :func:`peaks`
+    does with a :class:`Screen` for the tolerance.
     """
     splits: list[list[float]] = [[] for _ in range(len(starts))]
     pieces = [Piece(i, 0.0, 1.0) for i in range(len(starts))]
     for _ in range(MAX_DEPTH):
         worst, at = deviations(pieces, starts, ends, arcs, intended, command, landing, lengths,
-                               SCREEN_SHARE * tolerance if screened else None)
+                               None if turn_scale is None else Screen.for_tolerance(tolerance, turn_scale))
         over = [(p, s) for p, w, s in zip(pieces, worst, at) if w > tolerance]
         if not over:
             break

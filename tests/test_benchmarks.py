@@ -233,13 +233,11 @@ def test_a_worker_process_reports_its_own_stages(tmp_path: Path) -> None:
         pytest.skip("this lane ran its kinematics in process (no worker)")
     assert prof["path"] == "lane" and worker["processes"] == 1
     assert not list(tmp_path.glob("profile.json.worker-*"))  # merged into the profile, then removed
-    # the kinematics ran in the worker once per chunk, each read-back check in one of the two processes
-    # (whichever had time); the fork's copies of the main process's totals were dropped (the worker
-    # never read or spelled a chunk)
+    # the kinematics and the read-back checks ran in the worker once per chunk; the fork's copies of the
+    # main process's totals were dropped (the worker never read or spelled a chunk)
     assert worker["calls"]["Kinematics._check_interiors"] == n_chunks
-    in_worker = worker["calls"].get("Checker.check", 0)
-    assert in_worker + prof["calls"].get("Checker.check", 0) == n_chunks
-    assert worker["calls"].get("Checker.check/Reader.read", 0) == in_worker
+    assert worker["calls"]["Checker.check"] == worker["calls"]["Checker.check/Reader.read"] == n_chunks
+    assert "Checker.check" not in prof["calls"]
     assert "Kinematics._check_interiors" not in prof["calls"]
     assert "scan" not in worker["calls"] and "Lane._spell" not in worker["calls"]
     assert prof["calls"]["Reader.read"] == prof["calls"]["Lane._spell"] == n_chunks

@@ -399,6 +399,16 @@ def test_an_arc_whose_new_centre_needs_a_word_the_line_lacks_is_declined(tmp_pat
     assert whole_file(path, GANTRY) is not None
 
 
+def test_keeping_no_arcs_keeps_none():
+    from rewriter.binding import binding_for
+    from rewriter.interior import ArcBatch, PathMaps, keep_arcs
+
+    none = ArcBatch(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2)),
+                    np.zeros(0, dtype=bool), np.zeros(0))
+    kept = keep_arcs(none, "mm", PathMaps(binding_for(GANTRY, Dialect.GCODE), GANTRY), 5e-6)
+    assert kept.keep.shape == (0,) and kept.centres.shape == (0, 2) and kept.turns.shape == (0,)
+
+
 def test_an_arc_both_paths_linearize_is_declined(tmp_path):
     """--arcs linearize turns every arc into chords: the whole-file path's job."""
     path = generate.write_gcode(tmp_path / "p.ngc", 500, 14, "gantry", arcs=True)

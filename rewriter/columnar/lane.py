@@ -49,7 +49,6 @@ from rewriter.interior import ArcBatch, PathMaps, keep_arcs
 from rewriter.ir import ModalState
 from rewriter.path import (
     BLOCK_ROWS,
-    SCREEN_SHARE,
     arc_sweeps,
     centre_from_radius,
     centres_from_radius,
@@ -291,6 +290,7 @@ class Kinematics:
         self.tolerance = tolerance
         self.arcs = arcs  # --arcs: "keep" or "linearize"
         self.maps = PathMaps(binding, signature)
+        self.screen = None if tolerance is None else self.maps.screen(tolerance)
         self.last_corrected = np.zeros(len(binding.letters))
         self.last_units: str | None = None
 
@@ -369,7 +369,7 @@ class Kinematics:
             worst = line_deviations(
                 rows.starts[group], rows.nominal[group], start_commands[pick], corrected[group],
                 functools.partial(self.maps.intended, units=unit), functools.partial(self.maps.landing, units=unit),
-                self.maps.lengths, SCREEN_SHARE * self.tolerance if self.maps.smooth else None)
+                self.maps.lengths, self.screen)
             over = np.flatnonzero(worst > self.tolerance)
             if len(over):
                 raise Declined("a segment that must be split to stay on its path", int(rows.lines[group[over[0]]]))

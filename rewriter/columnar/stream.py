@@ -92,9 +92,9 @@ def rewrite_file(path: Path, output: Path | None, signature: Signature, toleranc
 
     Returns whether the program changed. Raises :class:`Declined` (before
     anything is written, or with the temporary output removed) when the
-    whole-file pipeline must do it. ``parallel`` runs the kinematics of a
-    program of several chunks, and the read-back checks it has time for, in a
-    worker process beside the reading and spelling here: the same work, on two cores.
+    whole-file pipeline must do it. ``parallel`` runs the kinematics and the
+    read-back checks of a program of several chunks in a worker process,
+    beside the reading and spelling here: the same work, on two cores.
     """
     marker = _marker_line(signature, scan(path))
     binding = binding_for(signature, Dialect.GCODE)
@@ -158,7 +158,6 @@ class Stages:
     def __init__(self, kinematics: Kinematics, checker: Checker, parallel: bool) -> None:
         self.kinematics_stage, self.checker = kinematics, checker
         self.pool: ProcessPoolExecutor | None = None
-        self.queued: list[Future] = []  # the worker's tasks not known to be done
         if parallel and "fork" in multiprocessing.get_all_start_methods():
             # fork: the worker inherits the signature (not picklable) and runs every task in order.
             # Where there is no fork (Windows), everything runs in this process.
@@ -168,23 +167,16 @@ class Stages:
 
     def kinematics(self, rows: Rows) -> Future:
         if self.pool is not None:
-            return self._submit(_worker_kinematics, rows)
+            return self.pool.submit(_worker_kinematics, rows)
         return _done(self.kinematics_stage.run, rows)
 
     def check(self, text: str, plan: Plan, start: ReadState) -> Future:
-        """A chunk's read-back: in the worker when it has no more than the next chunk's kinematics
-        queued, else here, so whichever process has time takes it (the worker has the kinematics
-        too). Where it ran changes nothing but the time: the checks chain through their states."""
-        self.queued = [f for f in self.queued if not f.done()]
-        if self.pool is not None and len(self.queued) <= 2:
-            return self._submit(_worker_check, text, plan, start)
+        """A chunk's read-back, in the worker when there is one: there it overlaps the reading and
+        spelling of the next chunks here. (Keeping a check here whenever the worker fell behind was
+        slower in 13 of 15 paired runs on the 1M-line files: the hand-over itself looks like a wait.)"""
+        if self.pool is not None:
+            return self.pool.submit(_worker_check, text, plan, start)
         return _done(self.checker.check, text, plan, start)
-
-    def _submit(self, function: Callable[..., object], *args: object) -> Future:
-        assert self.pool is not None
-        future = self.pool.submit(function, *args)
-        self.queued.append(future)
-        return future
 
     def __enter__(self) -> Stages:  # noqa: PYI034 - a private class, never subclassed
         return self
