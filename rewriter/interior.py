@@ -58,6 +58,7 @@ class Interior:
     centre: np.ndarray | None = None  # compensated centre (program values, the arc plane) of a kept arc
     turns: int = 1  # the P word of a kept arc (full turns the controller adds)
     deviation_before: float = 0.0  # SI: the program as written, run on the identified robot
+    reached: bool = True  # its splits bring it within the tolerance (False: not with 2**MAX_DEPTH pieces)
 
 
 class PathMaps:
@@ -156,12 +157,14 @@ def _plan_group(points: list[Point], indices: list[int], units: str | None, maps
         return interiors
     starts = np.array([points[i].start for i in open_]).reshape(len(open_), -1)
     ends = np.array([points[i].nominal for i in open_]).reshape(len(open_), -1)
-    splits = subdivide(starts, ends, [interiors[i].arc for i in open_], tolerance,
+    subdivision = subdivide(starts, ends, [interiors[i].arc for i in open_], tolerance,
                        lambda v: maps.intended(v, units), lambda v: maps.command(v, units),
                        lambda c: maps.landing(c, units), maps.lengths, maps.turn_scale() if maps.smooth else None)
+    for k in subdivision.unreached:
+        interiors[open_[k]].reached = False
     for k, index in enumerate(open_):
         interior = interiors[index]
-        interior.splits = splits[k]
+        interior.splits = subdivision.splits[k]
         if interior.splits:
             interior.via = points_on(starts[k], ends[k], interior.arc, np.array(interior.splits))
     return interiors

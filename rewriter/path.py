@@ -290,25 +290,36 @@ def line_deviations(starts: np.ndarray, ends: np.ndarray, start_commands: np.nda
     return peaks(distance, len(starts), screen, allowed)[0]
 
 
+@dataclass(frozen=True)
+class Subdivision:
+    """Split points (parameters in (0, 1), sorted) per segment, and the segments that still exceed the
+    tolerance after :data:`MAX_DEPTH` levels of splitting."""
+
+    splits: list[list[float]]
+    unreached: list[int]
+
+
 def subdivide(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], tolerance: float,
               intended: PoseMap, command: PoseMap, landing: PoseMap, lengths: list[int],
-              turn_scale: np.ndarray | None = None) -> list[list[float]]:
-    """Split points (parameters in (0, 1)) per segment that keep it within ``tolerance``.
+              turn_scale: np.ndarray | None = None) -> Subdivision:
+    """Split points per segment that keep it within ``tolerance``.
 
     Greedy bisection at the worst point: a piece whose deviation exceeds the
     tolerance is split where its deviation peaks, which is where a split
     removes the most deviation; all pieces of all segments are measured in
     one batch per level. With ``turn_scale`` (radians per program unit of
     each coordinate, for a smooth model) pieces are measured as :func:`peaks`
-    does with a :class:`Screen` for the tolerance.
+    does with a :class:`Screen` for the tolerance. The pieces of the last
+    level are measured too, so a segment that cannot be brought within the
+    tolerance is named, never passed over.
     """
     splits: list[list[float]] = [[] for _ in range(len(starts))]
     pieces = [Piece(i, 0.0, 1.0) for i in range(len(starts))]
-    for _ in range(MAX_DEPTH):
+    for depth in range(MAX_DEPTH + 1):
         worst, at = deviations(pieces, starts, ends, arcs, intended, command, landing, lengths,
                                None if turn_scale is None else Screen.for_tolerance(tolerance, turn_scale))
         over = [(p, s) for p, w, s in zip(pieces, worst, at) if w > tolerance]
-        if not over:
+        if not over or depth == MAX_DEPTH:
             break
         pieces = []
         for piece, s in over:
@@ -316,7 +327,7 @@ def subdivide(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], tole
             s = float(np.clip(s, piece.s0 + 0.2 * (piece.s1 - piece.s0), piece.s1 - 0.2 * (piece.s1 - piece.s0)))
             splits[piece.segment].append(s)
             pieces += [Piece(piece.segment, piece.s0, s), Piece(piece.segment, s, piece.s1)]
-    return [sorted(s) for s in splits]
+    return Subdivision([sorted(s) for s in splits], sorted({piece.segment for piece, _ in over}))
 
 
 def similarity_fits(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

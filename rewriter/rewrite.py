@@ -27,10 +27,11 @@ from rewriter.interior import Commanded, Interior, PathMaps, arc_of, commanded_d
 from rewriter.ir import Diagnostic, Dialect, MotionKind, Program, Target
 from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
+from rewriter.path import MAX_DEPTH
 from rewriter.plan import PlannedTarget, plan_edits
 from rewriter.signature import Signature
 from rewriter.source import SourceText, Span
-from rewriter.track import Issue, IssueKind, Point, track_program
+from rewriter.track import ARC_RADIUS_TOLERANCE, Issue, IssueKind, Point, track_program
 
 #: Galil controllers take at most 80 characters a line (DMC-40x0/41x3; error 60 otherwise).
 GALIL_LINE_LENGTH = 80
@@ -105,6 +106,7 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
         errors += _circles_need_a_tolerance(program, track.points)
     interiors = {} if options.undo else plan_interiors(
         track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
+    errors += _unreached_errors(program, signature, track.points, interiors, options.max_deviation)
     corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
     if batch is not None and not options.undo:
         errors += _limit_errors(program, signature, batch)
@@ -272,6 +274,22 @@ def _limit_error(program: Program, signature: Signature, target: Target, ok: boo
     return None
 
 
+def _unreached_errors(program: Program, signature: Signature, points: list[Point], interiors: dict[int, Interior],
+                      tolerance: float | None) -> list[LocatedError]:
+    """Segments that splitting cannot bring within ``--max-deviation`` (path.subdivide's last level)."""
+    errors = []
+    for index, interior in sorted(interiors.items()):
+        if interior.reached:
+            continue
+        target = points[index].target
+        errors.append(CompensationError(
+            program.source.location(target.span.start),
+            f"{target.command}: {2**MAX_DEPTH} pieces still leave this move more than "
+            f"{tolerance / signature.length_scale:g} {signature.length_unit} off its path",
+            "use a larger --max-deviation, or split the move in the program"))
+    return errors
+
+
 def _line_length_errors(source: SourceText, edits: list[Edit], limit: int) -> list[LocatedError]:
     """Galil lines the rewrite makes longer than the controller takes.
 
@@ -330,9 +348,6 @@ def _rewritten_line(source: SourceText, span: Span, edits: list[Edit]) -> str:
                for e in edits]
     return apply_edits(source.text[span.start:span.end], shifted)
 
-
-#: A controller's radius check for arcs (LinuxCNC: start and end radius within 0.002 mm / 0.0002 in).
-ARC_RADIUS_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002}
 
 
 def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,

@@ -22,7 +22,7 @@ from enum import Enum
 
 import numpy as np
 
-from rewriter.binding import GALIL_ALIASES, Binding, Space
+from rewriter.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
 from rewriter.ir import (
     Dialect,
     Event,
@@ -69,6 +69,10 @@ _UNSUPPORTED = {
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.UNPARSED}
 _UNSET = object()
 _HOME_ZERO = {"HM", "FI"}  # both leave the position at 0 once the move is done (DMC ref. HM, FI)
+
+
+#: A controller's radius check for arcs (LinuxCNC: start and end radius within 0.002 mm / 0.0002 in).
+ARC_RADIUS_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002}
 
 
 class IssueKind(str, Enum):
@@ -156,6 +160,7 @@ class Tracker:
         self.origin: tuple[list[float | None], list[int]] | None = None  # Galil VM sequence start
         self.frame_broken: str | None = None  # G-code: why program coordinates no longer map to the robot
         self.first_coordinate_system: object = _UNSET
+        self.units = "mm"  # G-code: the units the carried positions are in (a program without G20/G21: mm)
         self.points: list[Point] = []
         self.issues: list[Issue] = []
         # A defined point at index 0 holds the held-at-zero coordinates.
@@ -177,6 +182,8 @@ class Tracker:
     # --- targets -----------------------------------------------------------
 
     def on_target(self, target: Target) -> None:
+        if self.program.dialect is Dialect.GCODE:
+            self._follow_units(target.modal.units or "mm")
         robot_slots = self._robot_slots(target)
         if not robot_slots and not self._moves_robot_implicitly(target):
             return
@@ -197,6 +204,22 @@ class Tracker:
             self._left_as_written(target, robot_slots)
             return
         self._add_target(target, robot_slots)
+
+    def _follow_units(self, units: str) -> None:
+        """G20/G21 leave the machine where it is: carried lengths are re-expressed in the new units.
+
+        Without this, a word a later line lacks would be taken at its old
+        number in the new units (Z0.45 in inches read as 0.45 mm), and the
+        rewrite would add that word at the wrong height.
+        """
+        if units == self.units:
+            return
+        factor = PROGRAM_LENGTH_SCALE[self.units] / PROGRAM_LENGTH_SCALE[units]
+        for carried in [self.nominal] + ([self.origin[0]] if self.origin is not None else []):
+            for i, angle in enumerate(self.binding.revolute):
+                if not angle and carried[i] is not None:
+                    carried[i] *= factor
+        self.units = units
 
     def _refusal(self, target: Target) -> str:
         """Why the rewriter will not compensate this kind of motion, or ''."""
@@ -347,6 +370,10 @@ class Tracker:
             else:
                 offsets = np.array([centre_slots[k].value.value if k in centre_slots else 0.0 for k in (0, 1)])
                 centre = offsets if absolute else p0 + offsets
+            mismatch = abs(float(np.hypot(*(p0 - centre))) - float(np.hypot(*(p1 - centre))))
+            if mismatch > ARC_RADIUS_TOLERANCE[target.modal.units]:
+                raise ValueError(f"the arc's start and end radii differ by {mismatch:.6g}, more than a "
+                                 "controller accepts: check its centre words")
         except ValueError as error:
             self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, str(error))
             self._forget(f"the {target.command} at {target.line}:{target.column}")

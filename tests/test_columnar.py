@@ -399,6 +399,20 @@ def test_an_arc_whose_new_centre_needs_a_word_the_line_lacks_is_declined(tmp_pat
     assert whole_file(path, GANTRY) is not None
 
 
+def test_a_change_of_units_keeps_the_machine_where_it_is(tmp_path):
+    """G21 after G20: the Z the next line lacks is still 0.45 in = 11.43 mm. The whole-file path re-expresses
+    carried positions in the new units; the lane leaves such programs to it (found in review: both wrote
+    Z0.45, 11 mm too low, on the line after G21)."""
+    path = tmp_path / "units.ngc"
+    path.write_text("G20 G90 G17\nG0 X4 Y4 Z0.45\nG21\nG0 X110 Y110\nG1 X110 Y110 Z11.43\n")
+    with pytest.raises(Declined, match="line 4: the units change between targets"):
+        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6)
+    out = whole_file(path, GANTRY).decode()
+    line = out.splitlines()[4]  # the marker is line 1
+    assert line.startswith("G0 X") and " Z" in line
+    assert abs(float(line.split(" Z")[1]) - 11.43) < 0.01
+
+
 def test_keeping_no_arcs_keeps_none():
     from rewriter.binding import binding_for
     from rewriter.interior import ArcBatch, PathMaps, keep_arcs

@@ -295,3 +295,23 @@ def test_every_example_stays_within_the_default_tolerance(tmp_path, example, sig
     paths = [t["path_deviation_after"] for t in data["targets"] if t["interior"] != "none"]
     assert all(p <= default for p in paths), (example, max(paths))
     assert data["path_deviation_after"] <= default
+
+
+def test_a_move_splitting_cannot_bring_within_the_tolerance_is_an_error(tmp_path, capsys):
+    """An 8-turn helical bore, linearized: 4096 chords still leave it more than 5 µm off (the gantry's
+    error repeats with each turn). The rewrite must say so rather than write it (found in review)."""
+    source, out = tmp_path / "bore.ngc", tmp_path / "out.ngc"
+    source.write_bytes(b"G21 G90 G17\nG0 X100 Y100 Z20\nG1 X110 Y100 F500\nG2 X110 Y100 Z12 I-5 J0 P8\nG1 X100 Y100\n")
+    assert main(["rewrite", str(source), "-s", GANTRY, "--arcs", "linearize", "-o", str(out)]) == 123
+    err = capsys.readouterr().err
+    assert f"{source}:4:1: compensation error: G2: 4096 pieces still leave this move" in err
+    assert not out.exists()
+
+
+def test_an_input_arc_whose_radii_disagree_is_an_input_error_not_an_internal_one(tmp_path, capsys):
+    source, out = tmp_path / "bad.ngc", tmp_path / "out.ngc"
+    source.write_bytes(b"G21 G90 G17\nG0 X100 Y100 Z10\nG2 X110 Y100 I3 J0\n")  # r0 = 3, r1 = 7
+    assert main(["rewrite", str(source), "-s", GANTRY, "-o", str(out)]) == 123
+    err = capsys.readouterr().err
+    assert f"{source}:3:1: unsupported: G2: the arc's start and end radii differ by 4," in err
+    assert "internal error" not in err and not out.exists()

@@ -76,7 +76,7 @@ def test_a_screened_subdivision_splits_where_the_full_measure_does():
     ends[20:] = starts[20:] + (ends[20:] - starts[20:]) * 0.01  # short CAM-like moves
     args = (starts, ends, [None] * 40, 0.3e-6, lambda v: maps.intended(v, "mm"), lambda v: maps.command(v, "mm"),
             lambda c: maps.landing(c, "mm"), maps.lengths)
-    screened, full = subdivide(*args, turn_scale=maps.turn_scale()), subdivide(*args)
+    screened, full = subdivide(*args, turn_scale=maps.turn_scale()).splits, subdivide(*args).splits
     assert screened == full
     assert sum(map(bool, full)) >= 8, "some segments should need splits"
     assert not any(full[20:]), "the short moves should need none"
@@ -99,9 +99,9 @@ def test_an_eight_turn_arc_splits_as_the_full_measure_does():
     arc = [Arc((0, 1), np.array([200.0, 140.0]), -16 * np.pi)]  # G2 ... I-20 J0 P8
     args = (start, end, arc, 5e-6, lambda v: maps.intended(v, "mm"), lambda v: maps.command(v, "mm"),
             lambda c: maps.landing(c, "mm"), maps.lengths)
-    full = subdivide(*args)
+    full = subdivide(*args).splits
     assert len(full[0]) > 100
-    assert subdivide(*args, turn_scale=maps.turn_scale()) == full
+    assert subdivide(*args, turn_scale=maps.turn_scale()).splits == full
 
 
 def test_a_rotary_move_of_eight_turns_is_split_on_a_table_free_stage(tmp_path):

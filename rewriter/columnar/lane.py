@@ -55,8 +55,8 @@ from rewriter.path import (
     line_deviations,
 )
 from rewriter.plan import decimals_for
-from rewriter.rewrite import ARC_RADIUS_TOLERANCE
 from rewriter.signature import Signature
+from rewriter.track import ARC_RADIUS_TOLERANCE
 
 _SCALE = 10.0**SCALE_DECIMALS
 _NO_ROWS = np.zeros(0, dtype=np.int64)
@@ -176,6 +176,7 @@ class Tracker:
         self.has_start = False  # the last target's position is where the next move starts
         self.system_set = False  # the first target fixed the robot's work coordinate system
         self.system: str | None = None
+        self.units: str | None = None  # of the targets so far (the first target's; None before it)
 
     def positions(self, read: ChunkRead, tables: Tables, tokens: list[str], first_line: int) -> Positions:
         tids = read.transitions
@@ -205,6 +206,7 @@ class Tracker:
             has_start[0] = self.has_start and segment[0] == 0
             starts[1:], starts[0] = nominal[:-1], self.nominal
         self._check_systems(tables.system[tids[lines]], lines, first_line)
+        self._check_units(tables.units[tids[lines]], lines, first_line)
         barriers = int(before[-1] + barrier[-1]) if len(tids) else 0
         self._advance(nominal, barriers > (int(segment[-1]) if k else 0))
         return Positions(lines, nominal, token, read.first_token[lines], starts, has_start)
@@ -217,6 +219,17 @@ class Tracker:
         other = np.flatnonzero(systems != self.system)
         if len(other):
             raise Declined("the work coordinate system changes", first_line + int(lines[other[0]]))
+
+    def _check_units(self, units: np.ndarray, lines: np.ndarray, first_line: int) -> None:
+        """G20/G21 between targets re-express the carried position (rewriter.track): the whole-file path's."""
+        if not len(units):
+            return
+        units = np.where(units == None, "mm", units)  # noqa: E711 - elementwise on an object array
+        if self.units is None:
+            self.units = units[0]
+        other = np.flatnonzero(units != self.units)
+        if len(other):
+            raise Declined("the units change between targets", first_line + int(lines[other[0]]))
 
     def _advance(self, nominal: np.ndarray, barrier_after: bool) -> None:
         """Carry the chunk's last position; a barrier after it makes everything unknown."""
@@ -391,6 +404,7 @@ class ReadState:
     has_start: bool
     system_set: bool
     system: str | None
+    units: str | None  # of the targets read so far
 
 
 def chained(end: ReadState, start: ReadState) -> bool:
@@ -398,6 +412,7 @@ def chained(end: ReadState, start: ReadState) -> bool:
     known = np.array(end.known)
     return (end.modal == start.modal and end.line == start.line and end.known == start.known
             and end.has_start == start.has_start and (end.system_set, end.system) == (start.system_set, start.system)
+            and end.units == start.units
             and np.allclose(np.array(end.nominal)[known], np.array(start.nominal)[known], rtol=0, atol=1e-9))
 
 
@@ -422,6 +437,7 @@ class Checker:
         tracker = Tracker(self.n)
         tracker.known[:], tracker.nominal[:] = start.known, start.nominal
         tracker.has_start, tracker.system_set, tracker.system = start.has_start, start.system_set, start.system
+        tracker.units = start.units
         read = self.reader.read(out, self.book.modal_id(start.modal), start.line)
         at = tracker.positions(read, self.reader.tables, read.parts[1::2], start.line)
         if len(at.lines) != len(commanded):
@@ -470,7 +486,7 @@ class Checker:
 
 def _state(modal: ModalState, line: int, tracker: Tracker) -> ReadState:
     return ReadState(modal, line, tuple(tracker.known.tolist()), tuple(tracker.nominal.tolist()), tracker.has_start,
-                     tracker.system_set, tracker.system)
+                     tracker.system_set, tracker.system, tracker.units)
 
 
 def arc_rows(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str], first_line: int) -> ArcRows | None:
@@ -511,7 +527,19 @@ def arc_rows(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str],
             offsets[given, m] = _floats(tokens, first[by_centre[given]] + token[given])
         absolute = tables.arc_absolute[arc[by_centre]]
         centres[by_centre] = np.where(absolute[:, None], offsets, start[by_centre] + offsets)
+        _check_radii(start[by_centre], end[by_centre], centres[by_centre], tables.units[arc[by_centre]],
+                     first_line + at.lines[rows[by_centre]])
     return ArcRows(rows, planes, centres, clockwise)
+
+
+def _check_radii(start: np.ndarray, end: np.ndarray, centre: np.ndarray, units: np.ndarray, lines: np.ndarray) -> None:
+    """An arc the program gives with radii a controller rejects is the whole-file path's to report."""
+    r0 = np.hypot(start[:, 0] - centre[:, 0], start[:, 1] - centre[:, 1])
+    r1 = np.hypot(end[:, 0] - centre[:, 0], end[:, 1] - centre[:, 1])
+    limit = np.array([ARC_RADIUS_TOLERANCE[u] for u in units.tolist()])
+    bad = np.flatnonzero(np.abs(r0 - r1) > limit)
+    if len(bad):
+        raise Declined("an arc whose start and end radii differ", int(lines[bad[0]]))
 
 
 def _floats(tokens: list[str], where: np.ndarray) -> np.ndarray:
@@ -566,7 +594,7 @@ class Lane:
         before = pending.before
         assert before is not None
         return ReadState(before.modal, before.line, before.known, tuple((self.last_commanded / _SCALE).tolist()),
-                         before.has_start, before.system_set, before.system)
+                         before.has_start, before.system_set, before.system, before.units)
 
     def spell(self, pending: Pending, corrected: Corrected | None) -> tuple[str, Plan]:
         """The rewritten chunk and what it commands, from its corrected values."""
