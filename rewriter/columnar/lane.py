@@ -84,6 +84,7 @@ class Tables:
         self.line = np.array([t.line for t in ts], dtype=bool)
         self.barrier = np.array([t.barrier for t in ts], dtype=bool)
         self.units = np.array([t.units for t in ts], dtype=object)
+        self.inch = np.array([t.units == "in" for t in ts], dtype=bool)  # else mm (or never set: read as mm)
         self.system = np.array([t.coordinate_system for t in ts], dtype=object)
         n = len(book.binding.letters)
         self.robot = np.array([t.robot if t.point else (-1,) * n for t in ts], dtype=np.int64).reshape(-1, n)
@@ -176,7 +177,7 @@ class Tracker:
         self.has_start = False  # the last target's position is where the next move starts
         self.system_set = False  # the first target fixed the robot's work coordinate system
         self.system: str | None = None
-        self.units: str | None = None  # of the targets so far (the first target's; None before it)
+        self.inch: bool | None = None  # the targets so far are in inches (the first target's; None before it)
 
     def positions(self, read: ChunkRead, tables: Tables, tokens: list[str], first_line: int) -> Positions:
         tids = read.transitions
@@ -206,7 +207,7 @@ class Tracker:
             has_start[0] = self.has_start and segment[0] == 0
             starts[1:], starts[0] = nominal[:-1], self.nominal
         self._check_systems(tables.system[tids[lines]], lines, first_line)
-        self._check_units(tables.units[tids[lines]], lines, first_line)
+        self._check_units(tables.inch[tids[lines]], lines, first_line)
         barriers = int(before[-1] + barrier[-1]) if len(tids) else 0
         self._advance(nominal, barriers > (int(segment[-1]) if k else 0))
         return Positions(lines, nominal, token, read.first_token[lines], starts, has_start)
@@ -220,14 +221,13 @@ class Tracker:
         if len(other):
             raise Declined("the work coordinate system changes", first_line + int(lines[other[0]]))
 
-    def _check_units(self, units: np.ndarray, lines: np.ndarray, first_line: int) -> None:
+    def _check_units(self, inch: np.ndarray, lines: np.ndarray, first_line: int) -> None:
         """G20/G21 between targets re-express the carried position (rewriter.track): the whole-file path's."""
-        if not len(units):
+        if not len(inch):
             return
-        units = np.where(units == None, "mm", units)  # noqa: E711 - elementwise on an object array
-        if self.units is None:
-            self.units = units[0]
-        other = np.flatnonzero(units != self.units)
+        if self.inch is None:
+            self.inch = bool(inch[0])
+        other = np.flatnonzero(inch != self.inch)
         if len(other):
             raise Declined("the units change between targets", first_line + int(lines[other[0]]))
 
@@ -404,7 +404,7 @@ class ReadState:
     has_start: bool
     system_set: bool
     system: str | None
-    units: str | None  # of the targets read so far
+    inch: bool | None  # the targets read so far are in inches (None: no target yet)
 
 
 def chained(end: ReadState, start: ReadState) -> bool:
@@ -412,7 +412,7 @@ def chained(end: ReadState, start: ReadState) -> bool:
     known = np.array(end.known)
     return (end.modal == start.modal and end.line == start.line and end.known == start.known
             and end.has_start == start.has_start and (end.system_set, end.system) == (start.system_set, start.system)
-            and end.units == start.units
+            and end.inch == start.inch
             and np.allclose(np.array(end.nominal)[known], np.array(start.nominal)[known], rtol=0, atol=1e-9))
 
 
@@ -437,7 +437,7 @@ class Checker:
         tracker = Tracker(self.n)
         tracker.known[:], tracker.nominal[:] = start.known, start.nominal
         tracker.has_start, tracker.system_set, tracker.system = start.has_start, start.system_set, start.system
-        tracker.units = start.units
+        tracker.inch = start.inch
         read = self.reader.read(out, self.book.modal_id(start.modal), start.line)
         at = tracker.positions(read, self.reader.tables, read.parts[1::2], start.line)
         if len(at.lines) != len(commanded):
@@ -486,7 +486,7 @@ class Checker:
 
 def _state(modal: ModalState, line: int, tracker: Tracker) -> ReadState:
     return ReadState(modal, line, tuple(tracker.known.tolist()), tuple(tracker.nominal.tolist()), tracker.has_start,
-                     tracker.system_set, tracker.system, tracker.units)
+                     tracker.system_set, tracker.system, tracker.inch)
 
 
 def arc_rows(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str], first_line: int) -> ArcRows | None:
@@ -594,7 +594,7 @@ class Lane:
         before = pending.before
         assert before is not None
         return ReadState(before.modal, before.line, before.known, tuple((self.last_commanded / _SCALE).tolist()),
-                         before.has_start, before.system_set, before.system, before.units)
+                         before.has_start, before.system_set, before.system, before.inch)
 
     def spell(self, pending: Pending, corrected: Corrected | None) -> tuple[str, Plan]:
         """The rewritten chunk and what it commands, from its corrected values."""
