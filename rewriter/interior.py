@@ -32,6 +32,7 @@ from rewriter.path import (
     arc_sweeps,
     bisector_centres,
     points_on,
+    radius_mismatches,
     sample_arcs,
     sample_paths,
     similarity_fits,
@@ -267,9 +268,7 @@ def consistent_centres(start: np.ndarray, end: np.ndarray, centre: np.ndarray, a
     most ``limit``. (For a nearly full circle the chord is tiny and the
     bisector far away: such an arc is linearized rather than bent.)
     """
-    r0 = np.hypot(start[:, 0] - centre[:, 0], start[:, 1] - centre[:, 1])
-    r1 = np.hypot(end[:, 0] - centre[:, 0], end[:, 1] - centre[:, 1])
-    agree = np.abs(r0 - r1) <= agreement
+    agree = radius_mismatches(start, end, centre) <= agreement
     moved = bisector_centres(start, end, centre)
     near = agree | (np.hypot(moved[:, 0] - centre[:, 0], moved[:, 1] - centre[:, 1]) <= limit)
     return np.where(agree[:, None], centre, moved), near

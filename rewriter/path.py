@@ -178,18 +178,16 @@ def centres_from_radius(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
     return start + chord / 2 + (side * offset)[:, None] * normal, ok
 
 
+def radius_mismatches(start: np.ndarray, end: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """How far apart the start and end radii of k arcs are (plane points (k, 2)): what a controller checks."""
+    r0 = np.hypot(start[:, 0] - centre[:, 0], start[:, 1] - centre[:, 1])
+    r1 = np.hypot(end[:, 0] - centre[:, 0], end[:, 1] - centre[:, 1])
+    return np.abs(r0 - r1)
+
+
 def points_on(start: np.ndarray, end: np.ndarray, arc: Arc | None, s: np.ndarray) -> np.ndarray:
     """Program values at parameters ``s`` (m,) of a line or arc: shape (m, n)."""
-    values = start + np.outer(s, end - start)
-    if arc is None:
-        return values
-    i, j = arc.plane
-    radius = float(np.hypot(*(start[[i, j]] - arc.centre)))
-    a0 = np.arctan2(start[j] - arc.centre[1], start[i] - arc.centre[0])
-    angle = a0 + arc.sweep * s
-    values[:, i] = arc.centre[0] + radius * np.cos(angle)
-    values[:, j] = arc.centre[1] + radius * np.sin(angle)
-    return values
+    return sample_paths(start[None], end[None], [arc], s[None])[0]
 
 
 def sample_paths(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], s: np.ndarray) -> np.ndarray:
@@ -215,7 +213,7 @@ def sample_arcs(starts: np.ndarray, ends: np.ndarray, planes: np.ndarray, centre
 
 def _arc_points(values: np.ndarray, rows: np.ndarray, plane: tuple[int, int], starts: np.ndarray,
                 centre: np.ndarray, sweep: np.ndarray, s: np.ndarray) -> None:
-    """Overwrite the plane coordinates of ``values[rows]`` with points on the arcs (points_on's arithmetic)."""
+    """Overwrite the plane coordinates of ``values[rows]`` with points on the arcs."""
     i, j = plane
     radius = np.hypot(starts[rows, i] - centre[:, 0], starts[rows, j] - centre[:, 1])
     a0 = np.arctan2(starts[rows, j] - centre[:, 1], starts[rows, i] - centre[:, 0])
@@ -315,9 +313,9 @@ def subdivide(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], tole
     """
     splits: list[list[float]] = [[] for _ in range(len(starts))]
     pieces = [Piece(i, 0.0, 1.0) for i in range(len(starts))]
+    screen = None if turn_scale is None else Screen.for_tolerance(tolerance, turn_scale)
     for depth in range(MAX_DEPTH + 1):
-        worst, at = deviations(pieces, starts, ends, arcs, intended, command, landing, lengths,
-                               None if turn_scale is None else Screen.for_tolerance(tolerance, turn_scale))
+        worst, at = deviations(pieces, starts, ends, arcs, intended, command, landing, lengths, screen)
         over = [(p, s) for p, w, s in zip(pieces, worst, at) if w > tolerance]
         if not over or depth == MAX_DEPTH:
             break

@@ -27,7 +27,7 @@ from rewriter.interior import Commanded, Interior, PathMaps, arc_of, commanded_d
 from rewriter.ir import Diagnostic, Dialect, MotionKind, Program, Target
 from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
-from rewriter.path import MAX_DEPTH
+from rewriter.path import MAX_DEPTH, radius_mismatches
 from rewriter.plan import PlannedTarget, plan_edits
 from rewriter.signature import Signature
 from rewriter.source import SourceText, Span
@@ -349,7 +349,6 @@ def _rewritten_line(source: SourceText, span: Span, edits: list[Edit]) -> str:
     return apply_edits(source.text[span.start:span.end], shifted)
 
 
-
 def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
             planned: list[PlannedTarget]) -> None:
     """Re-read the output and check it commands exactly the planned positions.
@@ -406,11 +405,10 @@ def _check_arc_sweep(path: str, point: Point, plan: PlannedTarget) -> None:
 
 def _check_arc_radius(path: str, point: Point) -> None:
     plane = list(point.arc.plane)
-    r0 = float(np.hypot(*(point.start[plane] - point.arc.centre)))
-    r1 = float(np.hypot(*(point.nominal[plane] - point.arc.centre)))
-    if abs(r0 - r1) > ARC_RADIUS_TOLERANCE.get(point.units, 0.002):
+    mismatch = float(radius_mismatches(point.start[None, plane], point.nominal[None, plane], point.arc.centre[None])[0])
+    if mismatch > ARC_RADIUS_TOLERANCE[point.units]:
         raise VerificationError(path, f"line {point.target.line}: the arc's start and end radii differ by "
-                                      f"{abs(r0 - r1):.6g}, more than a controller accepts")
+                                      f"{mismatch:.6g}, more than a controller accepts")
 
 
 def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget],

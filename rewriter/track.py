@@ -352,7 +352,7 @@ class Tracker:
 
     def _arc_words(self, target: Target, start: np.ndarray, end: np.ndarray) -> ArcWords | None:
         """The arc's absolute geometry (G90.1/G91.1 centres, R form, P turns), or None after an issue."""
-        from rewriter.path import centre_from_radius
+        from rewriter.path import centre_from_radius, radius_mismatches
 
         letters = PLANE_AXES[target.modal.plane]
         plane = (self.binding.index(letters[0]), self.binding.index(letters[1]))
@@ -370,7 +370,7 @@ class Tracker:
             else:
                 offsets = np.array([centre_slots[k].value.value if k in centre_slots else 0.0 for k in (0, 1)])
                 centre = offsets if absolute else p0 + offsets
-            mismatch = abs(float(np.hypot(*(p0 - centre))) - float(np.hypot(*(p1 - centre))))
+            mismatch = float(radius_mismatches(p0[None], p1[None], centre[None])[0])
             if mismatch > ARC_RADIUS_TOLERANCE[target.modal.units]:
                 raise ValueError(f"the arc's start and end radii differ by {mismatch:.6g}, more than a "
                                  "controller accepts: check its centre words")

@@ -53,6 +53,7 @@ from rewriter.path import (
     centre_from_radius,
     centres_from_radius,
     line_deviations,
+    radius_mismatches,
 )
 from rewriter.plan import decimals_for
 from rewriter.signature import Signature
@@ -470,16 +471,14 @@ class Checker:
             raise VerificationError(self.path, f"{len(plan.arc_rows)} arcs planned, {len(arcs.rows)} read back")
         start = np.take_along_axis(at.starts[arcs.rows], arcs.planes, axis=1)
         end = np.take_along_axis(at.nominal[arcs.rows], arcs.planes, axis=1)
-        centre = arcs.centres
-        r0 = np.hypot(start[:, 0] - centre[:, 0], start[:, 1] - centre[:, 1])
-        r1 = np.hypot(end[:, 0] - centre[:, 0], end[:, 1] - centre[:, 1])
-        limit = np.array([ARC_RADIUS_TOLERANCE.get(u, 0.002) for u in tables.units[tids[arcs.rows]].tolist()])
-        sweep = arc_sweeps(start, end, centre, arcs.clockwise)
-        for k in np.flatnonzero((np.abs(r0 - r1) > limit) | (np.abs(sweep - plan.sweeps) > np.pi / 2))[:1].tolist():
+        mismatch = radius_mismatches(start, end, arcs.centres)
+        limit = np.array([ARC_RADIUS_TOLERANCE[u] for u in tables.units[tids[arcs.rows]].tolist()])
+        sweep = arc_sweeps(start, end, arcs.centres, arcs.clockwise)
+        for k in np.flatnonzero((mismatch > limit) | (np.abs(sweep - plan.sweeps) > np.pi / 2))[:1].tolist():
             line = first_line + int(at.lines[arcs.rows[k]])
-            if abs(r0[k] - r1[k]) > limit[k]:
+            if mismatch[k] > limit[k]:
                 raise VerificationError(self.path, f"line {line}: the arc's start and end radii differ by "
-                                                   f"{abs(r0[k] - r1[k]):.6g}, more than a controller accepts")
+                                                   f"{mismatch[k]:.6g}, more than a controller accepts")
             raise VerificationError(self.path, f"line {line}: the kept arc would turn {np.degrees(sweep[k]):.1f}°, "
                                                f"the program means {np.degrees(plan.sweeps[k]):.1f}°")
 
@@ -534,10 +533,8 @@ def arc_rows(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str],
 
 def _check_radii(start: np.ndarray, end: np.ndarray, centre: np.ndarray, units: np.ndarray, lines: np.ndarray) -> None:
     """An arc the program gives with radii a controller rejects is the whole-file path's to report."""
-    r0 = np.hypot(start[:, 0] - centre[:, 0], start[:, 1] - centre[:, 1])
-    r1 = np.hypot(end[:, 0] - centre[:, 0], end[:, 1] - centre[:, 1])
     limit = np.array([ARC_RADIUS_TOLERANCE[u] for u in units.tolist()])
-    bad = np.flatnonzero(np.abs(r0 - r1) > limit)
+    bad = np.flatnonzero(radius_mismatches(start, end, centre) > limit)
     if len(bad):
         raise Declined("an arc whose start and end radii differ", int(lines[bad[0]]))
 
