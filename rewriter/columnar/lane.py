@@ -619,7 +619,7 @@ class Lane:
         All arcs of the chunk are quantised and spelled in one batch."""
         r, arc = arcs.rows, tids[arcs.rows]
         planes = tables.arc_plane[arc]
-        inch = (np.array(rows.units, dtype=object)[r] == "in").astype(np.int64)
+        inch = tables.inch[arc].astype(np.int64)
         places = self._decimals[planes, inch[:, None]]
         try:
             centre = quantize_scaled(arcs.centres.ravel(), places.ravel()).reshape(-1, 2)
@@ -661,7 +661,7 @@ class Lane:
         """Quantise and spell the chunk's corrected values into ``parts``: the commanded values
         (scaled), and the robot words lines lack, to be added after the arcs' words."""
         k, n = corrected.shape
-        inch = np.array([u == "in" for u in rows.units])
+        inch = tables.inch[tids]
         tokens = parts[1::2]  # a view: assigning a token edits the chunk
         commanded = np.empty((k, n), dtype=np.int64)
         appended: list[tuple[np.ndarray, np.ndarray, list[str]]] = []
