@@ -91,8 +91,10 @@ class Planner:
     """Quantises corrected values along a track and produces the edits."""
 
     def __init__(self, program: Program, binding: Binding, points: list[Point], corrected: np.ndarray,
-                 vias: dict[int, np.ndarray], interiors: dict[int, Interior], undo: bool = False) -> None:
+                 vias: dict[int, np.ndarray], interiors: dict[int, Interior], undo: bool = False,
+                 as_written: frozenset[int] = frozenset()) -> None:
         self.program = program
+        self.as_written = as_written  # point indices whose statements are left as they are
         self.source = program.source
         self.binding = binding
         self.points = points
@@ -112,7 +114,10 @@ class Planner:
             if point.target is None:
                 self.commanded.append(self._defined(point))
                 continue
-            plan = self._target(point, self.corrected[index], self.vias.get(index), self.interiors.get(index))
+            if index in self.as_written:
+                plan = self._left_as_written(point)
+            else:
+                plan = self._target(point, self.corrected[index], self.vias.get(index), self.interiors.get(index))
             self.commanded.append(plan.commanded)
             planned.append(plan)
         return planned
@@ -152,6 +157,14 @@ class Planner:
         edits = _merge_insertions(edits)
         return PlannedTarget(point, tuple(pieces), tuple(edits), start, centre, interior)
 
+    def _left_as_written(self, point: Point) -> PlannedTarget:
+        """A statement that keeps its numbers: it commands what it says, other coordinates stay."""
+        commanded = tuple(
+            Decimal(repr(float(point.nominal[i]))) if i in point.given or i in point.free else self._base(point, i)
+            for i in range(len(point.nominal)))
+        edits = self._motion_mode(point, keep=True) if self.program.dialect is Dialect.GCODE else []
+        return PlannedTarget(point, (commanded,), tuple(edits))
+
     def _first_piece(self, point: Point, values: np.ndarray) -> tuple[list[Edit], tuple[Decimal, ...]]:
         """Edits of the statement's own numbers, and where it now leaves the robot."""
         edits: list[Edit] = []
@@ -160,6 +173,9 @@ class Planner:
         for index, value in enumerate(values):
             slot = point.given.get(index)
             base = self._base(point, index)
+            if index in point.free:  # not stated yet: the move leaves it where it is, whatever that is
+                commanded.append(Decimal(repr(float(point.nominal[index]))))
+                continue
             if slot is None:
                 quantised = quantize(value, decimals_for(self.binding, index, point.units))
                 if quantised != base:
@@ -436,8 +452,12 @@ def _merge_insertions(edits: list[Edit]) -> list[Edit]:
 
 def plan_edits(program: Program, binding: Binding, points: list[Point], corrected: np.ndarray,
                vias: dict[int, np.ndarray] | None = None, interiors: dict[int, Interior] | None = None,
-               undo: bool = False) -> tuple[list[PlannedTarget], list[LocatedError]]:
-    """The planned targets (with their edits) and the errors of a program."""
-    planner = Planner(program, binding, points, corrected, vias or {}, interiors or {}, undo)
+               undo: bool = False, as_written: frozenset[int] = frozenset(),
+               ) -> tuple[list[PlannedTarget], list[LocatedError]]:
+    """The planned targets (with their edits) and the errors of a program.
+
+    ``as_written`` are the indices of target points whose statements keep their numbers.
+    """
+    planner = Planner(program, binding, points, corrected, vias or {}, interiors or {}, undo, as_written)
     planned = planner.run()
     return planned, planner.errors

@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rewriter.binding import Binding, binding_for
+from rewriter import drive
+from rewriter.binding import Binding, Space, binding_for
 from rewriter.correction import Correction, correct, landing_error
 from rewriter.emit import Edit, apply_edits, effective_edits
 from rewriter.errors import (
@@ -28,10 +29,10 @@ from rewriter.ir import Diagnostic, Dialect, MotionKind, Program, Target
 from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
 from rewriter.path import MAX_DEPTH, radius_mismatches
-from rewriter.plan import PlannedTarget, plan_edits
+from rewriter.plan import PlannedTarget, decimals_for, plan_edits
 from rewriter.signature import Signature
 from rewriter.source import SourceText, Span
-from rewriter.track import ARC_RADIUS_TOLERANCE, Issue, IssueKind, Point, track_program
+from rewriter.track import ARC_RADIUS_TOLERANCE, Issue, IssueKind, Point, TrackOptions, track_program
 
 #: Galil controllers take at most 80 characters a line (DMC-40x0/41x3; error 60 otherwise).
 GALIL_LINE_LENGTH = 80
@@ -52,6 +53,7 @@ class RewriteOptions:
     arcs: str = "keep"  # "keep" | "linearize"
     identity_shortcut: bool = True  # an identity signature returns the program untouched, never an error
     report: bool = False  # predict landing errors and path deviations per target (--report, simulate)
+    start: tuple[tuple[str, float], ...] = ()  # --start: G-code words and values where the machine starts
 
 
 @dataclass(frozen=True)
@@ -99,7 +101,8 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     if signature.is_identity and options.identity_shortcut and not options.undo:
         return RewriteResult(source, dialect, source.text, (), (), tuple(warnings), program.diagnostics)
     binding = binding_for(signature, dialect)
-    track = track_program(program, binding)
+    track_options = _track_options(signature, binding, options)
+    track = track_program(program, binding, track_options)
     errors, notes = _issue_errors(program, track.issues, options)
     warnings += notes
     if options.max_deviation is None and not options.undo:
@@ -108,10 +111,12 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
         track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
     errors += _unreached_errors(program, signature, track.points, interiors, options.max_deviation)
     corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
+    as_written = frozenset() if batch is None else batch.dependent
+    warnings += _start_warnings(program, binding, track.points, as_written)
     if batch is not None and not options.undo:
         errors += _limit_errors(program, signature, batch)
     planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
-                                      undo=options.undo)
+                                      undo=options.undo, as_written=as_written)
     errors += plan_errors
     edits = [e for p in planned for e in p.edits]
     if dialect is Dialect.GALIL:
@@ -124,11 +129,38 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     if edits or options.undo:
         edits = effective_edits(edits + marker_edits)
     text = apply_edits(source.text, edits)
-    _verify(source, dialect, binding, text, planned)
+    _verify(source, dialect, binding, text, planned, track_options)
     reports = () if options.undo or batch is None or not options.report else _reports(
         binding, signature, planned, batch)
     return RewriteResult(source, dialect, text, tuple(edits), reports,
                          tuple(warnings), program.diagnostics, binding)
+
+
+def _track_options(signature: Signature, binding: Binding, options: RewriteOptions) -> TrackOptions:
+    """``--start`` and the signature's home positions, per model coordinate."""
+    mapping = signature.gcode
+    if mapping is None or binding.space is Space.COUNTS:
+        return TrackOptions(options.start)
+    names = signature.kinematics.pose_names if binding.space is Space.CARTESIAN else signature.kinematics.joint_names
+    index = {name: i for i, name in enumerate(names)}
+    return TrackOptions(options.start, {index[n]: v for n, v in mapping.home.items()},
+                        {index[n]: v for n, v in mapping.g30.items()})
+
+
+def _start_warnings(program: Program, binding: Binding, points: list[Point], as_written: frozenset[int]) -> list[str]:
+    """Moves before the program states every axis whose correction depends on the axes it has not."""
+    warnings = []
+    for index in sorted(as_written):
+        point = points[index]
+        target = point.target
+        letters = ", ".join(binding.letters[i] for i in sorted(point.free))
+        location = program.source.location(target.span.start)
+        hint = "" if "has not set it yet" not in point.free_why else (
+            f"; give --start {','.join(f'{binding.letters[i]}=...' for i in sorted(point.free))}")
+        warnings.append(
+            f"{location}: warning: left as written: {target.command}: the position of axis {letters} is "
+            f"unknown ({point.free_why}), and on this robot the correction of the others depends on it{hint}")
+    return warnings
 
 
 def _circles_need_a_tolerance(program: Program, points: list[Point]) -> list[LocatedError]:
@@ -148,6 +180,9 @@ class _Batch:
     is_end: np.ndarray  # bool per row: the target's own end point (not a split point)
     units: list[str | None]
     correction: Correction
+    rows: np.ndarray  # the values corrected: the points' nominal, free coordinates held at a reference pose
+    #: Points with free coordinates whose correction depends on them: their statements stay as written.
+    dependent: frozenset[int] = frozenset()
 
 
 def _correct_all(points: list[Point], interiors: dict[int, Interior], binding: Binding, signature: Signature,
@@ -168,15 +203,69 @@ def _correct_all(points: list[Point], interiors: dict[int, Interior], binding: B
     if not rows:
         return corrected, {}, None
     units = [points[i].units for i in owners]
-    correction = correct(binding, signature, np.array(rows), units, undo=undo)
+    rows = np.array(rows)
+    free_rows = [r for r, owner in enumerate(owners) if points[owner].free]
+    dependent: set[int] = set()
+    if free_rows and not undo:
+        probes = _reference_poses(binding, signature, units)
+        for r in free_rows:
+            rows[r, list(points[owners[r]].free)] = probes[r, 0, list(points[owners[r]].free)]
+        dependent = {owners[r] for r in _depends_on_free(binding, signature, rows, units, free_rows,
+                                                         [points[owners[r]] for r in free_rows], probes)}
+    correction = correct(binding, signature, rows, units, undo=undo)
     vias: dict[int, list[np.ndarray]] = {}
     for row, (owner, end) in enumerate(zip(owners, is_end)):
         if end:
             corrected[owner] = correction.values[row]
         else:
             vias.setdefault(owner, []).append(correction.values[row])
-    batch = _Batch([points[i] for i in owners], np.array(is_end), units, correction)
+    batch = _Batch([points[i] for i in owners], np.array(is_end), units, correction, rows, frozenset(dependent))
     return corrected, {k: np.array(v) for k, v in vias.items()}, batch
+
+
+def _reference_poses(binding: Binding, signature: Signature, units: list[str | None]) -> np.ndarray:
+    """Per row, three values of every coordinate at which to hold one the program has not stated.
+
+    Shape (rows, 3, n), program units: the nominal robot at the middle of
+    every actuator's travel, and at a quarter and three quarters of it.
+    """
+    travel = np.array([a.travel for a in signature.actuators], dtype=float)
+    joints = travel[:, 0] + np.array([[0.5], [0.25], [0.75]]) * (travel[:, 1] - travel[:, 0])
+    if binding.space is Space.CARTESIAN:
+        joints = signature.kinematics.forward(signature.nominal, joints)
+    elif binding.space is Space.COUNTS:
+        joints = drive.counts_from_joints(signature.actuators, joints, real=False)
+    scales = np.array([binding.si_scale(u) if binding.space is not Space.COUNTS else np.ones(len(binding.letters))
+                       for u in units])
+    return joints[None, :, :] / scales[:, None, :]
+
+
+def _depends_on_free(binding: Binding, signature: Signature, rows: np.ndarray, units: list[str | None],
+                     free_rows: list[int], points: list[Point], probes: np.ndarray) -> list[int]:
+    """The rows (of ``free_rows``) whose other coordinates' correction changes with their free ones.
+
+    Each row is corrected again with its free coordinates at the other two
+    reference values; a change of more than a tenth of the written
+    resolution in any coordinate the statement commands means the
+    correction depends on where the free axes are.
+    """
+    trial = []
+    for r, point in zip(free_rows, points):
+        for k in (1, 2):
+            row = rows[r].copy()
+            row[list(point.free)] = probes[r, k, list(point.free)]
+            trial.append(row)
+    trial_units = [units[r] for r in free_rows for _ in (1, 2)]
+    base = correct(binding, signature, rows[free_rows], [units[r] for r in free_rows]).values
+    moved = correct(binding, signature, np.array(trial), trial_units).values.reshape(len(free_rows), 2, -1)
+    dependent = []
+    for j, (r, point) in enumerate(zip(free_rows, points)):
+        kept = [i for i in range(rows.shape[1]) if i not in point.free]
+        resolution = np.array([10.0 ** -decimals_for(binding, i, units[r]) for i in kept])
+        change = np.abs(moved[j][:, kept] - base[j, kept]).max(axis=0)
+        if not np.all(change <= 0.1 * resolution):
+            dependent.append(r)
+    return dependent
 
 
 def _marker_edits(program: Program, signature: Signature, options: RewriteOptions) -> list[Edit]:
@@ -207,7 +296,11 @@ def _issue_errors(program: Program, issues: list[Issue], options: RewriteOptions
     notes: list[str] = []
     for issue in issues:
         location = program.source.location(program.source.line_span(issue.line).start + issue.column - 1)
-        if options.unresolved == "warn":
+        if issue.kind is IssueKind.NOTE:
+            notes.append(f"{location}: note: {issue.command}: {issue.message}")
+        elif issue.kind is IssueKind.START:
+            notes.append(f"{location}: warning: left as written: {issue.command}: {issue.message}")
+        elif options.unresolved == "warn":
             what = "unresolved target" if issue.kind is IssueKind.UNRESOLVED else "not compensated"
             notes.append(f"{location}: warning: {what}, left as written: {issue.command}: {issue.message}")
         elif issue.kind is IssueKind.UNSUPPORTED:
@@ -350,14 +443,14 @@ def _rewritten_line(source: SourceText, span: Span, edits: list[Edit]) -> str:
 
 
 def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
-            planned: list[PlannedTarget]) -> None:
+            planned: list[PlannedTarget], options: TrackOptions | None = None) -> None:
     """Re-read the output and check it commands exactly the planned positions.
 
     Every statement's end point must be what was planned (split pieces
     included), and every arc must pass a controller's radius check.
     """
     program = parse_program(SourceText(text, source.path), dialect)
-    track = track_program(program, binding)
+    track = track_program(program, binding, options)
     again = [p for p in track.points if p.target is not None]
     pieces = [(plan.target, piece) for plan in planned for piece in plan.pieces]
     if len(again) != len(pieces):
@@ -416,8 +509,11 @@ def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget
     ends = batch.is_end
     intended = batch.correction.intended[ends]
     units = [u for u, end in zip(batch.units, ends) if end]
-    original = np.array([p.nominal for p in planned])
+    # Free coordinates are held where they were corrected (the rows), so their error means something.
+    original = batch.rows[ends]
     emitted = np.array([[float(v) for v in p.commanded] for p in planned])
+    for i, plan in enumerate(planned):
+        emitted[i, list(plan.point.free)] = original[i, list(plan.point.free)]
     before = landing_error(binding, signature, original, units, intended)
     after = landing_error(binding, signature, emitted, units, intended)
     segments = [Commanded(plan.point, plan.interior, _floats(plan.start), np.array([_floats(p) for p in plan.pieces]),

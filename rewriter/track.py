@@ -11,7 +11,16 @@ which earlier points its relative numbers are measured from), or into an
 What makes a position unknown, conservatively: the start of the program;
 a label, jump, subroutine call, conditional block or end of program (code
 after it may be entered from elsewhere); an unresolved or unparsed motion;
-homing with FE; and in G-code, G28/G30, a work-offset change or G53.
+homing with FE; and in G-code, G28/G30 without a home position, a
+work-offset change or G53.
+
+A G-code coordinate the program has not stated yet (at the start, or after
+homing to a position the signature does not give) is *unstated*: nothing
+could know it, so a move that needs it is not an error. An absolute G0/G1
+there becomes a point whose unstated coordinates are *free*; the rewrite
+compensates it when the correction of every other coordinate does not depend
+on them, and otherwise leaves it as written with a warning
+(:class:`IssueKind.START`).
 """
 
 from __future__ import annotations
@@ -60,7 +69,6 @@ _UNSUPPORTED = {
     MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
     MotionKind.CANNED: "canned cycles are not compensated yet; expand them into G0/G1 moves",
-    MotionKind.PROBE: "probing moves (G38.x) end where the probe trips and cannot be compensated",
     MotionKind.SPLINE: "splines (G5.x) are not compensated yet; replace them by line segments",
     MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
     "machine position; move to the point with G0 first",
@@ -68,6 +76,7 @@ _UNSUPPORTED = {
 # Events after which the program may arrive from anywhere.
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.UNPARSED}
 _UNSET = object()
+_NOT_SET_YET = "the program has not set it yet"
 _HOME_ZERO = {"HM", "FI"}  # both leave the position at 0 once the move is done (DMC ref. HM, FI)
 
 
@@ -78,6 +87,23 @@ ARC_RADIUS_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002}
 class IssueKind(str, Enum):
     UNRESOLVED = "unresolved"
     UNSUPPORTED = "unsupported"
+    START = "start"  # needs a coordinate the program has not stated yet: left as written, a warning
+    NOTE = "note"  # compensated as far as it can be, with something the user should know
+
+
+@dataclass(frozen=True, slots=True)
+class TrackOptions:
+    """What the program does not say but the user or the signature does, in SI per model coordinate.
+
+    ``start`` is where the machine is when the program begins (``--start``,
+    in program words and units, applied at the first target in that
+    target's units); ``home`` and ``g30`` where G28 and G30 leave the robot
+    (the signature's ``[gcode.home]`` and ``[gcode.g30]`` tables).
+    """
+
+    start: tuple[tuple[str, float], ...] = ()
+    home: dict[int, float] = field(default_factory=dict)
+    g30: dict[int, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,6 +162,9 @@ class Point:
     start: np.ndarray | None = None  # the position before the move, if every coordinate is known
     origin: tuple[int, ...] | None = None  # Galil: the points the VM sequence's VP values are measured from
     before: tuple[int, ...] | None = None  # per coordinate, the point that set where the robot is before the move
+    #: Coordinates the program has not stated yet (held at 0 in ``nominal``): the move leaves them as they are.
+    free: frozenset[int] = frozenset()
+    free_why: str = ""  # why the first free coordinate is unknown
 
 
 @dataclass
@@ -149,13 +178,18 @@ class Track:
 class Tracker:
     """Walks a program's items and builds its :class:`Track`."""
 
-    def __init__(self, program: Program, binding: Binding) -> None:
+    def __init__(self, program: Program, binding: Binding, options: TrackOptions | None = None) -> None:
         self.program = program
         self.binding = binding
+        self.options = options or TrackOptions()
         n = len(binding.letters)
         # Coordinates without a program word are held at 0 (e.g. theta on a program that never turns).
         self.nominal: list[float | None] = [0.0 if letter is None else None for letter in binding.letters]
-        self.unknown_why: list[str] = ["the program has not set it yet"] * n
+        self.unknown_why: list[str] = [_NOT_SET_YET] * n
+        # G-code: unknown only because the program has not stated it (start, homing without a home position).
+        self.unstated: list[bool] = [program.dialect is Dialect.GCODE and letter is not None
+                                     for letter in binding.letters]
+        self.start_pending = bool(self.options.start)
         self.source: list[int] = [-1] * n  # point whose compensated value is the current one
         self.origin: tuple[list[float | None], list[int]] | None = None  # Galil VM sequence start
         self.frame_broken: str | None = None  # G-code: why program coordinates no longer map to the robot
@@ -184,11 +218,24 @@ class Tracker:
     def on_target(self, target: Target) -> None:
         if self.program.dialect is Dialect.GCODE:
             self._follow_units(target.modal.units or "mm")
+            if self.start_pending:
+                self._apply_start(target)
         robot_slots = self._robot_slots(target)
         if not robot_slots and not self._moves_robot_implicitly(target):
             return
+        if target.kind is MotionKind.HOME_VIA and self.program.dialect is Dialect.GCODE:
+            self._home_via(target, robot_slots)
+            return
         if target.kind in (MotionKind.DEFINE, MotionKind.OFFSET):
             self._on_define(target, robot_slots)
+            return
+        if target.reference is Reference.MACHINE and self.program.dialect is Dialect.GCODE:
+            self._machine_move(target, robot_slots, "G53 moves in machine coordinates, and nothing gives "
+                               "their offset from the program's frame")
+            return
+        if target.kind is MotionKind.PROBE:
+            self._machine_move(target, robot_slots, "a probing move ends where the probe trips, which "
+                               "nothing before the run can know")
             return
         refusal = self._refusal(target)
         if refusal:
@@ -199,11 +246,39 @@ class Tracker:
             # The robot's frame is the work coordinate system of the first robot target.
             self.first_coordinate_system = target.modal.coordinate_system
         why = self._why_unresolved(target, robot_slots)
+        free = self._start_window(target, robot_slots) if why else None
+        if free is not None and target.kind in (MotionKind.RAPID, MotionKind.LINEAR) \
+                and target.reference is Reference.ABSOLUTE:
+            self._add_target(target, robot_slots, free)
+            return
         if why:
-            self._issue(IssueKind.UNRESOLVED, target.line, target.column, target.command, why)
+            kind = IssueKind.START if free is not None else IssueKind.UNRESOLVED
+            if free is not None and self.unknown_why[min(free)] == _NOT_SET_YET:
+                why += "; give --start " + ",".join(f"{self.binding.letters[i]}=..." for i in sorted(free))
+            self._issue(kind, target.line, target.column, target.command, why)
+            unstated = list(self.unstated)
             self._left_as_written(target, robot_slots)
+            if free is not None:  # still unknown for the same reason: nothing stated them
+                self.unstated = [u and v is None for u, v in zip(unstated, self.nominal)]
             return
         self._add_target(target, robot_slots)
+
+    def _start_window(self, target: Target, slots: dict[int, Slot]) -> frozenset[int] | None:
+        """The unstated coordinates, when they alone make the target's position unknown; else None."""
+        unstated = frozenset(i for i, v in enumerate(self.nominal) if v is None and self.unstated[i])
+        if not unstated or self._why_unresolved(target, slots, assume=unstated):
+            return None
+        return unstated
+
+    def _apply_start(self, target: Target) -> None:
+        """``--start``: the machine's position before the first target, in that target's words and units."""
+        self.start_pending = False
+        values = {}
+        for letter, value in self.options.start:
+            index = self.binding.index(letter)
+            if index is not None:
+                values[index] = value
+        self._add_defined(set(values), values)
 
     def _follow_units(self, units: str) -> None:
         """G20/G21 leave the machine where it is: carried lengths are re-expressed in the new units.
@@ -267,8 +342,12 @@ class Tracker:
             return any(self.binding.index(a) is not None for a in PLANE_AXES.get(target.modal.plane, ()))
         return target.kind is MotionKind.HOME_VIA
 
-    def _why_unresolved(self, target: Target, slots: dict[int, Slot]) -> str:
-        """Why a compensable target's absolute position is unknown, or ''."""
+    def _why_unresolved(self, target: Target, slots: dict[int, Slot], assume: frozenset[int] = frozenset()) -> str:
+        """Why a compensable target's absolute position is unknown, or ''.
+
+        Coordinates in ``assume`` count as known (to ask whether they alone
+        make it unknown).
+        """
         geometry = [t for t in target.slots if t.role in (Role.CENTRE, Role.RADIUS, Role.TURNS)]
         for slot in [*slots.values(), *geometry]:
             if isinstance(slot.value, UnresolvedValue):
@@ -283,7 +362,7 @@ class Tracker:
             return (f"the coordinate system changed to {system} from {self.first_coordinate_system}; "
                     "its offset from the robot's frame is unknown")
         if target.kind in ARC_KINDS:
-            unknown = [i for i, v in enumerate(self.nominal) if v is None]
+            unknown = [i for i, v in enumerate(self.nominal) if v is None and i not in assume]
             if unknown:
                 return (f"the arc starts where axis {self.binding.letters[unknown[0]]} is unknown "
                         f"({self.unknown_why[unknown[0]]}), so its centre is unknown")
@@ -296,11 +375,12 @@ class Tracker:
             relative = target.reference is not Reference.ABSOLUTE
             needed = (index in slots and relative) or index not in slots
             value = base_nominal[index] if index in slots else self.nominal[index]
-            if needed and value is None:
+            if needed and value is None and index not in assume:
                 return f"the position of axis {letter} is unknown ({self.unknown_why[index]})"
         return ""
 
-    def _add_target(self, target: Target, slots: dict[int, Slot]) -> None:
+    def _add_target(self, target: Target, slots: dict[int, Slot], free: frozenset[int] = frozenset()) -> None:
+        free = free - set(slots)
         sequence = target.reference is Reference.SEQUENCE
         relative = target.reference is not Reference.ABSOLUTE
         base_nominal, base_source = (self.origin if sequence else (self.nominal, self.source))
@@ -319,10 +399,13 @@ class Tracker:
                 return
         start = None if any(v is None for v in self.nominal) else np.array(self.nominal, dtype=float)
         origin = tuple(self.origin[1]) if self.origin is not None and target.kind is MotionKind.CIRCLE else None
-        self.points.append(Point(np.array(nominal, dtype=float), tuple(base), target, dict(slots),
+        held = np.array([0.0 if v is None else v for v in nominal], dtype=float)  # free coordinates: 0
+        self.points.append(Point(held, tuple(base), target, dict(slots),
                                  relative=relative, units=target.modal.units, arc=arc, start=start,
-                                 origin=origin, before=tuple(self.source)))
-        self._set(range(len(nominal)), nominal, len(self.points) - 1)
+                                 origin=origin, before=tuple(self.source), free=free,
+                                 free_why=self.unknown_why[min(free)] if free else ""))
+        # A free coordinate stays unstated, and where it was set (if ever) stays its base.
+        self._set([i for i in range(len(nominal)) if i not in free], nominal, len(self.points) - 1)
 
     def _arc_in_robot_plane(self, target: Target) -> bool:
         if target.kind is MotionKind.CIRCLE:
@@ -380,8 +463,48 @@ class Tracker:
             return None
         return ArcWords(plane, letters, centre, clockwise, max(turns, 1), centre_slots, radius, absolute)
 
+    def _machine_move(self, target: Target, slots: dict[int, Slot], why: str) -> None:
+        """G53 and G38.x: moves to where the machine finds its own place, not to a program target.
+
+        Like homing, it is the machine going to a place of its own (a tool
+        change height, a park position, a probed surface): left as written,
+        and its axes are unstated until the program states them again.
+        """
+        where = f"the {target.command} at {target.line}:{target.column}"
+        self._issue(IssueKind.START, target.line, target.column, target.command,
+                    f"{why}; its axes are unknown until the program states them again")
+        for index in (i for i in slots if i >= 0):
+            self.nominal[index] = None
+            self.unknown_why[index] = f"after {where}"
+            self.unstated[index] = True
+        if any(i < 0 for i in slots):
+            self._forget(where)
+
+    def _frame_before_the_first_target(self, target: Target, slots: dict[int, Slot]) -> None:
+        """Offsets set before the first robot target only choose the robot's frame (the first target's).
+
+        G92 gives the current point its coordinates; the others change what
+        the current point's coordinates are, which nothing here follows, so
+        a coordinate the program or --start had stated is unstated again.
+        """
+        defined = {i: s.value.value for i, s in slots.items() if i >= 0 and isinstance(s.value, NumberLiteral)}
+        if target.command.upper() == "G92" and len(defined) == len(slots):
+            self._add_defined(set(defined), defined)
+            return
+        self._unstate(f"{target.command} at {target.line}:{target.column}")
+
+    def _unstate(self, why: str) -> None:
+        for index, letter in enumerate(self.binding.letters):
+            if letter is not None and self.nominal[index] is not None:
+                self.nominal[index] = None
+                self.unknown_why[index] = f"after {why}"
+                self.unstated[index] = True
+
     def _on_define(self, target: Target, slots: dict[int, Slot]) -> None:
         """Galil DP sets the counter; G-code G92/G52/G10 move the program's frame."""
+        if self.program.dialect is Dialect.GCODE and self.first_coordinate_system is _UNSET:
+            self._frame_before_the_first_target(target, slots)
+            return
         if self.program.dialect is Dialect.GCODE:
             self.frame_broken = (f"the work offset was changed by {target.command} at "
                                  f"{target.line}:{target.column}; the rewriter cannot map program "
@@ -408,6 +531,7 @@ class Tracker:
         for index in indices:
             self.nominal[index] = nominal[index]
             self.source[index] = point
+            self.unstated[index] = self.unstated[index] and nominal[index] is None
 
     # --- events ------------------------------------------------------------
 
@@ -415,6 +539,9 @@ class Tracker:
         command = event.command.upper()
         if event.kind in _BARRIERS:
             self._forget(f"{event.kind.value} {event.command} at {event.line}:{event.column}")
+        elif event.kind is EventKind.HOME and self.program.dialect is Dialect.GCODE:
+            robot = {i for i, letter in enumerate(self.binding.letters) if letter is not None}
+            self._home(command, robot, event.line, event.column)
         elif event.kind is EventKind.HOME:
             axes = self._mask(event)
             if command in _HOME_ZERO:
@@ -423,9 +550,41 @@ class Tracker:
                 self._forget(f"{command} at {event.line}:{event.column}", {i: None for i in axes})
         elif event.kind is EventKind.MODE and command == "VM":
             self.origin = (list(self.nominal), list(self.source))
+        elif event.kind is EventKind.FRAME and command.startswith("G92.") and self.first_coordinate_system is _UNSET:
+            self._unstate(f"{command} at {event.line}:{event.column}")
         elif event.kind is EventKind.FRAME and command.startswith("G92."):
             self.frame_broken = (f"{command} at {event.line}:{event.column} changed the work offset; "
                                  "the rewriter cannot map program coordinates to the robot after it")
+
+    def _home_via(self, target: Target, slots: dict[int, Slot]) -> None:
+        """G28/G30 with axis words: those axes pass a point on their way home, then are where home is.
+
+        LinuxCNC goes through the point and then to the stored position;
+        Marlin homes the named axes and ignores the values. Either way the
+        words are not a landing to compensate, and the axes end at home.
+        """
+        axes = {i for i in slots if i >= 0}
+        if len(axes) < len(slots):  # an axis variable: any axis may be homed
+            axes = {i for i, letter in enumerate(self.binding.letters) if letter is not None}
+        if not axes:
+            return
+        self._issue(IssueKind.NOTE, target.line, target.column, target.command,
+                    "its axis words are a point on the way home, not a target: left as written")
+        self._home(target.command.upper(), axes, target.line, target.column)
+
+    def _home(self, command: str, axes: set[int], line: int, column: int) -> None:
+        """G28/G30/$H: the axes are at the signature's home position, or unstated without one."""
+        table_name = "g30" if command == "G30" else "home"
+        table = self.options.g30 if command == "G30" else self.options.home
+        scale = self.binding.si_scale(self.units)
+        known = {i: table[i] / scale[i] for i in axes if i in table}
+        if known:
+            self._add_defined(set(known), known)
+        for index in axes - set(known):
+            self.nominal[index] = None
+            self.unknown_why[index] = (f"after {command} at {line}:{column}; the signature's "
+                                       f"[gcode.{table_name}] table does not give where it leaves this axis")
+            self.unstated[index] = True
 
     def _mask(self, event: Event) -> set[int]:
         """Robot coordinates named by a Galil axis mask (none named: all axes)."""
@@ -451,13 +610,14 @@ class Tracker:
             if self.binding.letters[index] is not None:
                 self.nominal[index] = None
                 self.unknown_why[index] = f"after {why}"
+                self.unstated[index] = False
 
     def _issue(self, kind: IssueKind, line: int, column: int, command: str, message: str) -> None:
         self.issues.append(Issue(kind, line, column, command, message))
 
 
-def track_program(program: Program, binding: Binding) -> Track:
+def track_program(program: Program, binding: Binding, options: TrackOptions | None = None) -> Track:
     """The :class:`Track` of a program under a binding."""
     if binding.space is not Space.COUNTS and program.dialect is Dialect.GALIL:
         raise ValueError("a Galil program is always bound in counts")
-    return Tracker(program, binding).run()
+    return Tracker(program, binding, options).run()

@@ -37,6 +37,27 @@ def add_path_arguments(parser: argparse.ArgumentParser) -> None:
              "length unit (default: 5 um); lines are split where needed; 'none' checks end points only")
     parser.add_argument("--arcs", choices=["keep", "linearize"], default="keep",
                         help="keep arcs as arcs where the correction allows (default), or turn them into chords")
+    parser.add_argument("--start", metavar="AXIS=VALUE[,...]", type=start_position, default=(),
+                        help="G-code: where the machine is when the program starts, in program words and "
+                             "units (e.g. Y=0 or X=0,Y=0,Z=50)")
+
+
+def start_position(text: str) -> tuple[tuple[str, float], ...]:
+    """``X=0,Y=0`` as ((letter, value), ...); argparse turns the ValueError into a usage error."""
+    pairs = []
+    for item in text.split(","):
+        word, sep, number = item.partition("=")
+        word = word.strip().upper()
+        if not sep or len(word) != 1 or not word.isalpha():
+            raise argparse.ArgumentTypeError(f"{item!r} is not AXIS=VALUE (e.g. Y=0)")
+        try:
+            value = float(number)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{number!r} is not a number") from None
+        if value != value or abs(value) == float("inf"):
+            raise argparse.ArgumentTypeError(f"{number!r} is not a finite number")
+        pairs.append((word, value))
+    return tuple(pairs)
 
 
 def max_deviation(args: argparse.Namespace, signature: Signature) -> float | None:

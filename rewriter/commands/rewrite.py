@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     loaded = load_signature_cached(signature)  # a bad signature fails once, before any program
     options = RewriteOptions(unresolved=args.unresolved, force=args.force, undo=args.undo,
                              line_length=args.line_length, max_deviation=max_deviation(args, loaded),
-                             arcs=args.arcs, report=bool(args.report))
+                             arcs=args.arcs, report=bool(args.report), start=args.start)
     if args.programs == ["-"]:
         return _run_stdio(args, signature, options)
     jobs = _jobs(args, signature, options)

@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     source = SourceText.from_bytes(read_program(Path(args.program)), args.program)
     # Even for an identity signature, simulate wants the per-target table.
     options = RewriteOptions(unresolved=args.unresolved, identity_shortcut=False, report=True,
-                             max_deviation=max_deviation(args, signature), arcs=args.arcs)
+                             max_deviation=max_deviation(args, signature), arcs=args.arcs, start=args.start)
     result = rewrite_text(source, dialect_of(args.program, args.dialect), signature, options)
     pose_names = tuple(signature.kinematics.pose_names)
     print(simulation_table(args.program, signature, pose_names, target_report(signature, pose_names,

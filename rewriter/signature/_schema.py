@@ -172,7 +172,9 @@ class _Reader:
             "nominal": nominal_values,
             "identified": identified_values,
             "actuator": [_actuator_content(a) for a in actuators],
-            "gcode": None if gcode is None else {"space": gcode.space, "words": dict(gcode.words)},
+            "gcode": None if gcode is None else {"space": gcode.space, "words": dict(gcode.words),
+                                                 **{k: dict(v) for k, v in (("home", gcode.home),
+                                                                            ("g30", gcode.g30)) if v}},
         }
         return Signature(
             path=self.path,
@@ -322,7 +324,8 @@ class _Reader:
         table = self.table(value, "gcode")
         space = self.string(self.required(table, "space", "gcode"), "gcode.space", _SPACES)
         names = model.pose_names if space == "cartesian" else model.joint_names
-        self.known_keys(table, ("space", *names), "gcode")
+        kinds = model.pose_kinds if space == "cartesian" else model.joint_kinds
+        self.known_keys(table, ("space", "home", "g30", *names), "gcode")
         words: dict[str, str] = {}
         for name in names:
             if name not in table:
@@ -336,7 +339,18 @@ class _Reader:
             words[name] = word
         if not words:
             raise self.fail("gcode", f"maps no word (give one of {', '.join(names)})")
-        return GcodeMapping(words=MappingProxyType(words), space=space)  # type: ignore[arg-type]
+        homes = {key: self.home_position(table[key], f"gcode.{key}", words, dict(zip(names, kinds)))
+                 for key in ("home", "g30") if key in table}
+        return GcodeMapping(words=MappingProxyType(words), space=space,  # type: ignore[arg-type]
+                            **{key: MappingProxyType(value) for key, value in homes.items()})
+
+    def home_position(self, value: Any, key: str, words: Mapping[str, str],
+                      kinds: Mapping[str, JointKind]) -> dict[str, float]:
+        """A ``[gcode.home]``-style table: mapped coordinate names to positions, SI."""
+        table = self.table(value, key)
+        self.known_keys(table, tuple(words), key)
+        return {name: self.number(table[name], f"{key}.{name}") * self.scale_for(JointKind(kinds[name]))
+                for name in table}
 
 
 def _type_name(value: Any) -> str:

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
+from types import MappingProxyType
 from typing import Any, Literal
 
 from rewriter.drive import Actuator
@@ -24,10 +25,17 @@ class GcodeMapping:
     space : "cartesian" or "joint"
         ``cartesian``: the words are tool poses and the controller runs the
         nominal model; ``joint``: the words are joint values.
+    home, g30 : mapping of str to float, SI
+        The robot-frame position after G28 and G30 (``[gcode.home]``,
+        ``[gcode.g30]``): a printer homes to its end stops, a mill to its
+        reference point. A coordinate left out is unknown after homing.
     """
 
     words: Mapping[str, str]
     space: Literal["cartesian", "joint"]
+    #: Where G28 (``home``) and G30 (``g30``) leave the robot, by the same names as ``words``, SI.
+    home: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    g30: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
 
 
 @dataclass(frozen=True)
