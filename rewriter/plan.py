@@ -114,13 +114,26 @@ class Planner:
             if point.target is None:
                 self.commanded.append(self._defined(point))
                 continue
-            if index in self.as_written:
+            if point.rebase:
+                plan = self._rebased(point)
+            elif index in self.as_written:
                 plan = self._left_as_written(point)
             else:
                 plan = self._target(point, self.corrected[index], self.vias.get(index), self.interiors.get(index))
             self.commanded.append(plan.commanded)
             planned.append(plan)
         return planned
+
+    @staticmethod
+    def _frame(point: Point) -> tuple[Decimal, ...]:
+        """robot - program for the point's statement (G-code work offsets), exact; zeros without one."""
+        if point.frame is None:
+            return (Decimal(0),) * len(point.nominal)
+        return tuple(Decimal(repr(float(f))) for f in point.frame)
+
+    def _on_grid(self, value: float, places: int, frame: Decimal) -> Decimal:
+        """A robot-frame value quantised where the program writes it: on its own frame's grid."""
+        return quantize(value - float(frame), places) + frame
 
     def _base(self, point: Point, index: int) -> Decimal:
         return self.commanded[point.base[index]][index] if point.base[index] >= 0 else Decimal(0)
@@ -157,6 +170,25 @@ class Planner:
         edits = _merge_insertions(edits)
         return PlannedTarget(point, tuple(pieces), tuple(edits), start, centre, interior)
 
+    def _rebased(self, point: Point) -> PlannedTarget:
+        """G92 / G10 L20: each number moves by as much as the compensated machine is off its nominal place.
+
+        The statement says "the machine is here, call it v". After the
+        rewrite the machine is at the compensated point p' instead of p, so
+        ``v + (p' - p)`` gives the frame the original meant.
+        """
+        edits = []
+        commanded = tuple(Decimal(repr(float(point.nominal[i]))) if i in point.free else self._base(point, i)
+                          for i in range(len(point.nominal)))
+        for index, slot in point.given.items():
+            literal = slot.value
+            places = self._places(literal.text, index, point.units)
+            moved = commanded[index] - Decimal(repr(float(point.nominal[index])))
+            value = Decimal(literal.text.replace(" ", "")) + moved
+            text = format_like(float(value), literal.text, **self._style(places))
+            edits.append(Edit(literal.span, literal.text, text))
+        return PlannedTarget(point, (commanded,), tuple(edits))
+
     def _left_as_written(self, point: Point) -> PlannedTarget:
         """A statement that keeps its numbers: it commands what it says, other coordinates stay."""
         commanded = tuple(
@@ -170,6 +202,7 @@ class Planner:
         edits: list[Edit] = []
         commanded = []
         missing: list[tuple[int, Decimal]] = []
+        frame = self._frame(point)
         for index, value in enumerate(values):
             slot = point.given.get(index)
             base = self._base(point, index)
@@ -177,9 +210,9 @@ class Planner:
                 commanded.append(Decimal(repr(float(point.nominal[index]))))
                 continue
             if slot is None:
-                quantised = quantize(value, decimals_for(self.binding, index, point.units))
+                quantised = self._on_grid(value, decimals_for(self.binding, index, point.units), frame[index])
                 if quantised != base:
-                    missing.append((index, quantised - base if point.relative else quantised))
+                    missing.append((index, quantised - base if point.relative else quantised - frame[index]))
                     commanded.append(quantised)
                 else:
                     commanded.append(base)
@@ -187,21 +220,23 @@ class Planner:
             literal = slot.value
             assert isinstance(literal, NumberLiteral)
             places = self._places(literal.text, index, point.units)
-            quantised = quantize(value, places)
-            written = quantised - base if point.relative else quantised
+            quantised = self._on_grid(value, places, frame[index])
+            written = quantised - base if point.relative else quantised - frame[index]
             self._check_range(point.target, slot.word or slot.axis, literal.span.start, written)
             text = format_like(float(written), literal.text, **self._style(places))
             edits.append(Edit(literal.span, literal.text, text))
             # What the controller will really execute is what the text says.
-            commanded.append((base if point.relative else 0) + Decimal(text.replace(" ", "")))
+            commanded.append((base if point.relative else frame[index]) + Decimal(text.replace(" ", "")))
         if missing:
             edits.extend(self._insert_words(point, missing))
         return edits, tuple(commanded)
 
     def _quantised(self, point: Point, values: np.ndarray, previous: tuple[Decimal, ...]) -> tuple[Decimal, ...]:
         """A split point's commanded position, quantised like the statement's own numbers."""
+        frame = self._frame(point)
         return tuple(
-            quantize(value, self._places(point.given[i].value.text if i in point.given else "0", i, point.units))
+            self._on_grid(value, self._places(point.given[i].value.text if i in point.given else "0", i,
+                                              point.units), frame[i])
             for i, value in enumerate(values)
         )
 
@@ -266,7 +301,8 @@ class Planner:
         for previous, piece in zip(pieces, pieces[1:]):
             origin = self._origin(point) if point.target.reference is Reference.SEQUENCE else previous
             relative = point.relative
-            values = [piece[i] - origin[i] if relative else piece[i] for i in range(len(piece))]
+            frame = self._frame(point)
+            values = [piece[i] - origin[i] if relative else piece[i] - frame[i] for i in range(len(piece))]
             moved = [piece[i] != previous[i] for i in range(len(piece))]
             texts.append(self._statement(point, values, moved))
         return self._after(point, texts)
@@ -349,7 +385,8 @@ class Planner:
         edits: list[Edit] = []
         plane = words.plane
         places = [self._places("0", i, point.units) for i in plane]
-        centre = tuple(quantize(float(c), p) for c, p in zip(interior.centre, places))
+        frame = self._frame(point)
+        centre = tuple(self._on_grid(float(c), p, frame[i]) for c, p, i in zip(interior.centre, places, plane))
         edits += self._turns_word(point, interior.turns)
         if words.radius is not None:
             radius = np.hypot(*[float(centre[k] - start[plane[k]]) for k in (0, 1)])
@@ -360,7 +397,7 @@ class Planner:
             return centre, edits
         missing = []
         for k in (0, 1):
-            value = centre[k] if words.absolute_centre else centre[k] - start[plane[k]]
+            value = centre[k] - frame[plane[k]] if words.absolute_centre else centre[k] - start[plane[k]]
             slot = words.centre_slots.get(k)
             if slot is None:
                 if value != 0:

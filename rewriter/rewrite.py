@@ -144,7 +144,9 @@ def _track_options(signature: Signature, binding: Binding, options: RewriteOptio
     names = signature.kinematics.pose_names if binding.space is Space.CARTESIAN else signature.kinematics.joint_names
     index = {name: i for i, name in enumerate(names)}
     return TrackOptions(options.start, {index[n]: v for n, v in mapping.home.items()},
-                        {index[n]: v for n, v in mapping.g30.items()})
+                        {index[n]: v for n, v in mapping.g30.items()},
+                        {system: {index[n]: v for n, v in origin.items()}
+                         for system, origin in mapping.work_offsets.items()})
 
 
 def _start_warnings(program: Program, binding: Binding, points: list[Point], as_written: frozenset[int]) -> list[str]:
@@ -192,7 +194,7 @@ def _correct_all(points: list[Point], interiors: dict[int, Interior], binding: B
     owners: list[int] = []  # the point index each row belongs to
     is_end: list[bool] = []
     for index, point in enumerate(points):
-        if point.target is None:
+        if point.target is None or point.rebase:
             continue
         interior = interiors.get(index)
         vias = [] if interior is None or interior.via is None else list(interior.via)
@@ -506,6 +508,7 @@ def _check_arc_radius(path: str, point: Point) -> None:
 
 def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget],
              batch: _Batch, interiors: dict | None = None) -> tuple[TargetReport, ...]:
+    planned = [plan for plan in planned if not plan.point.rebase]  # G92 / G10 L20: no landing to report
     ends = batch.is_end
     intended = batch.correction.intended[ends]
     units = [u for u, end in zip(batch.units, ends) if end]

@@ -32,6 +32,8 @@ from enum import Enum
 import numpy as np
 
 from rewriter.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
+from rewriter.work_offsets import SYSTEMS as WORK_SYSTEMS
+from rewriter.work_offsets import WorkOffsets, system_of
 from rewriter.ir import (
     Dialect,
     Event,
@@ -75,8 +77,9 @@ _UNSUPPORTED = {
 }
 # Events after which the program may arrive from anywhere.
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.UNPARSED}
-_UNSET = object()
 _NOT_SET_YET = "the program has not set it yet"
+#: Numbers that are positions, not increments: G90 targets, and G53's machine coordinates.
+_ABSOLUTE = (Reference.ABSOLUTE, Reference.MACHINE)
 _HOME_ZERO = {"HM", "FI"}  # both leave the position at 0 once the move is done (DMC ref. HM, FI)
 
 
@@ -104,6 +107,8 @@ class TrackOptions:
     start: tuple[tuple[str, float], ...] = ()
     home: dict[int, float] = field(default_factory=dict)
     g30: dict[int, float] = field(default_factory=dict)
+    #: Work coordinate systems' origins in machine coordinates (``[gcode.work_offsets]``).
+    work_offsets: dict[str, dict[int, float]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -165,6 +170,10 @@ class Point:
     #: Coordinates the program has not stated yet (held at 0 in ``nominal``): the move leaves them as they are.
     free: frozenset[int] = frozenset()
     free_why: str = ""  # why the first free coordinate is unknown
+    #: G-code: robot - program for this statement's numbers (work offsets), program units; None is 0.
+    frame: np.ndarray | None = None
+    #: G92 / G10 L20: not a move; its numbers name where the machine is, so they follow its correction.
+    rebase: bool = False
 
 
 @dataclass
@@ -192,8 +201,7 @@ class Tracker:
         self.start_pending = bool(self.options.start)
         self.source: list[int] = [-1] * n  # point whose compensated value is the current one
         self.origin: tuple[list[float | None], list[int]] | None = None  # Galil VM sequence start
-        self.frame_broken: str | None = None  # G-code: why program coordinates no longer map to the robot
-        self.first_coordinate_system: object = _UNSET
+        self.offsets = WorkOffsets(n, self.options.work_offsets)  # G-code: the frame of every number
         self.units = "mm"  # G-code: the units the carried positions are in (a program without G20/G21: mm)
         self.points: list[Point] = []
         self.issues: list[Issue] = []
@@ -218,6 +226,7 @@ class Tracker:
     def on_target(self, target: Target) -> None:
         if self.program.dialect is Dialect.GCODE:
             self._follow_units(target.modal.units or "mm")
+            self.offsets.current = target.modal.coordinate_system or "G54"
             if self.start_pending:
                 self._apply_start(target)
         robot_slots = self._robot_slots(target)
@@ -229,7 +238,8 @@ class Tracker:
         if target.kind in (MotionKind.DEFINE, MotionKind.OFFSET):
             self._on_define(target, robot_slots)
             return
-        if target.reference is Reference.MACHINE and self.program.dialect is Dialect.GCODE:
+        if target.reference is Reference.MACHINE and self.program.dialect is Dialect.GCODE \
+                and self._frame_reason(target):
             self._machine_move(target, robot_slots, "G53 moves in machine coordinates, and nothing gives "
                                "their offset from the program's frame")
             return
@@ -242,13 +252,12 @@ class Tracker:
             self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, refusal)
             self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
             return
-        if self.program.dialect is Dialect.GCODE and self.first_coordinate_system is _UNSET:
-            # The robot's frame is the work coordinate system of the first robot target.
-            self.first_coordinate_system = target.modal.coordinate_system
+        if self.program.dialect is Dialect.GCODE:
+            self.offsets.fix_reference()  # the robot's frame: the program frame of the first robot target
         why = self._why_unresolved(target, robot_slots)
         free = self._start_window(target, robot_slots) if why else None
         if free is not None and target.kind in (MotionKind.RAPID, MotionKind.LINEAR) \
-                and target.reference is Reference.ABSOLUTE:
+                and target.reference in _ABSOLUTE:
             self._add_target(target, robot_slots, free)
             return
         if why:
@@ -309,8 +318,9 @@ class Tracker:
 
     def _left_as_written(self, target: Target, slots: dict[int, Slot]) -> None:
         """An unresolved target runs as written: its absolute literals still define their axes."""
-        absolute = target.reference is Reference.ABSOLUTE and not self.frame_broken
-        defined = {i: s.value.value for i, s in slots.items()
+        frame = self._frame(target)
+        absolute = target.reference in _ABSOLUTE and not isinstance(frame, str)
+        defined = {i: s.value.value + frame[i] for i, s in slots.items()
                    if absolute and i >= 0 and isinstance(s.value, NumberLiteral)}
         unknown = {i: s for i, s in slots.items() if i not in defined}
         if unknown:
@@ -353,14 +363,9 @@ class Tracker:
             if isinstance(slot.value, UnresolvedValue):
                 detail = f" ({slot.value.detail})" if slot.value.detail else ""
                 return f"{slot.word or slot.axis} is {slot.value.reason.value} {slot.value.text!r}{detail}"
-        if self.frame_broken:
-            return self.frame_broken
-        if target.reference is Reference.MACHINE:
-            return "G53 machine coordinates: the work offset that maps them to the robot is unknown"
-        system = target.modal.coordinate_system
-        if self.program.dialect is Dialect.GCODE and system != self.first_coordinate_system:
-            return (f"the coordinate system changed to {system} from {self.first_coordinate_system}; "
-                    "its offset from the robot's frame is unknown")
+        frame = self._frame_reason(target)
+        if frame:
+            return frame
         if target.kind in ARC_KINDS:
             unknown = [i for i, v in enumerate(self.nominal) if v is None and i not in assume]
             if unknown:
@@ -372,29 +377,55 @@ class Tracker:
             return "VP without a VM before it: the start of the vector sequence is unknown"
         base_nominal = self.origin[0] if target.reference is Reference.SEQUENCE else self.nominal
         for index, letter in enumerate(self.binding.letters):
-            relative = target.reference is not Reference.ABSOLUTE
+            relative = target.reference not in _ABSOLUTE
             needed = (index in slots and relative) or index not in slots
             value = base_nominal[index] if index in slots else self.nominal[index]
             if needed and value is None and index not in assume:
                 return f"the position of axis {letter} is unknown ({self.unknown_why[index]})"
         return ""
 
+    def _frame(self, target: Target) -> np.ndarray | str:
+        """robot - program for the target's numbers, in program units, or why it is unknown."""
+        if self.program.dialect is not Dialect.GCODE:
+            return np.zeros(len(self.nominal))
+        machine = target.reference is Reference.MACHINE
+        levels = self.offsets.machine_frame() if machine else self.offsets.frame()
+        robot = [i for i, letter in enumerate(self.binding.letters) if letter is not None]
+        unknown = [i for i in robot if not levels[i].known]
+        if unknown:
+            registers = sorted({name for i in unknown for name, _ in levels[i].unknown})
+            rotated = [self.offsets.rotated[r.removesuffix(" rotated")] for r in registers
+                       if r.removesuffix(" rotated") in self.offsets.rotated]
+            what = "machine coordinates (G53)" if machine else f"this frame ({self.offsets.current}, G92)"
+            why = rotated[0] if rotated else "; ".join(_register_text(r) for r in registers)
+            return (f"the offset between {what} and the robot's frame (the program's at its first robot "
+                    f"target) is unknown ({why}); set it in the program with G10 L2, or give the origins "
+                    "in the signature's [gcode.work_offsets] table")
+        scale = self.binding.si_scale(self.units)
+        return np.array([level.constant for level in levels]) / scale
+
+    def _frame_reason(self, target: Target) -> str:
+        frame = self._frame(target)
+        return frame if isinstance(frame, str) else ""
+
     def _add_target(self, target: Target, slots: dict[int, Slot], free: frozenset[int] = frozenset()) -> None:
         free = free - set(slots)
         sequence = target.reference is Reference.SEQUENCE
-        relative = target.reference is not Reference.ABSOLUTE
+        relative = target.reference not in _ABSOLUTE
         base_nominal, base_source = (self.origin if sequence else (self.nominal, self.source))
+        frame = self._frame(target)  # known: checked by _why_unresolved
         nominal = list(self.nominal)
         base = list(self.source)
         for index, slot in slots.items():
             value = slot.value.value  # resolved: checked by _why_unresolved
-            nominal[index] = base_nominal[index] + value if relative else value
+            nominal[index] = base_nominal[index] + value if relative else value + frame[index]
             base[index] = base_source[index]
         arc = None
         if target.kind is MotionKind.CIRCLE:
             arc, nominal = self._circle(target, np.array(self.nominal, dtype=float))
         elif target.kind in ARC_KINDS:  # _why_unresolved made sure the start is known
-            arc = self._arc_words(target, np.array(self.nominal, dtype=float), np.array(nominal, dtype=float))
+            arc = self._arc_words(target, np.array(self.nominal, dtype=float), np.array(nominal, dtype=float),
+                                  frame)
             if arc is None:
                 return
         start = None if any(v is None for v in self.nominal) else np.array(self.nominal, dtype=float)
@@ -403,7 +434,8 @@ class Tracker:
         self.points.append(Point(held, tuple(base), target, dict(slots),
                                  relative=relative, units=target.modal.units, arc=arc, start=start,
                                  origin=origin, before=tuple(self.source), free=free,
-                                 free_why=self.unknown_why[min(free)] if free else ""))
+                                 free_why=self.unknown_why[min(free)] if free else "",
+                                 frame=frame if np.any(frame) else None))
         # A free coordinate stays unstated, and where it was set (if ever) stays its base.
         self._set([i for i in range(len(nominal)) if i not in free], nominal, len(self.points) - 1)
 
@@ -433,7 +465,7 @@ class Tracker:
         words = ArcWords(plane, (axes[0], axes[1]), centre, sweep < 0, 1, {}, None, False, float(sweep))
         return words, end
 
-    def _arc_words(self, target: Target, start: np.ndarray, end: np.ndarray) -> ArcWords | None:
+    def _arc_words(self, target: Target, start: np.ndarray, end: np.ndarray, frame: np.ndarray) -> ArcWords | None:
         """The arc's absolute geometry (G90.1/G91.1 centres, R form, P turns), or None after an issue."""
         from rewriter.path import centre_from_radius, radius_mismatches
 
@@ -452,7 +484,7 @@ class Tracker:
                 centre = centre_from_radius(p0, p1, radius.value.value, clockwise)
             else:
                 offsets = np.array([centre_slots[k].value.value if k in centre_slots else 0.0 for k in (0, 1)])
-                centre = offsets if absolute else p0 + offsets
+                centre = offsets + frame[list(plane)] if absolute else p0 + offsets
             mismatch = float(radius_mismatches(p0[None], p1[None], centre[None])[0])
             if mismatch > ARC_RADIUS_TOLERANCE[target.modal.units]:
                 raise ValueError(f"the arc's start and end radii differ by {mismatch:.6g}, more than a "
@@ -480,18 +512,70 @@ class Tracker:
         if any(i < 0 for i in slots):
             self._forget(where)
 
-    def _frame_before_the_first_target(self, target: Target, slots: dict[int, Slot]) -> None:
+    def _set_offsets(self, target: Target, slots: dict[int, Slot]) -> None:
+        """G92, G52, G10 L2, G10 L20: the registers change; positions (robot frame) do not.
+
+        G92 and G10 L20 name where the machine *is*: after a rewrite it is at
+        the compensated point, so their numbers must follow the same
+        correction (a :class:`Point` with ``rebase``), or every later target
+        would shift by it.
+        """
+        command = target.command.upper()
+        where = f"{target.command} at {target.line}:{target.column}"
+        scale = self.binding.si_scale(self.units)
+        frame = self._frame(target)
+        values = {i: s.value.value for i, s in slots.items() if i >= 0 and isinstance(s.value, NumberLiteral)}
+        system = system_of(_word_number(self.program, target, "P"), self.offsets.current)
+        if system is None or len(values) < len(slots):  # a computed word, an axis variable, a P beyond P9
+            for index in (range(len(self.nominal)) if any(i < 0 for i in slots) else slots):
+                if command in ("G92", "G52"):
+                    self.offsets.set_axis_offset(index, None, 0.0, where)
+                else:
+                    self.offsets.forget_system(system or self.offsets.current, index, where)
+        here: dict[int, float | None] = {}  # the program position of each given axis, SI
+        for index, value in values.items():
+            robot = self.nominal[index]
+            known = robot is not None and not isinstance(frame, str)
+            here[index] = (robot - frame[index]) * scale[index] if known else None
+            if command == "G92":
+                self.offsets.set_axis_offset(index, here[index], value * scale[index], where)
+            elif command == "G52":
+                self.offsets.set_local_offset(index, value * scale[index])
+            elif command == "G10 L2" and system is not None:
+                self.offsets.set_system(system, index, value * scale[index])
+            elif command == "G10 L20" and system is not None:
+                self.offsets.set_system_here(system, index, here[index], value * scale[index], where)
+        rotation = _word_number(self.program, target, "R")
+        if command == "G10 L2" and system is not None and rotation:
+            self.offsets.rotate(system, f"{where} rotates {system} by {rotation:g}°, which is not followed yet")
+        moves_frame = command in ("G92", "G52") or (command.startswith("G10") and system == self.offsets.current)
+        if self.offsets.reference is None:
+            self._before_the_first_target(command, values, moves_frame, where)
+        elif command in ("G92", "G10 L20"):
+            self._rebase(target, {i: slots[i] for i in values if here[i] is not None})
+
+    def _before_the_first_target(self, command: str, values: dict[int, float], moves_frame: bool,
+                                 where: str) -> None:
         """Offsets set before the first robot target only choose the robot's frame (the first target's).
 
-        G92 gives the current point its coordinates; the others change what
-        the current point's coordinates are, which nothing here follows, so
-        a coordinate the program or --start had stated is unstated again.
+        G92 (and G10 L20 on the system in force) give the current point its
+        coordinates; a change of the frame in force otherwise changes what
+        the current point's coordinates are, so a coordinate the program had
+        stated is unstated again.
         """
-        defined = {i: s.value.value for i, s in slots.items() if i >= 0 and isinstance(s.value, NumberLiteral)}
-        if target.command.upper() == "G92" and len(defined) == len(slots):
-            self._add_defined(set(defined), defined)
+        if command in ("G92", "G10 L20") and moves_frame:
+            self._add_defined(set(values), values)
+        elif moves_frame:
+            self._unstate(f"{where}")
+
+    def _rebase(self, target: Target, given: dict[int, Slot]) -> None:
+        """A G92 / G10 L20 after robot moves: a point whose numbers follow the machine's correction."""
+        if not given:
             return
-        self._unstate(f"{target.command} at {target.line}:{target.column}")
+        nominal = np.array([0.0 if v is None else v for v in self.nominal], dtype=float)
+        unknown = frozenset(i for i, v in enumerate(self.nominal) if v is None)
+        self.points.append(Point(nominal, tuple(self.source), target, dict(given), units=target.modal.units,
+                                 before=tuple(self.source), rebase=True, free=unknown))
 
     def _unstate(self, why: str) -> None:
         for index, letter in enumerate(self.binding.letters):
@@ -502,13 +586,8 @@ class Tracker:
 
     def _on_define(self, target: Target, slots: dict[int, Slot]) -> None:
         """Galil DP sets the counter; G-code G92/G52/G10 move the program's frame."""
-        if self.program.dialect is Dialect.GCODE and self.first_coordinate_system is _UNSET:
-            self._frame_before_the_first_target(target, slots)
-            return
         if self.program.dialect is Dialect.GCODE:
-            self.frame_broken = (f"the work offset was changed by {target.command} at "
-                                 f"{target.line}:{target.column}; the rewriter cannot map program "
-                                 "coordinates to the robot after it")
+            self._set_offsets(target, slots)
             return
         if target.command.upper() == "DE":
             return  # DE defines the auxiliary encoder; the commanded position is unchanged
@@ -550,11 +629,10 @@ class Tracker:
                 self._forget(f"{command} at {event.line}:{event.column}", {i: None for i in axes})
         elif event.kind is EventKind.MODE and command == "VM":
             self.origin = (list(self.nominal), list(self.source))
-        elif event.kind is EventKind.FRAME and command.startswith("G92.") and self.first_coordinate_system is _UNSET:
-            self._unstate(f"{command} at {event.line}:{event.column}")
-        elif event.kind is EventKind.FRAME and command.startswith("G92."):
-            self.frame_broken = (f"{command} at {event.line}:{event.column} changed the work offset; "
-                                 "the rewriter cannot map program coordinates to the robot after it")
+        elif event.kind is EventKind.FRAME and command in ("G92.1", "G92.2", "G92.3"):
+            self.offsets.clear_axis_offsets(command)
+            if self.offsets.reference is None:
+                self._unstate(f"{command} at {event.line}:{event.column}")
 
     def _home_via(self, target: Target, slots: dict[int, Slot]) -> None:
         """G28/G30 with axis words: those axes pass a point on their way home, then are where home is.
@@ -614,6 +692,24 @@ class Tracker:
 
     def _issue(self, kind: IssueKind, line: int, column: int, command: str, message: str) -> None:
         self.issues.append(Issue(kind, line, column, command, message))
+
+
+def _register_text(register: str) -> str:
+    """What an unknown offset register is, for a message."""
+    if register == "G92":
+        return ("the G92 offset in force when the program starts (LinuxCNC keeps it between runs: "
+                "clear it with G92.1 before the first move)")
+    if register in WORK_SYSTEMS:
+        return f"the origin of {register}, which the program does not set"
+    return f"{register}, set where the machine's position was unknown"
+
+
+def _word_number(program: Program, target: Target, letter: str) -> float | None:
+    """The plain number of a word that is not a slot (G10's P and R), read from the block outside comments."""
+    text = program.source.text[target.span.start:target.span.end]
+    text = re.sub(r"\([^)]*\)|;.*", "", text)
+    match = re.search(rf"(?<![A-Za-z]){letter}\s*([-+]?(?:\d+\.?\d*|\.\d+))", text, re.IGNORECASE)
+    return float(match.group(1)) if match else None
 
 
 def track_program(program: Program, binding: Binding, options: TrackOptions | None = None) -> Track:

@@ -30,6 +30,7 @@ from rewriter.kinematics import (
     model_for,
 )
 from rewriter.signature._types import GcodeMapping, Signature
+from rewriter.work_offsets import SYSTEMS as WORK_SYSTEMS
 
 __all__ = ["ANGLE_UNITS", "LENGTH_UNITS", "SCHEMA", "load_signature", "parse_signature"]
 
@@ -174,7 +175,10 @@ class _Reader:
             "actuator": [_actuator_content(a) for a in actuators],
             "gcode": None if gcode is None else {"space": gcode.space, "words": dict(gcode.words),
                                                  **{k: dict(v) for k, v in (("home", gcode.home),
-                                                                            ("g30", gcode.g30)) if v}},
+                                                                            ("g30", gcode.g30)) if v},
+                                                 **({"work_offsets": {k: dict(v) for k, v in
+                                                                      gcode.work_offsets.items()}}
+                                                    if gcode.work_offsets else {})},
         }
         return Signature(
             path=self.path,
@@ -325,7 +329,7 @@ class _Reader:
         space = self.string(self.required(table, "space", "gcode"), "gcode.space", _SPACES)
         names = model.pose_names if space == "cartesian" else model.joint_names
         kinds = model.pose_kinds if space == "cartesian" else model.joint_kinds
-        self.known_keys(table, ("space", "home", "g30", *names), "gcode")
+        self.known_keys(table, ("space", "home", "g30", "work_offsets", *names), "gcode")
         words: dict[str, str] = {}
         for name in names:
             if name not in table:
@@ -339,10 +343,16 @@ class _Reader:
             words[name] = word
         if not words:
             raise self.fail("gcode", f"maps no word (give one of {', '.join(names)})")
-        homes = {key: self.home_position(table[key], f"gcode.{key}", words, dict(zip(names, kinds)))
+        kind_of = dict(zip(names, kinds))
+        homes = {key: MappingProxyType(self.home_position(table[key], f"gcode.{key}", words, kind_of))
                  for key in ("home", "g30") if key in table}
-        return GcodeMapping(words=MappingProxyType(words), space=space,  # type: ignore[arg-type]
-                            **{key: MappingProxyType(value) for key, value in homes.items()})
+        if "work_offsets" in table:
+            systems = self.table(table["work_offsets"], "gcode.work_offsets")
+            self.known_keys(systems, WORK_SYSTEMS, "gcode.work_offsets")
+            homes["work_offsets"] = MappingProxyType({
+                system: MappingProxyType(self.home_position(origin, f"gcode.work_offsets.{system}", words, kind_of))
+                for system, origin in systems.items()})
+        return GcodeMapping(words=MappingProxyType(words), space=space, **homes)  # type: ignore[arg-type]
 
     def home_position(self, value: Any, key: str, words: Mapping[str, str],
                       kinds: Mapping[str, JointKind]) -> dict[str, float]:

@@ -29,6 +29,10 @@ class GcodeMapping:
         The robot-frame position after G28 and G30 (``[gcode.home]``,
         ``[gcode.g30]``): a printer homes to its end stops, a mill to its
         reference point. A coordinate left out is unknown after homing.
+    work_offsets : mapping of str to mapping, SI
+        ``[gcode.work_offsets.G55]``: where a work coordinate system's origin
+        is in machine coordinates, for programs that switch systems or use
+        G53 without setting the offsets themselves (G10 L2).
     """
 
     words: Mapping[str, str]
@@ -36,6 +40,8 @@ class GcodeMapping:
     #: Where G28 (``home``) and G30 (``g30``) leave the robot, by the same names as ``words``, SI.
     home: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     g30: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    #: Work coordinate systems' origins in machine coordinates (``G54`` -> name -> value, SI).
+    work_offsets: Mapping[str, Mapping[str, float]] = field(default_factory=lambda: MappingProxyType({}))
 
 
 @dataclass(frozen=True)
