@@ -12,6 +12,7 @@ Exit codes (documented in the README):
 1    ``--check`` found programs that would change
 2    usage error (bad arguments)
 3    the signature file is invalid
+4    ``identify``: the measurements cannot determine the parameters, or the fit failed
 123  one or more programs failed (syntax, unresolved target, limits, I/O)
 125  internal error in the rewriter (a bug: please report it)
 ==== =====================================================================
@@ -31,10 +32,11 @@ EXIT_OK = 0
 EXIT_CHECK_FINDINGS = 1
 EXIT_USAGE = 2
 EXIT_BAD_SIGNATURE = 3
+EXIT_NOT_IDENTIFIABLE = 4
 EXIT_FAILED = 123
 EXIT_INTERNAL = 125
 
-_COMMANDS = ("parse", "rewrite", "simulate", "signature")
+_COMMANDS = ("parse", "rewrite", "simulate", "signature", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from rewriter.drive import Actuator
 from rewriter.signature._schema import ANGLE_UNITS, LENGTH_UNITS, SCHEMA, load_signature, parse_signature
-from rewriter.signature._types import GcodeMapping, Signature
+from rewriter.signature._types import GcodeMapping, ParameterCovariance, Signature
 
 __all__ = [
     "ANGLE_UNITS",
@@ -20,6 +20,7 @@ __all__ = [
     "SCHEMA",
     "Actuator",
     "GcodeMapping",
+    "ParameterCovariance",
     "Signature",
     "load_signature",
     "parse_signature",

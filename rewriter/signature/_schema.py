@@ -29,7 +29,7 @@ from rewriter.kinematics import (
     joint_counts,
     model_for,
 )
-from rewriter.signature._types import GcodeMapping, Signature
+from rewriter.signature._types import GcodeMapping, ParameterCovariance, Signature
 
 __all__ = ["ANGLE_UNITS", "LENGTH_UNITS", "SCHEMA", "load_signature", "parse_signature"]
 
@@ -39,7 +39,8 @@ LENGTH_UNITS: Mapping[str, float] = MappingProxyType({"mm": 1e-3, "um": 1e-6, "i
 #: Radians per angle unit.
 ANGLE_UNITS: Mapping[str, float] = MappingProxyType({"deg": math.pi / 180.0, "rad": 1.0})
 
-_TOP_KEYS = ("schema", "robot", "provenance", "nominal", "identified", "actuator", "gcode")
+_TOP_KEYS = ("schema", "robot", "provenance", "nominal", "identified", "actuator", "gcode", "uncertainty")
+_UNCERTAINTY_KEYS = ("names", "covariance")
 _ROBOT_KEYS = ("serial", "model", "description", "length_unit", "angle_unit")
 _ACTUATOR_KEYS = (
     "joint", "axis", "lead", "counts_per_rev", "lead_error", "travel", "error_table", "error_table_reverse",
@@ -165,6 +166,7 @@ class _Reader:
         self.unique_axes(actuators)
         gcode = self.gcode(document["gcode"], model) if "gcode" in document else None
         provenance = _frozen(self.table(document.get("provenance", {}), "provenance"))
+        uncertainty = self.uncertainty(document["uncertainty"], model) if "uncertainty" in document else None
         content = {
             "schema": schema,
             "robot": robot,
@@ -174,6 +176,8 @@ class _Reader:
             "actuator": [_actuator_content(a) for a in actuators],
             "gcode": None if gcode is None else {"space": gcode.space, "words": dict(gcode.words)},
         }
+        if uncertainty is not None:  # only when present: the hashes of files without one stay as they were
+            content["uncertainty"] = {"names": list(uncertainty.names), "covariance": uncertainty.covariance.tolist()}
         return Signature(
             path=self.path,
             serial=robot["serial"],
@@ -190,6 +194,7 @@ class _Reader:
             gcode=gcode,
             hash=content_hash(content),
             kinematics=model,
+            uncertainty=uncertainty,
         )
 
     def robot(self, table: dict[str, Any]) -> dict[str, str]:
@@ -318,6 +323,23 @@ class _Reader:
                 raise self.fail(f"actuator[{i}].axis", message)
             seen[actuator.axis] = i
 
+    def uncertainty(self, value: Any, model: KinematicModel) -> ParameterCovariance:
+        """``[uncertainty]``: parameter names and their covariance in the file's units, to SI."""
+        table = self.table(value, "uncertainty")
+        self.known_keys(table, _UNCERTAINTY_KEYS, "uncertainty")
+        raw_names = self.required(table, "names", "uncertainty")
+        if not isinstance(raw_names, list) or not raw_names:
+            raise self.fail("uncertainty.names", "must be a non-empty array of parameter names")
+        scales = _uncertainty_scales(model, self.length_scale, self.angle_scale)
+        names = [self.string(n, f"uncertainty.names[{i}]", tuple(scales)) for i, n in enumerate(raw_names)]
+        if len(set(names)) != len(names):
+            raise self.fail("uncertainty.names", "names a parameter twice")
+        rows = self.required(table, "covariance", "uncertainty")
+        if not isinstance(rows, list) or len(rows) != len(names):
+            raise self.fail("uncertainty.covariance", f"must be a {len(names)} x {len(names)} array (one row per name)")
+        matrix = [self.numbers(r, f"uncertainty.covariance[{i}]", len(names)) for i, r in enumerate(rows)]
+        return ParameterCovariance(tuple(names), _checked_covariance(matrix, [scales[n] for n in names], self))
+
     def gcode(self, value: Any, model: KinematicModel) -> GcodeMapping:
         table = self.table(value, "gcode")
         space = self.string(self.required(table, "space", "gcode"), "gcode.space", _SPACES)
@@ -337,6 +359,34 @@ class _Reader:
         if not words:
             raise self.fail("gcode", f"maps no word (give one of {', '.join(names)})")
         return GcodeMapping(words=MappingProxyType(words), space=space)  # type: ignore[arg-type]
+
+
+def _uncertainty_scales(model: KinematicModel, length: float, angle: float) -> dict[str, float]:
+    """SI per file unit of every name ``[uncertainty]`` may use: vector entries and lead errors."""
+    scales: dict[str, float] = {}
+    for key in model.parameter_keys:
+        if key.kind == "lengths":
+            scales.update({f"{key.name}_{axis}": length for axis in "xyz"[: key.size]})
+        elif key.kind in ("length", "angle"):
+            scales[key.name] = angle if key.kind == "angle" else length
+    scales.update({f"{joint}.lead_error": 1.0 for joint in model.joint_names})
+    return scales
+
+
+def _checked_covariance(matrix: list[list[float]], scales: list[float], reader: _Reader) -> Any:
+    """The covariance in SI, read-only; symmetric and positive semi-definite or an error."""
+    import numpy as np
+
+    values = np.array(matrix, dtype=np.float64)
+    if not np.allclose(values, values.T, rtol=1e-6, atol=0.0):
+        raise reader.fail("uncertainty.covariance", "must be symmetric")
+    largest = float(np.max(np.abs(np.diag(values)))) if values.size else 0.0
+    if np.any(np.diag(values) < 0) or np.min(np.linalg.eigvalsh(values)) < -1e-9 * largest:
+        raise reader.fail("uncertainty.covariance", "must be positive semi-definite (a variance cannot be negative)")
+    s = np.array(scales)
+    si = values * np.outer(s, s)
+    si.flags.writeable = False
+    return si
 
 
 def _type_name(value: Any) -> str:

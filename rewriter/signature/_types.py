@@ -6,10 +6,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any, Literal
 
+import numpy as np
+from numpy.typing import NDArray
+
 from rewriter.drive import Actuator
 from rewriter.kinematics import KinematicModel, Table, VectorParameters
 
-__all__ = ["GcodeMapping", "Signature"]
+__all__ = ["GcodeMapping", "ParameterCovariance", "Signature"]
 
 
 @dataclass(frozen=True)
@@ -28,6 +31,23 @@ class GcodeMapping:
 
     words: Mapping[str, str]
     space: Literal["cartesian", "joint"]
+
+
+@dataclass(frozen=True, eq=False)
+class ParameterCovariance:
+    """How well the identified parameters are known: their covariance, SI.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Parameter names (``s``, ``tool_x``, ``rho1.lead_error``…); a parameter
+        that is not named is taken as exact.
+    covariance : array, shape (m, m), read-only
+        In SI (m², rad², relative lead errors dimensionless), symmetric, positive semi-definite.
+    """
+
+    names: tuple[str, ...]
+    covariance: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -58,6 +78,8 @@ class Signature:
         spelling and left-out defaults do not change it.
     kinematics : KinematicModel
         The model object for ``model`` (and the actuator count).
+    uncertainty : ParameterCovariance or None
+        The ``[uncertainty]`` section (written by ``rewriter identify``), if any.
     """
 
     path: str
@@ -75,6 +97,7 @@ class Signature:
     gcode: GcodeMapping | None
     hash: str
     kinematics: KinematicModel
+    uncertainty: ParameterCovariance | None = None
 
     @property
     def is_identity(self) -> bool:

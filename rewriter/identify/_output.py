@@ -1,0 +1,207 @@
+"""What ``identify`` writes: the identified signature (TOML, layout kept) and the JSON report.
+
+The start file is edited with tomlkit, not re-serialised: its comments, key
+order and spelling stay, and only ``[identified]`` (the fitted keys), the
+actuators' ``lead_error``, ``[provenance]`` and the new ``[uncertainty]``
+change. The text is validated by the signature loader before it is written,
+so a file ``identify`` writes always loads.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomlkit
+from numpy.typing import NDArray
+
+from rewriter.files import write_atomically
+from rewriter.identify._fit import Fit
+from rewriter.kinematics import JointKind
+from rewriter.signature import parse_signature
+
+__all__ = ["residual_summary", "signature_text", "report", "write_signature"]
+
+METHOD = "rewriter identify: Levenberg-Marquardt least squares (scipy), identifiability by pivoted QR"
+
+
+def _number(value: float) -> float:
+    # 12 significant digits: far below any measurement's resolution, and short enough to read.
+    return float(f"{value:.12g}")
+
+
+def residual_summary(fit: Fit, residuals: NDArray[np.float64]) -> dict[str, float]:
+    """RMS and max of the position residual (and of the angle residual, when measured), file units."""
+    s = fit.space.signature
+    kinds = s.kinematics.pose_kinds
+    lengths = [i for i, k in enumerate(kinds) if k is JointKind.PRISMATIC]
+    angles = [i for i, k in enumerate(kinds) if k is JointKind.REVOLUTE and not np.isnan(residuals[0, i])]
+    position = np.linalg.norm(residuals[:, lengths], axis=1) / s.length_scale
+    out = {"residual_rms": float(np.sqrt(np.mean(position**2))), "residual_max": float(position.max())}
+    if angles:
+        angle = np.abs(residuals[:, angles[0]]) / s.angle_scale
+        out.update({"residual_rms_angle": float(np.sqrt(np.mean(angle**2))), "residual_max_angle": float(angle.max())})
+    return out
+
+
+def signature_text(start_text: str, fit: Fit, measurements: str, today: datetime.date | None = None) -> str:
+    """The start file's text with the identified values, provenance and uncertainty filled in."""
+    doc = tomlkit.parse(start_text)
+    space, s = fit.space, fit.space.signature
+    values = dict(zip(space.names, fit.identified, strict=True))
+    identified = _table(doc, "identified", after="nominal")
+    for key in s.kinematics.parameter_keys:
+        entries = [f"{key.name}_{a}" for a in "xyz"[: key.size]] if key.kind == "lengths" else [key.name]
+        if not any(e in fit.fitted for e in entries):
+            continue
+        scale = s.angle_scale if key.kind == "angle" else s.length_scale
+        numbers = [_number(values[e] / scale) for e in entries]
+        identified[key.name] = numbers if key.kind == "lengths" else numbers[0]
+    for actuator, table in zip(s.actuators, doc["actuator"], strict=True):
+        name = f"{actuator.joint}.lead_error"
+        if name in fit.fitted:
+            table["lead_error"] = _number(values[name])
+    _provenance(doc, fit, measurements, today or datetime.date.today())
+    _uncertainty(doc, fit)
+    return tomlkit.dumps(doc)
+
+
+def _table(doc: Any, name: str, after: str) -> Any:
+    """The document's table ``name``, created right after table ``after`` where the file has none."""
+    if name not in doc:
+        keys = [str(k).strip() if k is not None else None for k, _ in doc.body]
+        table = tomlkit.table()
+        try:
+            # tomlkit has no public insert; a table appended at the end would be valid TOML but
+            # would read out of order ([identified] after [[actuator]]).
+            doc._insert_at(keys.index(after) + 1, name, table)
+        except (ValueError, AttributeError):
+            doc.add(name, table)
+    return doc[name]
+
+
+def _provenance(doc: Any, fit: Fit, measurements: str, today: datetime.date) -> None:
+    provenance = _table(doc, "provenance", after="robot")
+    provenance["identified"] = today.isoformat()
+    provenance["method"] = METHOD
+    provenance["measurements"] = measurements
+    provenance["rows"] = int(fit.residual_after.shape[0])
+    for key, value in residual_summary(fit, fit.residual_after).items():
+        provenance[key] = _number(value)
+    if fit.frame is not None:
+        units = [_unit(fit, n) for n in fit.frame.names]
+        provenance["instrument_frame"] = {n: _number(v / u.scale) for n, v, u in
+                                          zip(fit.frame.names, fit.frame_identified, units, strict=True)}
+    left = [d.name for d in fit.dependencies]
+    if left:
+        provenance["not_identifiable"] = left
+
+
+def _unit(fit: Fit, name: str):
+    from rewriter.identify._fit import _frame_unit
+
+    space = fit.space
+    if name in space.names:
+        return space.units[space.names.index(name)]
+    return _frame_unit(space, fit.frame.kinds[fit.frame.names.index(name)])
+
+
+def _uncertainty(doc: Any, fit: Fit) -> None:
+    """``[uncertainty]``: the fitted robot parameters' covariance in the file's units."""
+    names = list(fit.fitted)
+    scales = np.array([_unit(fit, n).scale for n in names])
+    covariance = fit.covariance[: len(names), : len(names)] / np.outer(scales, scales)
+    covariance = (covariance + covariance.T) / 2
+    table = tomlkit.table()
+    table.add(tomlkit.comment("covariance of the identified parameters (1-sigma squared) in the file's units:"))
+    table.add(tomlkit.comment("lengths in length_unit, angles in angle_unit, lead errors relative;"))
+    table.add(tomlkit.comment("parameters not named here are taken as exact. Written by rewriter identify."))
+    table.add("names", names)
+    rows = tomlkit.array()
+    for row in covariance:
+        rows.append([_number(v) for v in row])
+    rows.multiline(True)
+    table.add("covariance", rows)
+    if "uncertainty" in doc:
+        del doc["uncertainty"]
+    doc.add(tomlkit.nl())
+    doc.add("uncertainty", table)
+
+
+def write_signature(start_path: str, fit: Fit, output: str, measurements: str) -> str:
+    """Write the identified signature atomically, after checking that it loads; returns its text."""
+    text = signature_text(Path(start_path).read_text(encoding="utf-8"), fit, measurements)
+    parse_signature(text, output)  # raises SignatureError: nothing is written
+    write_atomically(Path(output), text.encode("utf-8"))
+    return text
+
+
+def report(fit: Fit, measurements: str, lines: NDArray[np.int64]) -> dict[str, Any]:
+    """The JSON report: parameters with 1-sigma, strong correlations, residuals per row before/after."""
+    std = fit.std()
+    start = dict(zip(fit.space.names, fit.start, strict=True))
+    identified = dict(zip(fit.space.names, fit.identified, strict=True))
+    if fit.frame is not None:
+        start.update(zip(fit.frame.names, fit.frame_start, strict=True))
+        identified.update(zip(fit.frame.names, fit.frame_identified, strict=True))
+    parameters = []
+    for name in list(fit.space.names) + list(fit.frame.names if fit.frame else ()):
+        unit = _unit(fit, name)
+        parameters.append({
+            "name": name, "unit": unit.name, "fitted": name in std,
+            "start": start[name] / unit.scale, "identified": identified[name] / unit.scale,
+            "std": std[name] / unit.scale if name in std else None,
+        })
+    return {
+        "measurements": measurements,
+        "rows": int(len(lines)),
+        "method": METHOD,
+        "frame": "free" if fit.frame is not None else "robot",
+        "noise": _noise(fit),
+        "parameters": parameters,
+        "not_identifiable": [{"name": d.name, "message": d.message, "step": d.step, "looks_like": d.looks_like}
+                             for d in fit.dependencies],
+        "correlations": correlations(fit),
+        "before": residual_summary(fit, fit.residual_before),
+        "after": residual_summary(fit, fit.residual_after),
+        "residuals": _rows(fit, lines),
+        "evaluations": fit.evaluations,
+    }
+
+
+def correlations(fit: Fit, threshold: float = 0.9) -> list[dict[str, Any]]:
+    """Pairs of fitted parameters whose estimates correlate above ``threshold`` in magnitude."""
+    names = fit.names_with_frame
+    d = np.sqrt(np.diag(fit.covariance))
+    r = fit.covariance / np.outer(d, d)
+    return [{"a": names[i], "b": names[j], "correlation": float(r[i, j])}
+            for i in range(len(names)) for j in range(i + 1, len(names)) if abs(r[i, j]) > threshold]
+
+
+def _noise(fit: Fit) -> dict[str, float]:
+    s = fit.space.signature
+    out = {f"length_{s.length_unit}": fit.noise["length"] / s.length_scale}
+    if "angle" in fit.noise:
+        out[f"angle_{s.angle_unit}"] = fit.noise["angle"] / s.angle_scale
+    return out
+
+
+def _rows(fit: Fit, lines: NDArray[np.int64]) -> list[dict[str, Any]]:
+    s = fit.space.signature
+    names = s.kinematics.pose_names
+    scales = [s.angle_scale if k is JointKind.REVOLUTE else s.length_scale for k in s.kinematics.pose_kinds]
+    rows = []
+    for line, before, after in zip(lines, fit.residual_before, fit.residual_after, strict=True):
+        rows.append({"line": int(line),
+                     "before": {n: float(v / c) for n, v, c in zip(names, before, scales, strict=True)
+                                if not np.isnan(v)},
+                     "after": {n: float(v / c) for n, v, c in zip(names, after, scales, strict=True)
+                               if not np.isnan(v)}})
+    return rows
+
+
+def dump_report(data: dict[str, Any], path: str) -> None:
+    write_atomically(Path(path), (json.dumps(data, indent=2) + "\n").encode("utf-8"))
