@@ -371,3 +371,56 @@ def test_cartesian_gantry_squareness_scale_and_origin(tmp_path):
         assert abs(out["identified"]["origin"]["xyz".index(axis)] - value) < 4 * std[f"origin_{axis}"]
     for found, truth in zip(out["actuator"], hidden["actuator"], strict=True):
         assert abs(found["lead_error"] - truth["lead_error"]) < 4 * std[f"{truth['joint']}.lead_error"]
+
+
+# --- uncertainty of rewritten targets ---------------------------------------------------------
+
+
+def test_landing_uncertainty_matches_monte_carlo_over_the_covariance(measured_session):
+    from rewriter import compensate
+    from rewriter.identify import ParameterSpace
+    from rewriter.identify.uncertainty import landing_uncertainty, with_parameters
+
+    signature = load_signature(measured_session[1])
+    poses = np.array([[0.150, 0.100, 0.0], [0.201, 0.1375, 0.0], [0.26, 0.15, np.radians(15)]])
+    predicted = landing_uncertainty(signature, poses)
+    space = ParameterSpace.of(signature)
+    where = [space.names.index(n) for n in signature.uncertainty.names]
+    counts = compensate.fake_targets(signature, poses).counts
+    rng = np.random.default_rng(0)
+    errors = []
+    for draw in rng.multivariate_normal(np.zeros(len(where)), signature.uncertainty.covariance, 600):
+        vector = space.start()
+        vector[where] += draw
+        errors.append(compensate.landing_poses_from_counts(with_parameters(signature, vector), counts) - poses)
+    sampled = np.sqrt(np.mean(np.sum(np.array(errors)[:, :, :2] ** 2, axis=2), axis=0))
+    from_parameters = np.sqrt(np.trace(predicted.from_parameters[:, :2, :2], axis1=1, axis2=2))
+    assert np.allclose(sampled, from_parameters, rtol=0.12), (sampled, from_parameters)
+    # One count of 0.635 µm, uniform: about 0.18 µm per joint, well under the parameters' part here.
+    resolution = np.sqrt(np.trace(predicted.from_resolution[:, :2, :2], axis1=1, axis2=2))
+    assert np.all((resolution > 1e-7) & (resolution < 5e-7))
+
+
+def test_rewritten_targets_land_within_their_predicted_uncertainty(measured_session, tmp_path):
+    from rewriter.identify.uncertainty import landing_uncertainty
+
+    identified = load_signature(measured_session[1])
+    program = ROOT / "examples" / "prexyt_pick.ngc"
+    out = tmp_path / "pick.ngc"
+    assert main(["rewrite", str(program), "-s", str(identified.path), "-o", str(out), "-q",
+                 "--max-deviation", "none"]) == 0
+    intended, _ = absolute_words(program, "XYC")
+    commanded, _ = absolute_words(out, "XYC")
+    landed = hidden_forward(HIDDEN, prexyt_inverse({"s": 394.0, "d1": 115.0, "d3": 0.0}, commanded))
+    error = np.linalg.norm(landed[:, :2] - intended[:, :2], axis=1)
+    sigma = landing_uncertainty(identified, intended * np.array([1e-3, 1e-3, np.pi / 180])).position_sigma() * 1e3
+    assert np.all(error < 3.5 * sigma + 1e-4), (error, sigma)  # + the 4 printed decimals
+
+
+def test_simulate_prints_the_landing_sigma_beside_the_error(measured_session, capsys):
+    assert main(["simulate", str(ROOT / "examples" / "prexyt_pick.ngc"), "-s", str(measured_session[1])]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    header = lines[1].split("  ")
+    assert "1 sigma rewritten [mm]" in [h.strip() for h in header if h.strip()]
+    assert main(["simulate", str(ROOT / "examples" / "prexyt_pick.ngc"), "-s", str(NOMINAL)]) == 0
+    assert "sigma" not in capsys.readouterr().out

@@ -15,6 +15,7 @@ from rewriter.commands._common import (
     signature_path,
 )
 from rewriter.files import read_program
+from rewriter.identify.uncertainty import report_sigmas
 from rewriter.report import target_report
 from rewriter.rewrite import RewriteOptions, rewrite_text
 from rewriter.signature import Signature
@@ -52,14 +53,16 @@ def run(args: argparse.Namespace) -> int:
 def simulation_table(path: str, signature: Signature, pose_names: tuple[str, ...], report: dict) -> str:
     """The reviewer's table: per target, intended pose, landing error and path deviation before/after."""
     unit = report["error_unit"]
+    sigmas = report_sigmas(signature, pose_names, report)  # the [uncertainty] propagated; None without one
     header = ["target", "command"] + [f"{n} [{report['units'][n]}]" for n in pose_names] + [
-        f"error as written [{unit}]", f"error rewritten [{unit}]", f"path as written [{unit}]",
+        f"error as written [{unit}]", f"error rewritten [{unit}]",
+        *([f"1 sigma rewritten [{unit}]"] if sigmas else []), f"path as written [{unit}]",
         f"path rewritten [{unit}]", "lines added"]
     rows = [header]
-    for t in report["targets"]:
+    for i, t in enumerate(report["targets"]):
         pose = [f"{t['intended_pose'][n]:.4f}" for n in pose_names]
         rows.append([f"{t['line']}:{t['column']}", t["command"], *pose,
-                     f"{t['error_before']:.6f}", f"{t['error_after']:.6f}",
+                     f"{t['error_before']:.6f}", f"{t['error_after']:.6f}", *([f"{sigmas[i]:.6f}"] if sigmas else []),
                      _path(t["path_deviation_before"], t["interior"]), _path(t["path_deviation_after"], t["interior"]),
                      str(t["lines_added"]) if t["interior"] != "none" else "-"])
     widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
