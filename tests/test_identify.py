@@ -424,3 +424,55 @@ def test_simulate_prints_the_landing_sigma_beside_the_error(measured_session, ca
     assert "1 sigma rewritten [mm]" in [h.strip() for h in header if h.strip()]
     assert main(["simulate", str(ROOT / "examples" / "prexyt_pick.ngc"), "-s", str(NOMINAL)]) == 0
     assert "sigma" not in capsys.readouterr().out
+
+
+# --- planning the poses -------------------------------------------------------------------------
+
+
+def _fill_template(template: Path, rng: np.random.Generator) -> tuple[Path, np.ndarray]:
+    lines = [line for line in template.read_text().splitlines() if not line.startswith("#")]
+    assert lines[0] == "rho1,rho2,rho3,measured_x,measured_y,measured_theta"
+    rho = np.array([[float(v) for v in line.split(",")[:3]] for line in lines[1:]])
+    return write_csv(template.with_name("filled.csv"), rho, measure(rng, rho)), rho
+
+
+def test_plan_writes_a_galil_program_and_a_template_that_identify_reads(tmp_path, capsys):
+    program = tmp_path / "poses.dmc"
+    assert main(["identify", "--plan", "15", "-s", str(NOMINAL), "-o", str(program)]) == 0
+    printed = capsys.readouterr().out
+    assert "maximise O1" in printed and "O4" in printed
+    template = tmp_path / "poses.csv"
+    # The template as written is not measurements yet: its empty cells are located errors.
+    assert main(["identify", str(template), "-s", str(NOMINAL), "-o", str(tmp_path / "x.toml")]) == 123
+    assert "poses.csv:4:" in capsys.readouterr().err
+    filled, rho = _fill_template(template, np.random.default_rng(21))
+    # The program drives exactly the template's joints, in whole counts.
+    assert main(["parse", str(program), "--json"]) == 0
+    targets = [t for t in json.loads(capsys.readouterr().out)["targets"]]
+    counts = np.array([[slot["value"] for slot in t["slots"]] for t in targets], dtype=float)
+    assert np.allclose(counts * MM_PER_COUNT, rho, atol=1e-6)
+    out = tmp_path / "identified.toml"
+    assert main(["identify", str(filled), "-s", str(NOMINAL), "-o", str(out)]) == 0
+    values, std = identified_values(out)
+    assert set(std) == set(HIDDEN)
+    assert all(abs(values[n] - HIDDEN[n]) < 4 * std[n] for n in HIDDEN)
+
+
+def test_planned_poses_identify_better_than_random_ones(tmp_path, capsys):
+    program = tmp_path / "poses.ngc"
+    assert main(["identify", "--plan", "15", "-s", str(NOMINAL), "-o", str(program), "--report",
+                 str(tmp_path / "plan.json")]) == 0
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    assert plan["maximised"] == "O1"
+    assert all(plan["observability"][k] > plan["random_set_observability"][k] for k in ("O1", "O2", "O3", "O4"))
+    text = program.read_text()
+    assert text.startswith("%\n") and text.count("\nM0\n") == 15 and "G21 G90" in text
+    filled, _ = _fill_template(tmp_path / "poses.csv", np.random.default_rng(22))
+    assert main(["identify", str(filled), "-s", str(NOMINAL), "-o", str(tmp_path / "a.toml")]) == 0
+    rng = np.random.default_rng(22)
+    rho = commanded_joints(rng, 15)
+    random_csv = write_csv(tmp_path / "random.csv", rho, measure(rng, rho))
+    assert main(["identify", str(random_csv), "-s", str(NOMINAL), "-o", str(tmp_path / "b.toml")]) == 0
+    planned, random = identified_values(tmp_path / "a.toml")[1], identified_values(tmp_path / "b.toml")[1]
+    # The geometric mean of the sigmas (what D-optimality shrinks) is smaller for the planned poses.
+    assert np.mean(np.log([planned[n] for n in HIDDEN])) < np.mean(np.log([random[n] for n in HIDDEN]))

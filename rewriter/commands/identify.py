@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 from rewriter.errors import RewriterError
 from rewriter.identify import IdentificationError, ParameterSpace, identify, problem_from_file
 from rewriter.identify._output import dump_report, report, write_signature
-from rewriter.signature import load_signature
+from rewriter.files import write_atomically
+from rewriter.signature import Signature, load_signature
 
 
 class UsageError(RewriterError):
@@ -22,10 +24,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "The CSV names the joints as commanded (as 'signature show' lists them) and the measured "
                     "pose as measured_<component>, in the signature's units. Parameters the rows cannot "
                     "identify are named and left at their start values.")
-    parser.add_argument("measurements", metavar="MEASUREMENTS.csv")
+    parser.add_argument("measurements", metavar="MEASUREMENTS.csv", nargs="?")
     parser.add_argument("-s", "--signature", required=True, metavar="START.toml",
                         help="the start signature (nominal values, drives, travels); its layout is kept")
-    parser.add_argument("-o", "--output", required=True, metavar="IDENTIFIED.toml")
+    parser.add_argument("-o", "--output", required=True, metavar="IDENTIFIED.toml",
+                        help="the identified signature; with --plan: POSES.ngc, POSES.dmc or POSES.csv")
+    parser.add_argument("--plan", type=int, metavar="N",
+                        help="instead of identifying, choose N poses that maximise the observability index O1 "
+                             "(D-optimality) and write them as a measurement program plus a CSV template")
     parser.add_argument("--free", metavar="NAMES",
                         help="comma-separated parameters to fit (e.g. s,d1,d3,rho1.lead_error); "
                              "default: every parameter the rows can identify")
@@ -38,6 +44,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     signature = load_signature(args.signature)
+    if args.plan is not None:
+        return run_plan(args, signature)
+    if args.measurements is None:
+        raise UsageError("identify needs MEASUREMENTS.csv (or --plan N to choose the poses to measure)")
     space = ParameterSpace.of(signature)
     free = _free(args.free, space.names)
     problem, table = problem_from_file(signature, args.measurements, args.frame == "free")
@@ -51,6 +61,43 @@ def run(args: argparse.Namespace) -> int:
         dump_report(data, args.report)
     print(summary(data, signature.length_unit))
     return 0
+
+
+def run_plan(args: argparse.Namespace, signature: Signature) -> int:
+    """``--plan N``: the poses, the program in the output's dialect, the CSV template beside it."""
+    from rewriter.identify._program import csv_template, galil_program, gcode_program, whole_counts
+    from rewriter.identify.plan import plan_poses
+
+    if args.measurements is not None:
+        raise UsageError("--plan chooses poses: it takes no MEASUREMENTS.csv")
+    space = ParameterSpace.of(signature)
+    rows_per_pose = len(signature.kinematics.pose_names)
+    if args.plan * rows_per_pose <= len(space.names) + (3 if args.frame == "free" else 0) or args.plan > 1000:
+        raise UsageError(f"--plan {args.plan}: choose between {len(space.names) // rows_per_pose + 2} and 1000 poses "
+                         f"for {len(space.names)} parameters")
+    output = Path(args.output)
+    suffix = output.suffix.lower()
+    if suffix not in (".csv", ".dmc", *_GCODE_SUFFIXES):
+        raise UsageError(f"--plan writes .csv, .dmc or a G-code file ({', '.join(_GCODE_SUFFIXES)}), not {output.name}")
+    plan = plan_poses(signature, args.plan, frame_free=args.frame == "free")
+    joints = whole_counts(signature, plan.joints)
+    template = output.with_suffix(".csv")
+    if suffix == ".dmc":
+        write_atomically(output, galil_program(signature, joints, template.name).encode("utf-8"))
+    elif suffix != ".csv":
+        write_atomically(output, gcode_program(signature, joints, template.name).encode("utf-8"))
+    write_atomically(template, csv_template(signature, joints, output.name).encode("utf-8"))
+    indices = "  ".join(f"{k} {v:.4g} (random {plan.random_indices[k]:.4g})" for k, v in plan.indices.items())
+    print(f"{args.plan} poses for {len(plan.parameters)} parameters, chosen to maximise O1 (D-optimality)")
+    print(f"observability (Tan et al. eqs. 12-15, scaled Jacobian): {indices}")
+    print(f"wrote {output}" + ("" if suffix == ".csv" else f" and {template}"))
+    if args.report:
+        dump_report({"poses": args.plan, "maximised": "O1", "parameters": list(plan.parameters),
+                     "observability": plan.indices, "random_set_observability": plan.random_indices}, args.report)
+    return 0
+
+
+_GCODE_SUFFIXES = (".ngc", ".nc", ".gcode", ".tap", ".cnc")
 
 
 def _free(text: str | None, names: tuple[str, ...]) -> list[str] | None:
