@@ -476,3 +476,12 @@ def test_planned_poses_identify_better_than_random_ones(tmp_path, capsys):
     planned, random = identified_values(tmp_path / "a.toml")[1], identified_values(tmp_path / "b.toml")[1]
     # The geometric mean of the sigmas (what D-optimality shrinks) is smaller for the planned poses.
     assert np.mean(np.log([planned[n] for n in HIDDEN])) < np.mean(np.log([random[n] for n in HIDDEN]))
+
+
+def test_measurements_in_the_wrong_units_are_refused(tmp_path, capsys):
+    rng = np.random.default_rng(8)
+    rho = commanded_joints(rng, 30)
+    measured = measure(rng, rho)
+    measured[:, :2] /= 1000.0  # written in metres for a millimetre signature
+    code, err = run_identify(tmp_path, write_csv(tmp_path / "m.csv", rho, measured).read_text(), capsys)
+    assert code == 4 and "are the rows in mm and deg" in err and "--frame free" in err

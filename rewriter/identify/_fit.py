@@ -167,6 +167,7 @@ def identify(problem: Problem, free: list[str] | None) -> Fit:
             f"parameters ({', '.join(all_names[i] for i in forced)}): measure more poses")
     units = list(space.units) + [_frame_unit(space, k) for k in (frame.kinds if frame else ())]
     residuals = _Residuals(problem, forced + optional, base, weights)
+    _check_plausible(problem, residuals.raw(base))
     jac = residuals.jacobian(base[forced + optional])
     fitted, dependencies = _identifiable(jac, forced, optional, all_names, units)
     if n_res <= len(fitted):
@@ -185,6 +186,29 @@ def identify(problem: Problem, free: list[str] | None) -> Fit:
     return Fit(space, start, vector[: len(names)], tuple(all_names[i] for i in robot_fitted), covariance,
                frame, frame_start, vector[len(names):], tuple(dependencies), before, after, noise, evaluations,
                tuple(all_names[i] for i in order))
+
+
+def _check_plausible(problem: Problem, raw: NDArray[np.float64]) -> None:
+    """Refuse rows the start model misses by a fifth of the workspace: wrong units or a foreign frame.
+
+    A calibration corrects millimetres on a table of decimetres; a measurement in metres for a
+    millimetre signature, or in an instrument's frame with ``--frame robot``, misses by far more,
+    and a fit to it would be a wrong signature with a plausible-looking residual.
+    """
+    s = problem.space.signature
+    kinds = s.kinematics.joint_kinds
+    spans = [a.travel[1] - a.travel[0] for a, k in zip(s.actuators, kinds, strict=True)
+             if k is JointKind.PRISMATIC and np.isfinite(a.travel[1] - a.travel[0])]
+    lengths = [i for i in problem.measured_components if s.kinematics.pose_kinds[i] is JointKind.PRISMATIC]
+    if not spans or not lengths:
+        return
+    miss = float(np.sqrt(np.mean(np.sum(raw[:, lengths] ** 2, axis=1))))
+    if miss > 0.2 * max(spans):
+        frame = "" if problem.frame_free else "; if the instrument has its own origin, use --frame free"
+        raise IdentificationError(
+            f"the measured positions are {miss / s.length_scale:.6g} {s.length_unit} (rms) from where the start "
+            f"model puts them, more than a fifth of the largest travel: are the rows in {s.length_unit} and "
+            f"{s.angle_unit}, as the signature is{frame}?")
 
 
 def _frame_unit(space: ParameterSpace, kind: str) -> Unit:
