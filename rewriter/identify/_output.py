@@ -19,11 +19,12 @@ import tomlkit
 from numpy.typing import NDArray
 
 from rewriter.files import write_atomically
-from rewriter.identify._fit import Fit
+from rewriter.identify._fit import Fit, _frame_unit
+from rewriter.identify._parameters import Unit
 from rewriter.kinematics import JointKind
 from rewriter.signature import parse_signature
 
-__all__ = ["residual_summary", "signature_text", "report", "write_signature"]
+__all__ = ["correlations", "dump_report", "report", "residual_summary", "signature_text", "write_signature"]
 
 METHOD = "rewriter identify: Levenberg-Marquardt least squares (scipy), identifiability by pivoted QR"
 
@@ -100,9 +101,7 @@ def _provenance(doc: Any, fit: Fit, measurements: str, today: datetime.date) -> 
         provenance["not_identifiable"] = left
 
 
-def _unit(fit: Fit, name: str):
-    from rewriter.identify._fit import _frame_unit
-
+def _unit(fit: Fit, name: str) -> Unit:
     space = fit.space
     if name in space.names:
         return space.units[space.names.index(name)]
