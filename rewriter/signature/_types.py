@@ -7,10 +7,13 @@ from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 from typing import Any, Literal
 
+import numpy as np
+from numpy.typing import NDArray
+
 from rewriter.drive import Actuator
 from rewriter.kinematics import KinematicModel, Table, VectorParameters
 
-__all__ = ["GcodeMapping", "Signature"]
+__all__ = ["GcodeMapping", "ParameterCovariance", "Signature"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,23 @@ class GcodeMapping:
     work_offsets: Mapping[str, Mapping[str, float]] = field(default_factory=lambda: MappingProxyType({}))
 
 
+@dataclass(frozen=True, eq=False)
+class ParameterCovariance:
+    """How well the identified parameters are known: their covariance, SI.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Parameter names (``s``, ``tool_x``, ``rho1.lead_error``…); a parameter
+        that is not named is taken as exact.
+    covariance : array, shape (m, m), read-only
+        In SI (m², rad², relative lead errors dimensionless), symmetric, positive semi-definite.
+    """
+
+    names: tuple[str, ...]
+    covariance: NDArray[np.float64]
+
+
 @dataclass(frozen=True)
 class Signature:
     """What calibration found out about one robot, SI inside.
@@ -72,6 +92,8 @@ class Signature:
         spelling and left-out defaults do not change it.
     kinematics : KinematicModel
         The model object for ``model`` (and the actuator count).
+    uncertainty : ParameterCovariance or None
+        The ``[uncertainty]`` section (written by ``rewriter identify``), if any.
     """
 
     path: str
@@ -89,6 +111,7 @@ class Signature:
     gcode: GcodeMapping | None
     hash: str
     kinematics: KinematicModel
+    uncertainty: ParameterCovariance | None = None
 
     @property
     def is_identity(self) -> bool:
