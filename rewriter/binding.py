@@ -51,6 +51,8 @@ class Binding:
     letters: tuple[str | None, ...]
     revolute: tuple[bool, ...]
     angle_scale: float  # radians per program angle unit
+    #: The finest step an actuator makes in each coordinate (one count), SI; None where none drives it alone.
+    steps: tuple[float | None, ...] = ()
 
     @property
     def axes(self) -> tuple[str, ...]:
@@ -105,4 +107,21 @@ def binding_for(signature: Signature, dialect: Dialect) -> Binding:
     else:
         names, revolute = tuple(model.joint_names), revolute_joints
     words = {name: word.upper() for name, word in mapping.words.items()}
-    return Binding(space, tuple(words.get(name) for name in names), revolute, signature.angle_scale)
+    return Binding(space, tuple(words.get(name) for name in names), revolute, signature.angle_scale,
+                   _steps(signature, space, revolute, revolute_joints))
+
+
+def _steps(signature: Signature, space: Space, revolute: tuple[bool, ...],
+           revolute_joints: tuple[bool, ...]) -> tuple[float | None, ...]:
+    """One count of the drive, per coordinate: a joint's own, or the finest of the joints of its kind.
+
+    For a Cartesian pose the finest actuator of the same kind (length or
+    angle) bounds what a written digit needs to resolve; a pose angle that
+    only prismatic joints make (the PreXYT's theta) has no such bound here.
+    """
+    counts = [a.lead / a.counts_per_rev for a in signature.actuators]
+    if space is Space.JOINT:
+        return tuple(counts)
+    finest = {kind: min((c for c, r in zip(counts, revolute_joints) if r is kind), default=None)
+              for kind in (True, False)}
+    return tuple(finest[r] for r in revolute)

@@ -16,12 +16,13 @@ words it needs; the modal state of the original line carries over to them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from decimal import Decimal
 
 import numpy as np
 
-from rewriter.binding import Binding, Space
+from rewriter.binding import PROGRAM_LENGTH_SCALE, Binding, Space
 from rewriter.emit import Edit
 from rewriter.errors import CompensationError, LocatedError
 from rewriter.interior import Interior
@@ -79,12 +80,21 @@ class PlannedTarget:
 
 
 def decimals_for(binding: Binding, index: int, units: str | None) -> int:
-    """Decimal places a G-code value needs: 0.1 µm in mm, 0.25 µm in inch, 1e-4 degree."""
+    """Decimal places a G-code value needs: 0.1 µm in mm, 0.25 µm in inch, 1e-4 degree, or one count if finer.
+
+    A drive that steps finer than that (the XYΘ stage's 0.05 µm screws and
+    1 µ° rotation stage) gets as many places as one of its counts needs.
+    """
     if binding.space is Space.COUNTS:
         return 0
     if binding.revolute[index]:
-        return 4 if binding.angle_scale != 1.0 else 6
-    return 5 if units == "in" else 4
+        places, unit = (4 if binding.angle_scale != 1.0 else 6), binding.angle_scale
+    else:
+        places, unit = (5 if units == "in" else 4), PROGRAM_LENGTH_SCALE[units or "mm"]
+    step = binding.steps[index] if index < len(binding.steps) else None
+    if step:
+        places = max(places, math.ceil(-math.log10(step / unit) - 1e-9))
+    return places
 
 
 class Planner:

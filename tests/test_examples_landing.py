@@ -62,9 +62,10 @@ def test_xytheta_stage_program_lands_within_the_last_printed_digit(tmp_path):
     um = np.array([1000.0, 1000.0, 1.0])  # the program's X, Y are in mm (G21), C in degrees
     intended = stage_forward(nominal, original * um)
     landed = stage_forward(identified, commanded * um)
-    # The last printed digit is 0.1 µm on X and Y; a rounding of C by 0.5e-4° turns the
-    # 12 mm rotation-centre arm by about 0.01 µm.
-    assert decimals == 4
-    assert np.abs(landed[:, :2] - intended[:, :2]).max() <= 0.1 + 0.02
+    # The words are written to the drives' resolution (issue 13, item 9): X and Y step 0.05 µm, so
+    # the last printed digit is 0.01 µm; C steps 1 µ° (6 decimals), which turns the 12 mm
+    # rotation-centre arm by about 0.0002 µm.
+    assert decimals >= 5  # trailing zeros are not printed
+    assert np.abs(landed[:, :2] - intended[:, :2]).max() <= 0.01 + 0.002
     before = stage_forward(identified, original * um)
     assert np.hypot(*(before - intended)[:, :2].T).max() > 20  # tens of µm uncompensated, as in §VI
