@@ -154,6 +154,10 @@ class Planner:
 
     def _first_piece(self, point: Point, values: np.ndarray) -> tuple[list[Edit], tuple[Decimal, ...]]:
         """Edits of the statement's own numbers, and where it now leaves the robot."""
+        if point.group is not None:
+            from rewriter.galil_plan import plan_group  # a Galil BG group: settings in several statements
+
+            return plan_group(self, point, values)
         edits: list[Edit] = []
         commanded = []
         missing: list[tuple[int, Decimal]] = []

@@ -136,6 +136,7 @@ class Point:
     start: np.ndarray | None = None  # the position before the move, if every coordinate is known
     origin: tuple[int, ...] | None = None  # Galil: the points the VM sequence's VP values are measured from
     before: tuple[int, ...] | None = None  # per coordinate, the point that set where the robot is before the move
+    group: object | None = None  # Galil: the BG group this target is (rewriter.galil_track.GroupPlan)
 
 
 @dataclass
@@ -460,4 +461,8 @@ def track_program(program: Program, binding: Binding) -> Track:
     """The :class:`Track` of a program under a binding."""
     if binding.space is not Space.COUNTS and program.dialect is Dialect.GALIL:
         raise ValueError("a Galil program is always bound in counts")
+    if program.dialect is Dialect.GALIL:
+        from rewriter.galil_track import GalilTracker  # Galil motion starts at BG
+
+        return GalilTracker(program, binding).run()
     return Tracker(program, binding).run()

@@ -238,3 +238,57 @@ def distance_to_polyline(points: np.ndarray, polyline: np.ndarray, chunk: int = 
         t = np.clip(((p - a) * ab).sum(axis=2) / length2, 0.0, 1.0)
         out.append(np.sqrt(((a + t[..., None] * ab - p) ** 2).sum(axis=2)).min(axis=1))
     return np.concatenate(out)
+
+
+# --- Galil moves as the controller starts them: at BG -------------------------------------------
+
+_GALIL_ALIAS = {"X": "A", "Y": "B", "Z": "C", "W": "D"}
+
+
+def _bg_mask(text: str) -> str:
+    """The axes a ``BG`` statement starts, written again from the DMC rule: no letters, all of A-H."""
+    letters = text.strip()[2:].split("'")[0].replace(",", "").replace(" ", "")
+    if not letters:
+        return "ABCDEFGH"
+    return "".join(_GALIL_ALIAS.get(ch, ch) for ch in letters if ch not in "ST")
+
+
+def galil_bg_counts(path: Path, axes: str = "ABC", start: tuple[float, ...] = (0.0, 0.0, 0.0)) -> np.ndarray:
+    """Absolute counts of ``axes`` after every BG that moves one of them.
+
+    Followed from the parser's targets and events only, with the controller's
+    rules as the DMC reference states them (section 4): PA/PR set each axis's
+    next target and a skipped slot keeps it; BG starts the axes of its mask;
+    an axis BG starts without a new setting stays at its PA target or moves
+    its last PR distance again; DP defines the position. ``?`` slots are queries.
+    """
+    position = np.array(start, dtype=float)
+    pending: dict[str, tuple[str, float]] = {}  # axis -> ("PA" | "PR", value) since the axis was last started
+    last: dict[str, tuple[str, float]] = {}
+    rows = []
+    for item in parsed(path, Dialect.GALIL).items:
+        command = item.command
+        if hasattr(item, "slots") and command in ("PA", "PR", "DP"):
+            for slot in item.positions():
+                if not isinstance(slot.value, NumberLiteral):
+                    assert slot.value.text.strip() == "?", f"line {item.line}: {slot.value.text!r}"
+                    continue
+                if command == "DP":
+                    if slot.axis in axes:
+                        position[axes.index(slot.axis)] = slot.value.value
+                    last[slot.axis] = ("PA", slot.value.value)
+                else:
+                    pending[slot.axis] = (command, slot.value.value)
+        elif not hasattr(item, "slots") and command == "BG":
+            moved = False  # a new setting, or a PR distance repeated
+            for axis in _bg_mask(item.text):
+                setting = pending.pop(axis, None)
+                kind, value = setting or last.get(axis, ("PR", 0.0))
+                last[axis] = (kind, value)
+                if axis in axes:
+                    i = axes.index(axis)
+                    position[i] = value if kind == "PA" else position[i] + value
+                    moved = moved or setting is not None or (kind == "PR" and value != 0)
+            if moved:
+                rows.append(position.copy())
+    return np.array(rows)

@@ -141,3 +141,30 @@ def test_the_scan_itself_finds_literals() -> None:
         (3, "1", True), (6, "-2", True), (30, "3", True), (35, "4", True), (37, "5", True),
         (55, "10", False),
     ]
+
+
+def _identity_gantry(tmp_path: Path) -> Path:
+    """The example gantry with identified = nominal, no lead errors and unbounded travel."""
+    text = (Path(__file__).resolve().parents[1] / "signatures" / "cartesian-example.toml").read_text()
+    text = re.sub(r"(?ms)^\[identified\].*?(?=^\[\[actuator\]\])", "[identified]\n\n", text)
+    text = re.sub(r"(?m)^lead_error = .*$", "lead_error = 0.0", text)
+    text = re.sub(r"(?m)^travel = .*$", "travel = [-1e9, 1e9]", text)
+    path = tmp_path / "identity.toml"
+    path.write_text(text)
+    return path
+
+
+def test_corpus_round_trips_byte_for_byte_under_an_identity_signature(tmp_path) -> None:
+    # The whole pipeline (groups, tracking, planning, verification), not the identity shortcut.
+    from rewriter.ir import Dialect
+    from rewriter.rewrite import RewriteOptions, rewrite_text
+    from rewriter.signature import load_signature
+
+    signature = load_signature(_identity_gantry(tmp_path))
+    assert signature.is_identity
+    options = RewriteOptions(unresolved="warn", identity_shortcut=False, max_deviation=None)
+    for path in FILES:
+        data = path.read_bytes()
+        result = rewrite_text(SourceText.from_bytes(data, str(path)), Dialect.GALIL, signature, options)
+        assert result.source.to_bytes() == data and result.text == result.source.text, path
+        assert result.edits == (), path

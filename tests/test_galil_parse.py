@@ -255,14 +255,14 @@ def test_comments_strings_and_rem_hide_numbers() -> None:
 
 def test_comment_with_semicolon_and_motion_warns() -> None:
     program = parse("'DM d[8];'delta\nNO x; PA 100\nPA 1;'old; PR 500, 2\nNO: JP #DONE; EN\n")
-    got = [(d.line, d.column, d.code) for d in program.diagnostics]
-    assert got == [(2, 7, "comment-may-execute"), (3, 12, "comment-may-execute")]
-    assert "PR 500, 2" in program.diagnostics[1].message
+    comments = [d for d in program.diagnostics if d.code != "never-started"]
+    assert [(d.line, d.column, d.code) for d in comments] == [(2, 7, "comment-may-execute"), (3, 12, "comment-may-execute")]
+    assert "PR 500, 2" in comments[1].message
 
 
 def test_slash_comments_need_the_preprocessor_header() -> None:
-    with_header = parse("##a\n##b\nPAA=4000 // fwd\n")
-    without = parse("PAA=4000 // fwd\n")
+    with_header = parse("##a\n##b\nPAA=4000 // fwd\nBG A\n")
+    without = parse("PAA=4000 // fwd\nBG A\n")
     assert with_header.diagnostics == ()
     assert [(d.line, d.column, d.code) for d in without.diagnostics] == [(1, 10, "slash-comment")]
     assert slot_rows(with_header)[0][6] == slot_rows(without)[0][6] == "4000"

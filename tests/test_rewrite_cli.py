@@ -59,16 +59,16 @@ def test_a_line_pushed_over_80_characters_is_an_error(tmp_path, capsys):
 
 
 def test_unresolved_targets_fail_by_default_and_are_listed(tmp_path, capsys):
-    program = write(tmp_path, "var.dmc", b"DP 0,0,0\nPA 55118,157480,157480\nPA x,157480,157480\n")
+    program = write(tmp_path, "var.dmc", b"DP 0,0,0\nPA 55118,157480,157480;BG ABC\nPA x,157480,157480;BG ABC\n")
     err = rewrite_fails(capsys, program)
     assert f"{program}:3:1: unresolved target: PA" in err and "'x'" in err
 
 
 def test_unresolved_warn_leaves_the_target_as_written_and_says_so(tmp_path, capsys):
-    program = write(tmp_path, "var.dmc", b"DP 0,0,0\nPA 55118,157480,157480\nPA x,157480,157480\n")
+    program = write(tmp_path, "var.dmc", b"DP 0,0,0\nPA 55118,157480,157480;BG ABC\nPA x,157480,157480;BG ABC\n")
     out = tmp_path / "out.dmc"
     assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(out), "--unresolved", "warn"]) == 0
-    assert b"\nPA x,157480,157480\n" in out.read_bytes()
+    assert b"\nPA x,157480,157480;BG ABC\n" in out.read_bytes()
     assert b"PA 53569,157552,156427" in out.read_bytes()
     assert f"{program}:3:1: warning: unresolved target, left as written" in capsys.readouterr().err
 
@@ -156,11 +156,11 @@ def test_output_dir_mirrors_a_tree_and_jobs_run_in_parallel(tmp_path, capsys):
 
 def test_one_failing_program_does_not_stop_the_batch(tmp_path, capsys):
     good = write(tmp_path, "good.dmc", PICK.read_bytes())
-    bad = write(tmp_path, "bad.dmc", b"DP 0,0,0\nPR 1000,0,0\nJP #A\n#A\nPR 1000,0,0\n")
+    bad = write(tmp_path, "bad.dmc", b"DP 0,0,0\nPR 1000,0,0;BG ABC\nJP #A\n#A\nPR 1000,0,0;BG ABC\n")
     out = tmp_path / "out"
     assert main(["rewrite", str(good), str(bad), "-s", PREXYT, "-o", str(out)]) == EXIT_FAILED
     err = capsys.readouterr().err
-    assert f"{bad}:5:1: unresolved target: PR" in err and "after label" in err
+    assert f"{bad}:5:13: unresolved target: BG" in err and "after label" in err
     assert "1 program rewritten, 0 unchanged, 1 failed" in err
     assert (out / "good.dmc").exists() and not (out / "bad.dmc").exists()
 
@@ -230,7 +230,8 @@ def test_report_json_has_per_target_errors_before_and_after(tmp_path):
     program = data["programs"][0]
     assert len(program["targets"]) == 6
     first = program["targets"][0]
-    assert (first["line"], first["column"], first["command"]) == (11, 1, "PA")
+    # A move is located at the BG that starts it (the PA on the same line set its targets).
+    assert (first["line"], first["column"], first["command"]) == (11, 24, "BG")
     assert first["intended_pose"]["x"] == pytest.approx(150.0, abs=1e-3)
     assert first["emitted"] == [53569, 157552, 156427]
     assert 0.9 < program["error_before"]["max"] < 1.3 and program["error_after"]["max"] < 1e-3

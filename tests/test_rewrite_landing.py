@@ -103,7 +103,7 @@ def test_ten_thousand_relative_galil_moves_do_not_drift(tmp_path):
     counts = np.round(_random_walk(np.random.default_rng(41), 10_000, np.array([20, 100, 100]) / step,
                                    np.array([150, 200, 200]) / step))
     deltas = np.diff(counts, axis=0).astype(int)
-    lines = ["DP 0,0,0", "PA {},{},{}".format(*counts[0].astype(int))]
+    lines = ["DP 0,0,0", "PA {},{},{};BG ABC;AM ABC".format(*counts[0].astype(int))]
     lines += ["PR {},{},{};BG ABC;AM ABC".format(*d) for d in deltas]
     program = write_program(tmp_path / "walk.dmc", lines)
     out = tmp_path / "out.dmc"

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from rewriter.commands._common import add_dialect_argument, dialect_of
 from rewriter.files import read_program
-from rewriter.ir import NumberLiteral, Program, Target
+from rewriter.galil_groups import Group, Hold, Repeat, assemble
+from rewriter.ir import Dialect, NumberLiteral, Program, Target
 from rewriter.parse import parse_program
 from rewriter.source import SourceText
 
@@ -53,14 +54,48 @@ def program_as_json(program: Program) -> dict:
     } for t in program.targets]
     resolved = sum(s.resolved for t in program.targets for s in t.positions())
     unresolved = sum(not s.resolved for t in program.targets for s in t.positions())
+    groups = _groups(program)
     return {
         "path": program.source.path, "dialect": program.dialect.value, "targets": targets,
+        **({"groups": [_group_json(g) for g in groups]} if program.dialect is Dialect.GALIL else {}),
         "events": [{"line": e.line, "column": e.column, "kind": e.kind.value, "command": e.command}
                    for e in program.events],
         "diagnostics": [{"line": d.line, "column": d.column, "severity": d.severity.value,
                          "code": d.code, "message": d.message} for d in program.diagnostics],
         "position_slots": {"resolved": resolved, "unresolved": unresolved},
     }
+
+
+def _groups(program: Program) -> tuple[Group, ...]:
+    """Galil: the PA/PR settings each BG starts (rewriter.galil_groups)."""
+    return assemble(program.items).groups if program.dialect is Dialect.GALIL else ()
+
+
+def _carried_text(state: object) -> str:
+    if isinstance(state, Hold):
+        return "holds"
+    if isinstance(state, Repeat):
+        return f"repeats the {state.setting.place}"
+    return f"unknown: {state.why}"
+
+
+def _group_json(group: Group) -> dict:
+    return {
+        "line": group.bg.line, "column": group.bg.column, "started": list(group.started),
+        "settings": [{"axis": axis, "line": s.statement.line, "column": s.statement.column,
+                      "command": s.statement.command, "text": s.slot.value.text,
+                      "reference": s.statement.reference.value} for axis, s in group.settings.items()],
+        "carried": {axis: _carried_text(state) for axis, state in group.carried.items()},
+        **({"unknown_mask": group.unknown_mask} if group.unknown_mask else {}),
+    }
+
+
+def _group_line(group: Group) -> str:
+    """``4:1  BG starts ABC: A=64252 (PA at 2:1) ...; D holds``: which lines set which axis."""
+    words = [f"{axis}={s.slot.value.text} ({s.place})" for axis, s in group.settings.items()]
+    words += [f"{axis} {_carried_text(state)}" for axis, state in group.carried.items()]
+    started = "".join(group.started) if not group.unknown_mask else f"? ({group.unknown_mask})"
+    return f"{group.bg.line}:{group.bg.column}\tBG starts {started}:\t{'; '.join(words)}"
 
 
 def _target_line(target: Target) -> str:
@@ -77,6 +112,7 @@ def _target_line(target: Target) -> str:
 def program_as_text(program: Program) -> str:
     """One line per target, then the unresolved slots and the diagnostics."""
     out = [_target_line(t) for t in program.targets]
+    out += [_group_line(g) for g in _groups(program)]
     for target in program.targets:
         for slot in target.unresolved():
             out.append(f"{program.source.path}:{target.line}:{target.column}: unresolved "

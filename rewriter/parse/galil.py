@@ -20,6 +20,7 @@ import re
 from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedInput
 
+from rewriter.galil_groups import assemble
 from rewriter.ir import (
     Diagnostic,
     Dialect,
@@ -54,7 +55,11 @@ _EVENT_COMMANDS: dict[str, EventKind] = {
     **dict.fromkeys(("EN", "RE", "RI"), EventKind.RETURN),
     **dict.fromkeys(("HM", "FI", "FE"), EventKind.HOME),
     **dict.fromkeys(("LM", "VM", "CM", "LE", "VE", "CS", "BG"), EventKind.MODE),
+    # What decides when Galil axes start and stop (rewriter.galil_groups): waits, stops, jog, tracking.
+    **dict.fromkeys(("AM", "MC", "ST", "AB", "JG", "PT"), EventKind.MODE),
 }
+# Per-axis forms of those that take values ("PTA=1", "JGB=-500").
+_AXIS_MODE_COMMANDS = frozenset({"PT", "JG"})
 # Two-character DMC-4103 mnemonics, to tell "DC=decel" (a command name used as
 # a variable) from "T1=5" (a variable that only looks like one).
 _COMMANDS = frozenset(
@@ -147,7 +152,10 @@ class _Extractor:
             line = masked[span.start : span.end]
             if line.strip():
                 self._line(line, span.start)
-        return Program(self.source, Dialect.GALIL, tuple(self.items), tuple(self.diagnostics))
+        items = tuple(self.items)
+        # Settings no BG starts are the program's to hear about (rewriter.galil_groups).
+        diagnostics = (*self.diagnostics, *assemble(items).diagnostics)
+        return Program(self.source, Dialect.GALIL, items, tuple(sorted(diagnostics, key=_line_order)))
 
     # ---- lines and pieces -------------------------------------------------
 
@@ -241,6 +249,8 @@ class _Extractor:
         if mnemonic in POSITION_COMMANDS and not indexed and axis_suffix(suffix) is not None:
             args = _arglist(stmt.children[2])
             self._add(self.targets.from_axis_form(mnemonic, suffix, head, span, args, base))
+        elif mnemonic in _AXIS_MODE_COMMANDS and not indexed and axis_suffix(suffix) is not None:
+            self._event(head, span, EventKind.MODE, mnemonic)
         elif name in _COMMANDS and not indexed:
             self._command_as_variable(name, head, span, base)
         elif mnemonic in POSITION_COMMANDS and suffix[:1].isdigit():
@@ -422,6 +432,10 @@ def _text_tree(text: str) -> tuple[Tree, dict[int, ListForms]]:
     same lines again. Raises ``UnexpectedInput`` (not cached) when ``text`` is no DMC.
     """
     return build_parser().parse(text), {}
+
+
+def _line_order(diagnostic: Diagnostic) -> tuple[int, int]:
+    return diagnostic.line, diagnostic.column
 
 
 def _arglist(node: object) -> list[Tree | None]:

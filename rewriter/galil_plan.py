@@ -1,0 +1,72 @@
+"""Planning a Galil ``BG`` group: edits in the statements that set each axis.
+
+Each robot axis the group sets keeps its literal where the program wrote it
+(``PAA=``, a slot of ``PA a,b,c``, a ``PR`` on another line) and gets its
+compensated value there: absolute for ``PA``, the difference of quantised
+compensated positions for ``PR``. A robot axis that ``BG`` starts but no
+setting of the group names, and that the identified robot must move, gets a
+``PAm=`` statement added right after the group's last setting: an absolute
+setting needs no base, never touches a statement another group also uses,
+and reads as what it is in a diff. An axis ``BG`` does not start cannot be
+added (that would change what the program moves), so it is an error.
+"""
+
+from __future__ import annotations
+
+from decimal import Decimal
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from rewriter.emit import Edit
+from rewriter.errors import CompensationError
+from rewriter.ir import NumberLiteral
+from rewriter.numbers import format_like, quantize
+from rewriter.source import Span
+from rewriter.track import Point
+
+if TYPE_CHECKING:
+    from rewriter.galil_track import GroupPlan
+    from rewriter.plan import Planner
+
+
+def plan_group(planner: Planner, point: Point, values: np.ndarray) -> tuple[list[Edit], tuple[Decimal, ...]]:
+    """Edits of a group's settings and the added ones, and where the group leaves the robot."""
+    group: GroupPlan = point.group
+    edits: list[Edit] = []
+    commanded: list[Decimal] = []
+    added: list[str] = []
+    missing: list[str] = []
+    for index, value in enumerate(values):
+        base = planner._base(point, index)
+        quantised = quantize(value, 0)
+        slot = point.given.get(index)
+        if slot is not None:
+            literal = slot.value
+            assert isinstance(literal, NumberLiteral)
+            relative = index in group.relative
+            written = quantised - base if relative else quantised
+            planner._check_range(point.target, slot.word or slot.axis, literal.span.start, written)
+            text = format_like(float(written), literal.text, integer=True)
+            edits.append(Edit(literal.span, literal.text, text))
+            commanded.append((base if relative else 0) + Decimal(text))
+            continue
+        letter = planner.binding.letters[index]
+        if quantised == base and index not in group.repeats:
+            commanded.append(base)
+        elif index in group.started:
+            added.append(f"PA{letter}={int(quantised)}")
+            commanded.append(quantised)
+        else:
+            missing.append(letter or "?")
+            commanded.append(quantised)
+    if added:
+        edits.append(Edit(Span(group.insert_at, group.insert_at), "", "".join(";" + a for a in added)))
+    if missing:
+        target = point.target
+        planner.errors.append(CompensationError(
+            planner.source.location(target.span.start),
+            f"BG starts only some of the robot's axes, but on the identified robot axes {', '.join(missing)} "
+            f"must move as well to reach the target of this move",
+            f"start them with this BG (BG {''.join(planner.binding.axes)}); the rewriter adds their targets"))
+    return edits, tuple(commanded)
