@@ -20,6 +20,7 @@ import numpy as np
 
 from rewriter.emit import Edit
 from rewriter.errors import CompensationError
+from rewriter.galil_expr import corrected_text
 from rewriter.ir import NumberLiteral
 from rewriter.numbers import format_like, quantize
 from rewriter.source import Span
@@ -28,6 +29,18 @@ from rewriter.track import Point
 if TYPE_CHECKING:
     from rewriter.galil_track import GroupPlan
     from rewriter.plan import Planner
+
+
+def _setting_edit(value: object, written: Decimal, evaluated: int | None) -> Edit:
+    """The new text of one setting: a literal rewritten, or an expression with the correction appended.
+
+    Appending ``+d`` is exact under Galil's left-to-right evaluation: it is the
+    last operation, so it adds ``d`` to whatever the expression evaluates to.
+    """
+    if isinstance(value, NumberLiteral):
+        return Edit(value.span, value.text, format_like(float(written), value.text, integer=True))
+    assert evaluated is not None  # an expression the tracker evaluated
+    return Edit(value.span, value.text, corrected_text(value.text, int(written) - evaluated))
 
 
 def plan_group(planner: Planner, point: Point, values: np.ndarray) -> tuple[list[Edit], tuple[Decimal, ...]]:
@@ -42,14 +55,11 @@ def plan_group(planner: Planner, point: Point, values: np.ndarray) -> tuple[list
         quantised = quantize(value, 0)
         slot = point.given.get(index)
         if slot is not None:
-            literal = slot.value
-            assert isinstance(literal, NumberLiteral)
             relative = index in group.relative
             written = quantised - base if relative else quantised
-            planner._check_range(point.target, slot.word or slot.axis, literal.span.start, written)
-            text = format_like(float(written), literal.text, integer=True)
-            edits.append(Edit(literal.span, literal.text, text))
-            commanded.append((base if relative else 0) + Decimal(text))
+            planner._check_range(point.target, slot.word or slot.axis, slot.value.span.start, written)
+            edits.append(_setting_edit(slot.value, written, group.expressions.get(index)))
+            commanded.append((base if relative else 0) + written)
             continue
         letter = planner.binding.letters[index]
         if quantised == base and index not in group.repeats:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rewriter.galil_expr import NotConstant, whole_counts
 from rewriter.galil_groups import Group, GroupState, Immediate, Jogged, Repeat, Setting, Stopped, Unknown
 from rewriter.ir import (
     EventKind,
@@ -26,7 +27,7 @@ from rewriter.ir import (
     NumberLiteral,
     Reference,
     Target,
-    UnresolvedValue,
+    Unresolvable,
 )
 from rewriter.track import IssueKind, Point, Track, Tracker
 
@@ -39,7 +40,8 @@ class GroupPlan:
     starts (only those may get an added setting); ``repeats``: coordinates that
     repeat an earlier ``PR`` and so must get an explicit setting;
     ``insert_at``: the offset after the group's last setting, where added
-    ``PAm=`` statements go.
+    ``PAm=`` statements go; ``expressions``: the value of each slot that is a
+    constant expression rather than a literal.
     """
 
     bg_line: int
@@ -48,6 +50,26 @@ class GroupPlan:
     started: frozenset[int]
     repeats: frozenset[int]
     insert_at: int
+    expressions: dict[int, int]
+
+
+def setting_value(setting: Setting) -> float | str:
+    """The value of a setting: its literal, or its constant expression evaluated (else why not)."""
+    value = setting.slot.value
+    if isinstance(value, NumberLiteral):
+        return value.value
+    if value.reason is not Unresolvable.EXPRESSION:
+        return f"{value.reason.value} {value.text!r}" + (f" ({value.detail})" if value.detail else "")
+    try:
+        return float(whole_counts(value.text))
+    except NotConstant as why:
+        return f"expression {value.text!r}, which the rewriter cannot evaluate: {why}"
+
+
+def _word(setting: Setting) -> str:
+    """``PAB`` as written, or ``PA B`` for a list slot."""
+    word = setting.slot.word
+    return word if word and word != setting.statement.command else f"{setting.statement.command} {setting.axis}"
 
 
 class GalilTracker(Tracker):
@@ -140,22 +162,20 @@ class GalilTracker(Tracker):
                               carried: dict[int, object]) -> tuple[int, int, str, str] | None:
         """Where and why the group's absolute end point is unknown, or ``None``."""
         for index, setting in sorted(settings.items()):
-            value = setting.slot.value
-            if isinstance(value, UnresolvedValue):
-                detail = f" ({value.detail})" if value.detail else ""
+            value = setting_value(setting)
+            if isinstance(value, str):
                 return (setting.statement.line, setting.statement.column, setting.statement.command,
-                        f"{setting.slot.word or setting.slot.axis} is {value.reason.value} {value.text!r}{detail}, "
-                        f"started by the {group.place}")
+                        f"{_word(setting)} is {value}, started by the {group.place}")
         for index, state in sorted(carried.items()):
             letter = self.binding.letters[index]
             if isinstance(state, Unknown):
                 return (group.bg.line, group.bg.column, "BG",
                         f"{group.place} starts axis {letter} without a new setting, and its last target is "
                         f"unknown: {state.why}")
-            if isinstance(state, Repeat) and isinstance(state.setting.slot.value, UnresolvedValue):
+            if isinstance(state, Repeat) and isinstance(setting_value(state.setting), str):
                 return (group.bg.line, group.bg.column, "BG",
                         f"{group.place} starts axis {letter} without a new setting, so it repeats the "
-                        f"{state.setting.place}, whose distance is {state.setting.slot.value.text!r}")
+                        f"{state.setting.place}, whose distance is {setting_value(state.setting)}")
         for index, letter in enumerate(self.binding.letters):
             setting = settings.get(index)
             needed = setting is None or setting.relative
@@ -166,8 +186,8 @@ class GalilTracker(Tracker):
 
     def _group_as_written(self, group: Group, settings: dict[int, Setting], carried: dict[int, object]) -> None:
         """An unresolved group runs as written: its absolute literals still define their axes."""
-        defined = {i: s.slot.value.value for i, s in settings.items()
-                   if not s.relative and isinstance(s.slot.value, NumberLiteral)}
+        values = {i: setting_value(s) for i, s in settings.items()}
+        defined = {i: values[i] for i, s in settings.items() if not s.relative and not isinstance(values[i], str)}
         unknown = {i: None for i in [*settings, *carried] if i not in defined
                    and not (i in carried and not isinstance(carried[i], (Repeat, Unknown)))}
         if unknown:
@@ -179,14 +199,17 @@ class GalilTracker(Tracker):
                    repeats: dict[int, Setting]) -> None:
         nominal = list(self.nominal)
         for index, setting in settings.items():
-            value = setting.slot.value.value  # resolved: checked by _why_group_unresolved
+            value = setting_value(setting)  # a number: checked by _why_group_unresolved
             nominal[index] = self.nominal[index] + value if setting.relative else value
         for index, setting in repeats.items():
-            nominal[index] = self.nominal[index] + setting.slot.value.value
+            nominal[index] = self.nominal[index] + setting_value(setting)
+        expressions = {i: int(setting_value(s)) for i, s in settings.items()
+                       if not isinstance(s.slot.value, NumberLiteral)}
         started = frozenset(i for a in group.started if (i := self.binding.index(a)) is not None)
         plan = GroupPlan(group.bg.line, group.bg.column,
                          frozenset(i for i, s in settings.items() if s.relative), started,
-                         frozenset(repeats), max(s.statement.span.end for s in group.settings.values()))
+                         frozenset(repeats), max(s.statement.span.end for s in group.settings.values()),
+                         expressions)
         start = None if any(v is None for v in self.nominal) else np.array(self.nominal, dtype=float)
         relative = all(s.relative for s in settings.values())
         self.points.append(Point(np.array(nominal, dtype=float), tuple(self.source), target,

@@ -270,15 +270,15 @@ def galil_bg_counts(path: Path, axes: str = "ABC", start: tuple[float, ...] = (0
         command = item.command
         if hasattr(item, "slots") and command in ("PA", "PR", "DP"):
             for slot in item.positions():
-                if not isinstance(slot.value, NumberLiteral):
-                    assert slot.value.text.strip() == "?", f"line {item.line}: {slot.value.text!r}"
+                if slot.value.text.strip() == "?":
                     continue
+                value = slot.value.value if isinstance(slot.value, NumberLiteral) else galil_constant(slot.value.text)
                 if command == "DP":
                     if slot.axis in axes:
-                        position[axes.index(slot.axis)] = slot.value.value
-                    last[slot.axis] = ("PA", slot.value.value)
+                        position[axes.index(slot.axis)] = value
+                    last[slot.axis] = ("PA", value)
                 else:
-                    pending[slot.axis] = (command, slot.value.value)
+                    pending[slot.axis] = (command, value)
         elif not hasattr(item, "slots") and command == "BG":
             moved = False  # a new setting, or a PR distance repeated
             for axis in _bg_mask(item.text):
@@ -292,3 +292,43 @@ def galil_bg_counts(path: Path, axes: str = "ABC", start: tuple[float, ...] = (0
             if moved:
                 rows.append(position.copy())
     return np.array(rows)
+
+
+def galil_constant(text: str) -> float:
+    """A constant DMC expression, left to right with no precedence and parentheses grouping.
+
+    Written as a rewrite into Python's own arithmetic: every operation is
+    parenthesised in the order the controller applies it (``1000+2*3`` becomes
+    ``((1000)+2)*3``), then Python evaluates it with exact fractions.
+    """
+    import re
+    from fractions import Fraction
+
+    tokens = re.findall(r"\d+\.?\d*|\.\d+|[-+*/()]", text)
+    assert "".join(tokens) == re.sub(r"\s", "", text), f"not a constant expression: {text!r}"
+
+    def group(at: int) -> tuple[str, int]:
+        done, pending_op = None, None
+        while at < len(tokens) and tokens[at] != ")":
+            token = tokens[at]
+            if token in "+-*/" and (done is None and pending_op is None or pending_op is not None):
+                sign = token  # a sign in front of an operand
+                operand, at = operand_at(at + 1)
+                operand = f"({sign}{operand})"
+            elif token in "+-*/":
+                pending_op, at = token, at + 1
+                continue
+            else:
+                operand, at = operand_at(at)
+            done = operand if done is None else f"({done}{pending_op}{operand})"
+            pending_op = None
+        return done, at
+
+    def operand_at(at: int) -> tuple[str, int]:
+        if tokens[at] == "(":
+            inner, at = group(at + 1)
+            return f"({inner})", at + 1
+        return f"Fraction('{tokens[at]}')", at + 1
+
+    python, _ = group(0)
+    return float(eval(python, {"Fraction": Fraction}))  # noqa: S307 - built above from digits and operators

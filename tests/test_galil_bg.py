@@ -227,3 +227,31 @@ def test_parse_shows_which_lines_set_which_axis_of_which_bg(tmp_path, capsys):
     assert [g["line"] for g in groups] == [4, 5, 6]
     assert groups[0]["settings"][2] == {"axis": "C", "line": 3, "column": 1, "command": "PA", "text": "300",
                                         "reference": "absolute"}
+
+
+# --- constant expressions ----------------------------------------------------------------------
+
+
+def test_constant_expressions_are_compensated_and_keep_their_text(tmp_path):
+    # Left to right with no precedence: 1000+2*3 is 3006 and (100+2)*3 is 306 (reference 1.5);
+    # the independent follower evaluates the output's expressions with its own rule.
+    program = write(tmp_path, (
+        f"DP 0,0,0\nPA {APPROACH};BG ABC;AM ABC\n"
+        "PRA=-25*125;PRB=1000+2*3;PRC=(100+2)*3\nBG ABC;AM ABC\n"
+        "PA 135000+433,216535 , 2*100000+16535;BG ABC;AM ABC\n"))
+    code, out = rewrite(program)
+    assert code == 0
+    lines = out.read_bytes().decode().split("\n")
+    assert re.fullmatch(r"PRA=-25\*125[+-]\d+;PRB=1000\+2\*3[+-]\d+;PRC=\(100\+2\)\*3[+-]\d+", lines[3]), lines[3]
+    assert re.fullmatch(r"PA 135000\+433[+-]\d+,\d+ , 2\*100000\+16535[+-]\d+;BG ABC;AM ABC", lines[5]), lines[5]
+    assert_lands(program, out, 3)
+
+
+def test_expressions_the_rewriter_cannot_evaluate_exactly_are_unresolved_with_the_reason(tmp_path, capsys):
+    program = write(tmp_path, f"DP 0,0,0\nPA {APPROACH};BG ABC;AM ABC\nPA 1000/3,5,6;BG ABC\nPRA=x+1;BG A\n")
+    code, _ = rewrite(program, "--unresolved", "warn")
+    assert code == 0
+    err = capsys.readouterr().err
+    assert "p.dmc:3:1: warning: unresolved target, left as written: PA: PA A is expression '1000/3', which the " \
+        "rewriter cannot evaluate: 333.3333333 needs more than the controller's 16 fraction bits" in err
+    assert "p.dmc:4:1: warning: unresolved target, left as written: PR: PRA is expression 'x+1'" in err
