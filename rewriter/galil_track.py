@@ -13,13 +13,15 @@ is located at the ``BG``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from rewriter.galil_expr import NotConstant, whole_counts
+from rewriter.galil_flow import FlowInfo, Snapshot, flow_info, jump_of, merge
 from rewriter.galil_groups import Group, GroupState, Immediate, Jogged, Repeat, Setting, Stopped, Unknown
 from rewriter.ir import (
+    Event,
     EventKind,
     Item,
     ModalState,
@@ -30,6 +32,49 @@ from rewriter.ir import (
     Unresolvable,
 )
 from rewriter.track import IssueKind, Point, Track, Tracker
+
+_FLOW = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN}
+#: Passes over the program before a fixpoint of label entries and subroutine exits is given up.
+_MAX_PASSES = 8
+#: Point indices from here up name a point a later item of the pass makes (see GalilTracker._settle).
+_FORWARD = 1 << 40
+
+
+@dataclass
+class _Edges:
+    """What one pass found arriving at each label (jumps, calls) and leaving each subroutine (EN)."""
+
+    entries: dict[str, Snapshot] = field(default_factory=dict)
+    exits: dict[str, Snapshot] = field(default_factory=dict)
+
+    def same(self, other: _Edges) -> bool:
+        return (self.entries.keys() == other.entries.keys() and self.exits.keys() == other.exits.keys()
+                and all(v.same(other.entries[k]) for k, v in self.entries.items())
+                and all(v.same(other.exits[k]) for k, v in self.exits.items()))
+
+
+def _dependency_order(points: list[Point]) -> list[int] | None:
+    """Point indices so that each comes after the points it refers to (file order where free)."""
+    import heapq
+
+    deps = [{r for name in ("base", "before", "origin") for r in (getattr(p, name) or ()) if 0 <= r != i}
+            for i, p in enumerate(points)]
+    users: dict[int, list[int]] = {}
+    for i, refs in enumerate(deps):
+        for r in refs:
+            users.setdefault(r, []).append(i)
+    waiting = [len(refs) for refs in deps]
+    ready = [i for i, n in enumerate(waiting) if n == 0]
+    heapq.heapify(ready)
+    order = []
+    while ready:
+        i = heapq.heappop(ready)
+        order.append(i)
+        for user in users.get(i, ()):
+            waiting[user] -= 1
+            if waiting[user] == 0:
+                heapq.heappush(ready, user)
+    return order if len(order) == len(points) else None
 
 
 @dataclass(frozen=True)
@@ -76,11 +121,200 @@ class GalilTracker(Tracker):
     """The tracker of a Galil program: PA/PR settings move at the BG that starts them."""
 
     def run(self) -> Track:
-        self.groups = GroupState()
+        info = flow_info(self.program.items)
         unparsed_motion = {d.line for d in self.program.diagnostics if d.code == "unparsed-motion"}
-        for item in self.program.items:
-            self._item(item, unparsed_motion)
+        previous = _Edges()
+        for _ in range(_MAX_PASSES):
+            edges = self._pass(info, previous, unparsed_motion)
+            if edges.same(previous):
+                break
+            previous = edges
+        else:
+            edges = None
+        if edges is None or not self._settle():
+            # No fixpoint, or a point that depends on a later one in a cycle: every label, jump and
+            # branch forgets the position, as the conservative rule says.
+            self._pass(info, _Edges(), unparsed_motion, conservative=True)
+            self._settle()
         return Track(self.points, self.issues)
+
+    # --- one pass over the program ----------------------------------------------
+
+    def _pass(self, info: FlowInfo, previous: _Edges, unparsed_motion: set[int],
+              conservative: bool = False) -> _Edges:
+        """Follow the program once; label entries and subroutine exits come from ``previous`` and this pass."""
+        Tracker.__init__(self, self.program, self.binding)
+        self.groups = GroupState()
+        self.keys: list[object] = [(-1, 0)]  # per point: (item index, n-th point of the item)
+        self.key_index: dict[object, int] = {(-1, 0): 0}
+        self.forward: list[object] = []  # keys of points a later item makes (a subroutine's last move)
+        self.reachable = True
+        self.if_stack: list[list[object]] = []
+        self.routine: str | None = None
+        self.conservative = conservative
+        edges = _Edges()
+        for index, item in enumerate(self.program.items):
+            if isinstance(item, Event) and item.kind in _FLOW:
+                self._flow(item, info, previous, edges)
+            else:
+                self._item(item, unparsed_motion)
+            for n, _ in enumerate(self.points[len(self.keys):]):
+                self.key_index[(index, n)] = len(self.keys)
+                self.keys.append((index, n))
+        return edges
+
+    def _settle(self) -> bool:
+        """Resolve references to points made later in the pass and order the points so that
+        every point comes after the ones its numbers are measured from. False on a cycle."""
+        def index_of(value: int) -> int | None:
+            if value < _FORWARD:
+                return value
+            return self.key_index.get(self.forward[value - _FORWARD])
+
+        points = self.points
+        for point in points:
+            for name in ("base", "before", "origin"):
+                refs = getattr(point, name)
+                if refs is not None:
+                    resolved = tuple(index_of(r) for r in refs)
+                    if any(r is None for r in resolved):
+                        return False
+                    setattr(point, name, resolved)
+        order = _dependency_order(points)
+        if order is None:
+            return False
+        if order != list(range(len(points))):
+            new_index = {old: new for new, old in enumerate(order)}
+            for point in points:
+                for name in ("base", "before", "origin"):
+                    refs = getattr(point, name)
+                    if refs is not None:
+                        setattr(point, name, tuple(new_index.get(r, r) if r >= 0 else r for r in refs))
+            self.points[:] = [points[i] for i in order]
+        return True
+
+    # --- labels, jumps, subroutines and IF blocks ----------------------------------
+
+    def _flow(self, event: Event, info: FlowInfo, previous: _Edges, edges: _Edges) -> None:
+        where = f"{event.kind.value} {event.command} at {event.line}:{event.column}"
+        if self.conservative:
+            self._forget_all(where)
+            return
+        if event.kind is EventKind.LABEL:
+            self._label(event, info, previous, edges, where)
+        elif event.kind is EventKind.JUMP:
+            self._jump(event, info, previous, edges, where)
+        elif event.kind is EventKind.RETURN:
+            if self.reachable and self.routine is not None and event.command.upper() == "EN":
+                edges.exits[self.routine] = merge(edges.exits.get(self.routine), self._snapshot(), where)
+            self._dead(where)
+        else:
+            self._branch(event, where)
+
+    def _label(self, event: Event, info: FlowInfo, previous: _Edges, edges: _Edges, where: str) -> None:
+        name = event.text.strip()
+        if name in info.called:
+            self.routine = name
+        outside = info.entered_from_outside.get(name)
+        if outside or info.computed is not None:
+            why = outside or f"the JP at {info.computed.line}:{info.computed.column} may jump to any label"
+            self._forget_all(f"label {name} at {event.line}:{event.column}, which {why}")
+            return
+        entry = self._snapshot() if self.reachable else None
+        for incoming in (previous.entries.get(name), edges.entries.get(name)):
+            entry = merge(entry, incoming, f"label {name} at {event.line}:{event.column}")
+        if entry is None:
+            return  # reached by nothing the program says: stays as unknown as the dead code before it
+        self._restore(entry)
+
+    def _jump(self, event: Event, info: FlowInfo, previous: _Edges, edges: _Edges, where: str) -> None:
+        jump = jump_of(event)
+        if jump.command == "XQ" or jump.label is None or jump.label not in info.labels:
+            # A thread may move the robot at any time; a computed or missing target goes who knows where.
+            self._forget_all(where)
+            if jump.command != "XQ" and not jump.conditional:
+                self.reachable = False
+            return
+        here = self._snapshot() if self.reachable else None
+        if here is not None:
+            label = info.labels[jump.label]
+            edges.entries[jump.label] = merge(edges.entries.get(jump.label), here,
+                                              f"label {jump.label} at {label.line}:{label.column}")
+        if jump.command == "JP":
+            if not jump.conditional:
+                self._dead(where)
+            return
+        exit_state = merge(previous.exits.get(jump.label), edges.exits.get(jump.label), where)
+        if exit_state is None:
+            self._forget_all(f"{where}: subroutine {jump.label} is not seen to return")
+            return
+        after = merge(here, exit_state, where) if jump.conditional else exit_state
+        self._restore(after)
+
+    def _branch(self, event: Event, where: str) -> None:
+        command = event.command.upper()
+        here = self._snapshot() if self.reachable else None
+        if command == "IF":
+            self.if_stack.append([here, None, False])
+            return
+        if not self.if_stack:
+            self._forget_all(f"{where}, which has no IF")
+            return
+        frame = self.if_stack[-1]
+        if command == "ELSE":
+            frame[1], frame[2] = here, True
+            self._restore_or_dead(frame[0], where)
+            return
+        self.if_stack.pop()
+        other = frame[1] if frame[2] else frame[0]
+        self._restore_or_dead(merge(here, other, where), where)
+
+    # --- states ---------------------------------------------------------------
+
+    def _snapshot(self) -> Snapshot:
+        origin = None
+        if self.origin is not None:
+            origin = (tuple(self.origin[0]), tuple(self._key_of(i) for i in self.origin[1]))
+        keys = tuple(self._key_of(i) if v is not None else None for i, v in zip(self.source, self.nominal))
+        return Snapshot(tuple(self.nominal), keys, tuple(self.unknown_why), origin, self.groups.copy())
+
+    def _key_of(self, index: int) -> object:
+        if index >= _FORWARD:
+            return self.forward[index - _FORWARD]
+        return self.keys[index] if 0 <= index < len(self.keys) else ("none", index)
+
+    def _index_of(self, key: object) -> int:
+        if isinstance(key, tuple) and key and key[0] == "none":
+            return key[1]
+        if key in self.key_index:
+            return self.key_index[key]
+        self.forward.append(key)
+        return _FORWARD + len(self.forward) - 1
+
+    def _restore(self, state: Snapshot) -> None:
+        self.nominal = list(state.nominal)
+        self.source = [self._index_of(k) if k is not None else -1 for k in state.keys]
+        self.unknown_why = list(state.unknown_why)
+        self.origin = None if state.origin is None else (
+            list(state.origin[0]), [self._index_of(k) for k in state.origin[1]])
+        self.groups = state.groups.copy()
+        self.reachable = True
+
+    def _restore_or_dead(self, state: Snapshot | None, where: str) -> None:
+        if state is None:
+            self._dead(where)
+        else:
+            self._restore(state)
+
+    def _dead(self, where: str) -> None:
+        """What follows is reached only by a jump (or not at all): it starts from nothing known."""
+        self._forget_all(where)
+        self.reachable = False
+
+    def _forget_all(self, where: str) -> None:
+        self._forget(where)
+        self.groups.forget(where)
+        self.origin = None
 
     def _item(self, item: Item, unparsed_motion: set[int]) -> None:
         step = self.groups.on_item(item)

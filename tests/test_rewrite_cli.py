@@ -156,11 +156,12 @@ def test_output_dir_mirrors_a_tree_and_jobs_run_in_parallel(tmp_path, capsys):
 
 def test_one_failing_program_does_not_stop_the_batch(tmp_path, capsys):
     good = write(tmp_path, "good.dmc", PICK.read_bytes())
-    bad = write(tmp_path, "bad.dmc", b"DP 0,0,0\nPR 1000,0,0;BG ABC\nJP #A\n#A\nPR 1000,0,0;BG ABC\n")
+    # A loop of relative moves: where the PR starts is unknown at #A.
+    bad = write(tmp_path, "bad.dmc", b"DP 0,0,0\n#A\nPR 1000,0,0;BG ABC\nJP #A,x>0\n")
     out = tmp_path / "out"
     assert main(["rewrite", str(good), str(bad), "-s", PREXYT, "-o", str(out)]) == EXIT_FAILED
     err = capsys.readouterr().err
-    assert f"{bad}:5:13: unresolved target: BG" in err and "after label" in err
+    assert f"{bad}:3:13: unresolved target: BG" in err and "after label #A at 2:1, where" in err
     assert "1 program rewritten, 0 unchanged, 1 failed" in err
     assert (out / "good.dmc").exists() and not (out / "bad.dmc").exists()
 

@@ -20,6 +20,7 @@ import re
 from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedInput
 
+from rewriter.galil_flow import flow_info
 from rewriter.galil_groups import assemble
 from rewriter.ir import (
     Diagnostic,
@@ -154,7 +155,7 @@ class _Extractor:
                 self._line(line, span.start)
         items = tuple(self.items)
         # Settings no BG starts are the program's to hear about (rewriter.galil_groups).
-        diagnostics = (*self.diagnostics, *assemble(items).diagnostics)
+        diagnostics = (*self.diagnostics, *assemble(items).diagnostics, *flow_info(items).diagnostics)
         return Program(self.source, Dialect.GALIL, items, tuple(sorted(diagnostics, key=_line_order)))
 
     # ---- lines and pieces -------------------------------------------------
