@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rewriter.galil_expr import NotConstant, whole_counts
-from rewriter.galil_flow import FlowInfo, Snapshot, flow_info, jump_of, merge
+from rewriter.galil_flow import FlowInfo, Snapshot, flow_info, jump_of, merge, same_groups
 from rewriter.galil_groups import Group, GroupState, Immediate, Jogged, Repeat, Setting, Stopped, Unknown
 from rewriter.ir import (
     Event,
@@ -46,11 +46,42 @@ class _Edges:
 
     entries: dict[str, Snapshot] = field(default_factory=dict)
     exits: dict[str, Snapshot] = field(default_factory=dict)
+    # The state a subroutine's body starts from, to tell what it leaves untouched (see _returned).
+    starts: dict[str, Snapshot] = field(default_factory=dict)
 
     def same(self, other: _Edges) -> bool:
         return (self.entries.keys() == other.entries.keys() and self.exits.keys() == other.exits.keys()
                 and all(v.same(other.entries[k]) for k, v in self.entries.items())
                 and all(v.same(other.exits[k]) for k, v in self.exits.items()))
+
+
+def _subroutine_start(entry: Snapshot, name: str) -> Snapshot:
+    """The state a subroutine starts from: a coordinate its callers disagree on is unknown *because of
+    where it is called from*, a reason that stays as it is while the body leaves the coordinate alone."""
+    why = tuple(w if v is not None else f"it depends on where {name} is called from ({w})"
+                for v, w in zip(entry.nominal, entry.unknown_why))
+    return Snapshot(entry.nominal, entry.keys, why, entry.origin, entry.groups)
+
+
+def _returned(caller: Snapshot | None, start: Snapshot | None, exit_state: Snapshot) -> Snapshot:
+    """The state after a ``JS`` returns: the caller's own for what the subroutine leaves untouched.
+
+    A coordinate is untouched when the subroutine ends with it as it started
+    (the same value set by the same statement, or unknown for the same
+    reason); a subroutine that only waits or switches outputs then keeps
+    each caller's position, wherever it is called from.
+    """
+    if caller is None or start is None:
+        return exit_state
+    nominal, keys, why = list(exit_state.nominal), list(exit_state.keys), list(exit_state.unknown_why)
+    for i in range(len(nominal)):
+        same = (start.nominal[i] == exit_state.nominal[i] and start.keys[i] == exit_state.keys[i]
+                and (start.nominal[i] is not None or start.unknown_why[i] == exit_state.unknown_why[i]))
+        if same:
+            nominal[i], keys[i], why[i] = caller.nominal[i], caller.keys[i], caller.unknown_why[i]
+    groups = caller.groups if same_groups(start.groups, exit_state.groups) else exit_state.groups
+    origin = caller.origin if start.origin == exit_state.origin else exit_state.origin
+    return Snapshot(tuple(nominal), tuple(keys), tuple(why), origin, groups)
 
 
 def _dependency_order(points: list[Point]) -> list[int] | None:
@@ -225,6 +256,9 @@ class GalilTracker(Tracker):
             entry = merge(entry, incoming, f"label {name} at {event.line}:{event.column}")
         if entry is None:
             return  # reached by nothing the program says: stays as unknown as the dead code before it
+        if name in info.called:
+            entry = _subroutine_start(entry, name)
+            edges.starts[name] = entry
         self._restore(entry)
 
     def _jump(self, event: Event, info: FlowInfo, previous: _Edges, edges: _Edges, where: str) -> None:
@@ -248,7 +282,9 @@ class GalilTracker(Tracker):
         if exit_state is None:
             self._forget_all(f"{where}: subroutine {jump.label} is not seen to return")
             return
-        after = merge(here, exit_state, where) if jump.conditional else exit_state
+        start = edges.starts.get(jump.label) or previous.starts.get(jump.label)
+        returned = _returned(here, start, exit_state)
+        after = merge(here, returned, where) if jump.conditional else returned
         self._restore(after)
 
     def _branch(self, event: Event, where: str) -> None:

@@ -98,7 +98,7 @@ def test_a_relative_subroutine_called_from_two_positions_is_unresolved(tmp_path,
     assert code == 0
     err = capsys.readouterr().err
     assert "p.dmc:8:20: warning: unresolved target, left as written: BG: the position of axis A is unknown " \
-           "(after label #NUDGE at 7:1, where paths that leave it at different positions meet)" in err
+           "(it depends on where #NUDGE is called from (after label #NUDGE at 7:1, where paths" in err
 
 
 def test_automatic_subroutines_are_entered_from_anywhere(tmp_path, capsys):
@@ -120,3 +120,25 @@ def test_unbalanced_ifs_and_missing_labels_are_located_and_never_crash(tmp_path,
     err = capsys.readouterr().err
     assert "p.dmc:4:20: warning: unresolved target" in err and "branch ENDIF at 3:1, which has no IF" in err
     assert "p.dmc:6:20: warning: unresolved target" in err and "jump JP at 5:1" in err
+
+
+def test_a_subroutine_that_does_not_move_keeps_each_callers_position(tmp_path):
+    # #GRIP only switches an output and waits: after each call the robot is where that caller left it.
+    program = write(tmp_path, (
+        START + "JS #GRIP\n" + STEP + "JS #GRIP\n" + STEP + "EN\n"
+        "#GRIP\nSB 1;WT 250\n#WAIT;JP#WAIT,@IN[1]=0\nCB 1\nEN\n"))
+    code, out = rewrite(program)
+    assert code == 0
+    assert_lands(program, out, 3)
+
+
+def test_the_pam_example_with_labels_and_subroutines_lands(tmp_path):
+    # Every group of the example is absolute except the lift, whose file-order predecessor is also the
+    # move it runs after (#GRIP does not move), so the file-order follower judges each move right.
+    from independent import ROOT
+
+    example = ROOT / "examples" / "prexyt_pam.dmc"
+    code, out = rewrite(write(tmp_path, example.read_text()))
+    assert code == 0
+    assert_lands(example, out, 5)
+    same_outside_numbers(example, out)
