@@ -60,6 +60,8 @@ class FlowInfo:
     called: set[str] = field(default_factory=set)  # JS targets: subroutines
     entered_from_outside: dict[str, str] = field(default_factory=dict)  # label -> why
     computed: Event | None = None  # a jump whose target is computed: any label may be reached
+    # Subroutines a JP enters or leaves: which JS an EN there returns from is not in the text.
+    tangled: dict[str, str] = field(default_factory=dict)
     diagnostics: list[Diagnostic] = field(default_factory=list)
 
 
@@ -89,7 +91,35 @@ def flow_info(items: tuple[Item, ...]) -> FlowInfo:
         elif jump.command == "XQ":
             info.entered_from_outside[jump.label] = f"the XQ at {event.line}:{event.column} starts as a thread"
     info.diagnostics += _unbalanced_ifs(events)
+    _find_tangled(info, events)
     return info
+
+
+def _find_tangled(info: FlowInfo, events: list[Event]) -> None:
+    """Subroutines a ``JP`` crosses into or out of.
+
+    The tracker takes an ``EN`` as the return of the subroutine whose label
+    is the last called one before it in the file. A ``JP`` from one such
+    region to another breaks that reading, so both subroutines' returns are
+    left unknown.
+    """
+    routine_of_label: dict[str, str | None] = {}
+    jumps: list[tuple[Event, str | None]] = []
+    routine: str | None = None
+    for event in events:
+        if event.kind is EventKind.LABEL:
+            name = event.text.strip()
+            routine = name if name in info.called else routine
+            routine_of_label.setdefault(name, routine)
+        elif event.kind is EventKind.JUMP and event.command.upper() == "JP":
+            jumps.append((event, routine))
+    for event, routine in jumps:
+        label = jump_of(event).label
+        if label is None or label not in routine_of_label or routine_of_label[label] == routine:
+            continue
+        for crossed in (routine, routine_of_label[label]):
+            if crossed is not None:
+                info.tangled.setdefault(crossed, f"the JP at {event.line}:{event.column} crosses into or out of it")
 
 
 def _unbalanced_ifs(events: list[Event]) -> list[Diagnostic]:

@@ -279,6 +279,10 @@ class GalilTracker(Tracker):
                 self._dead(where)
             return
         exit_state = merge(previous.exits.get(jump.label), edges.exits.get(jump.label), where)
+        tangled = info.tangled.get(jump.label)
+        if tangled:
+            self._forget_all(f"{where}: which EN returns from subroutine {jump.label} is unclear ({tangled})")
+            return
         if exit_state is None:
             self._forget_all(f"{where}: subroutine {jump.label} is not seen to return")
             return

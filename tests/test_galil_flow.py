@@ -142,3 +142,12 @@ def test_the_pam_example_with_labels_and_subroutines_lands(tmp_path):
     assert code == 0
     assert_lands(example, out, 5)
     same_outside_numbers(example, out)
+
+
+def test_a_jump_out_of_a_subroutine_leaves_its_return_unknown(tmp_path, capsys):
+    # #S jumps to #OUT, past #T's label: the EN there may return from #S; the rewriter does not pretend to know.
+    program = write(tmp_path, (START + "JS #S\n" + STEP + "JS #T\nEN\n#S\nJP #OUT\n#T\nWT 1\n#OUT\nEN\n"))
+    code, _ = rewrite(program, "--unresolved", "warn")
+    assert code == 0
+    assert "which EN returns from subroutine #S is unclear (the JP at 8:1 crosses into or out of it)" \
+        in capsys.readouterr().err
