@@ -5,8 +5,8 @@ can hold (Galil: integer counts; G-code: the literal's decimals, at least
 4 in mm, 5 in inch). A relative number becomes the difference of quantised
 absolute positions, so rounding errors never add up along a program. A
 robot coordinate the statement does not carry must stay where it was: in
-G-code a word is added when it must move, in Galil that is an error (adding
-an axis to ``PA`` would not make ``BG A`` start it).
+G-code a word is added when it must move; a Galil ``BG`` group gets a ``PAm=``
+setting for an axis its ``BG`` starts (``rewriter.galil_plan``).
 
 A target split for path fidelity becomes *pieces*: the original statement
 commands the first piece, and new statements after it (new lines in G-code,
