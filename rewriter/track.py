@@ -174,6 +174,7 @@ class Point:
     frame: np.ndarray | None = None
     #: G92 / G10 L20: not a move; its numbers name where the machine is, so they follow its correction.
     rebase: bool = False
+    group: object | None = None  # Galil: the BG group this target is (rewriter.galil_track.GroupPlan)
 
 
 @dataclass
@@ -716,4 +717,8 @@ def track_program(program: Program, binding: Binding, options: TrackOptions | No
     """The :class:`Track` of a program under a binding."""
     if binding.space is not Space.COUNTS and program.dialect is Dialect.GALIL:
         raise ValueError("a Galil program is always bound in counts")
+    if program.dialect is Dialect.GALIL:
+        from rewriter.galil_track import GalilTracker  # Galil motion starts at BG
+
+        return GalilTracker(program, binding, options).run()
     return Tracker(program, binding, options).run()
