@@ -1,8 +1,9 @@
 """The dialect-neutral program model: motion targets with their literal spans.
 
 A :class:`Program` is what the parsers give the rest of the pipeline; no
-code downstream of ``rewriter.parse`` looks at a lark tree. It is a flat,
-file-ordered sequence of :class:`Target` (a statement that carries
+code downstream of ``rewriter.parse`` looks at a lark tree. It is a flat
+sequence, in file order (in execution order for a G-code program whose
+O-words the evaluator follows, see :mod:`rewriter.parse._gcode_flow`), of :class:`Target` (a statement that carries
 positions) and :class:`Event` (a statement that changes what later
 positions mean or where control goes: labels, jumps, homing, unit and frame
 changes, unparsed lines). Numbers are literals first and values second
@@ -48,6 +49,24 @@ class NumberLiteral:
     value: float
 
 
+@dataclass(frozen=True, slots=True)
+class Computed:
+    """A G-code value the offline evaluator computed: the expression as written and its value.
+
+    ``text`` is the word's value as written (``[2019*#3+#5]``, ``#1004``,
+    ``-#<depth>``) and ``span`` its bytes. A rewrite keeps the expression
+    and adds the correction to it (:mod:`rewriter.plan`), so the program
+    stays parametric. ``appendable`` is true when the text is one bracketed
+    expression whose top level binds as tightly as ``+`` or tighter, so
+    ``+d`` can go before its closing bracket; otherwise it is wrapped.
+    """
+
+    text: str
+    span: Span
+    value: float
+    appendable: bool = False
+
+
 class Unresolvable(str, Enum):
     """Why a slot's value cannot be known without running the program."""
 
@@ -61,6 +80,7 @@ class Unresolvable(str, Enum):
     TEMPLATE = "template"  # ${AXIS}, {{A}}, \\ax\\: not DMC until expanded
     HEX = "hex literal"  # Galil $7fff: a literal, but not in counts-as-decimal form
     POLAR = "polar coordinate"  # LinuxCNC @radius ^angle
+    REPEATED = "on a line executed more than once"  # a G-code loop or subroutine body
     OTHER = "other"
 
 
@@ -74,7 +94,7 @@ class UnresolvedValue:
     detail: str = ""
 
 
-Value = Union[NumberLiteral, UnresolvedValue]
+Value = Union[NumberLiteral, Computed, UnresolvedValue]
 
 
 class Role(str, Enum):
@@ -109,8 +129,8 @@ class Slot:
 
     @property
     def resolved(self) -> bool:
-        """True when the value is a plain literal the rewriter may edit."""
-        return isinstance(self.value, NumberLiteral)
+        """True when the value is known and the rewriter may edit it (a literal or a computed value)."""
+        return isinstance(self.value, (NumberLiteral, Computed))
 
 
 class MotionKind(str, Enum):

@@ -25,7 +25,7 @@ from rewriter.binding import Binding, Space
 from rewriter.emit import Edit
 from rewriter.errors import CompensationError, LocatedError
 from rewriter.interior import Interior
-from rewriter.ir import Dialect, MotionKind, NumberLiteral, Program, Reference, Role, Target
+from rewriter.ir import Computed, Dialect, MotionKind, NumberLiteral, Program, Reference, Role, Slot, Target
 from rewriter.numbers import GALIL_MAX, GALIL_MIN, format_like, quantize, style_of
 from rewriter.source import Span
 from rewriter.track import ARC_KINDS, Point
@@ -169,6 +169,15 @@ class Planner:
                     commanded.append(base)
                 continue
             literal = slot.value
+            if isinstance(literal, Computed):
+                # An expression keeps its parameters and gains the correction (see corrected_expression).
+                places = decimals_for(self.binding, index, point.units)
+                quantised = quantize(value, places)
+                edit, executed = corrected_expression(literal, quantised - base if point.relative else quantised,
+                                                      places)
+                edits += [edit] if edit is not None else []
+                commanded.append((base if point.relative else 0) + executed)
+                continue
             assert isinstance(literal, NumberLiteral)
             places = self._places(literal.text, index, point.units)
             quantised = quantize(value, places)
@@ -185,7 +194,7 @@ class Planner:
     def _quantised(self, point: Point, values: np.ndarray, previous: tuple[Decimal, ...]) -> tuple[Decimal, ...]:
         """A split point's commanded position, quantised like the statement's own numbers."""
         return tuple(
-            quantize(value, self._places(point.given[i].value.text if i in point.given else "0", i, point.units))
+            quantize(value, self._places(_template(point.given.get(i)), i, point.units))
             for i, value in enumerate(values)
         )
 
@@ -298,7 +307,7 @@ class Planner:
             if letter is None or not (index in point.given or moved[index]):
                 continue
             slot = point.given.get(index)
-            template = slot.value.text if slot is not None else "0"
+            template = _template(slot)
             places = self._places(template, index, point.units)
             number = format_like(float(value), template, **self._style(places))
             words.append((letter.lower() if lower else letter) + number)
@@ -339,6 +348,10 @@ class Planner:
             radius = np.hypot(*[float(centre[k] - start[plane[k]]) for k in (0, 1)])
             signed = -radius if words.radius.value.value < 0 else radius
             literal = words.radius.value
+            if isinstance(literal, Computed):
+                edit, _ = corrected_expression(literal, quantize(signed, max(places)), max(places))
+                edits += [edit] if edit is not None else []
+                return centre, edits
             text = format_like(signed, literal.text, **self._style(max(places)))
             edits.append(Edit(literal.span, literal.text, text))
             return centre, edits
@@ -351,6 +364,10 @@ class Planner:
                     missing.append((_CENTRE_WORD[words.letters[k]], value, places[k]))
                 continue
             literal = slot.value
+            if isinstance(literal, Computed):
+                edit, _ = corrected_expression(literal, quantize(float(value), places[k]), places[k])
+                edits += [edit] if edit is not None else []
+                continue
             style = self._style(self._places(literal.text, plane[k], point.units))
             text = format_like(float(value), literal.text, **style)
             edits.append(Edit(literal.span, literal.text, text))
@@ -413,6 +430,35 @@ class Planner:
 
     def _offset(self, target: Target) -> int:
         return self.source.line_span(target.line).start + target.column - 1
+
+
+def corrected_expression(value: Computed, written: Decimal, places: int) -> tuple[Edit | None, Decimal]:
+    """A computed G-code value that keeps its expression: ``X[2019*#3+#5]`` → ``X[2019*#3+#5+0.0012]``.
+
+    The correction (``written`` minus the expression's value, to ``places``
+    decimals) is added inside the closing bracket when the expression's top
+    level binds as tightly as ``+`` or tighter, and otherwise the value is
+    wrapped: ``Z#1004`` → ``Z[#1004-0.0021]``, ``X[#1 GT 2]`` → ``X[[#1 GT 2]+0.0012]``.
+    The parameters themselves are never changed. Returns the edit (``None``
+    when the correction rounds to zero) and the value the new text has.
+    """
+    current = Decimal(repr(float(value.value)))
+    delta = quantize(float(written - current), places)
+    if delta == 0:
+        return None, current
+    correction = f"{'+' if delta > 0 else '-'}{abs(delta):f}"
+    if value.appendable:
+        text = f"{value.text[:-1]}{correction}]"
+    else:
+        text = f"[{value.text}{correction}]"
+    return Edit(value.span, value.text, text), current + delta
+
+
+def _template(slot: Slot | None) -> str:
+    """The literal whose style a new number of this slot's coordinate follows ("0": none, or an expression)."""
+    if slot is None or not isinstance(slot.value, NumberLiteral):
+        return "0"
+    return slot.value.text
 
 
 def _merge_insertions(edits: list[Edit]) -> list[Edit]:

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from rewriter.emit import Edit, apply_edits
-from rewriter.ir import EventKind, NumberLiteral, Program, Unresolvable
+from rewriter.ir import Computed, EventKind, NumberLiteral, Program, Unresolvable
 from rewriter.parse._gcode_block import fast_block, lark_block
 from rewriter.parse.gcode import line_spans, parse_gcode
 from rewriter.source import SourceText
@@ -160,10 +160,11 @@ def test_resolved_and_unresolved_slot_counts_per_corpus_file(capsys):
         slots = [s for t in program.targets for s in t.slots]
         resolved = sum(s.resolved for s in slots)
         for slot in slots:
-            # A resolved slot reads as a number; an unresolved one does not,
-            # except a polar word, which is a number that cannot be moved as such.
-            if (
-                slot.value.reason is not Unresolvable.POLAR
+            # A literal reads as a number; a computed or unresolved value does not,
+            # except a polar word, which is a number that cannot be moved as such,
+            # and a literal on a line that runs more than once.
+            if isinstance(slot.value, Computed) or (
+                slot.value.reason not in (Unresolvable.POLAR, Unresolvable.REPEATED)
                 if not slot.resolved
                 else False
             ):

@@ -7,6 +7,7 @@ G-code reference states them.
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
@@ -15,6 +16,7 @@ from hypothesis import strategies as st
 
 from rewriter.emit import Edit, apply_edits
 from rewriter.ir import (
+    Computed,
     Dialect,
     EventKind,
     ModalState,
@@ -224,34 +226,31 @@ def test_leading_zero_codes_are_normalised():
     assert target.command == "G1" and target.modal.motion_mode == "G1"
 
 
-def test_expressions_and_parameters_are_unresolved_with_their_spans():
-    text = "#1=2\nG0 X[#1+2] Y#<x> Z-#<_depth> A COS[30]\n"
+def test_expressions_and_parameters_are_computed_with_their_spans():
+    # The offline evaluator (rewriter.parse._gcode_eval) knows what the program set.
+    text = "#1=2 #<x>=3\n#<_depth>=1.5\nG0 X[#1+2] Y#<x> Z-#<_depth> A COS[30] B#5061\n"
     (target,) = parse(text).targets
+
+    def at(text: str, word: str) -> Span:
+        start = text.index(word, text.index("G0"))
+        return Span(start, start + len(word))
+
     assert [(s.axis, s.value) for s in target.slots] == [
+        ("X", Computed("[#1+2]", at(text, "[#1+2]"), 4.0, True)),
+        ("Y", Computed("#<x>", at(text, "#<x>"), 3.0)),
+        ("Z", Computed("-#<_depth>", at(text, "-#<_depth>"), -1.5)),
+        ("A", Computed("COS[30]", at(text, "COS[30]"), math.cos(math.radians(30)))),
         (
-            "X",
+            "B",
             UnresolvedValue(
-                "[#1+2]", at(text, "[#1+2]"), Unresolvable.EXPRESSION, "expression"
-            ),
-        ),
-        ("Y", UnresolvedValue("#<x>", at(text, "#<x>"), Unresolvable.PARAMETER)),
-        (
-            "Z",
-            UnresolvedValue(
-                "-#<_depth>",
-                at(text, "-#<_depth>"),
+                "#5061",
+                at(text, "#5061"),
                 Unresolvable.PARAMETER,
-                "negated parameter",
-            ),
-        ),
-        (
-            "A",
-            UnresolvedValue(
-                "COS[30]", at(text, "COS[30]"), Unresolvable.EXPRESSION, "function"
+                "#5061 is a probe result (G38), known only on the machine",
             ),
         ),
     ]
-    assert target.unresolved() == target.slots
+    assert target.unresolved() == target.slots[-1:]
 
 
 def test_polar_words_are_unresolved_polar_positions():
@@ -300,10 +299,12 @@ def test_spaces_inside_numbers_keep_the_text_and_read_the_value_like_linuxcnc():
     ]
 
 
-def test_o_words_are_jumps_branches_and_returns():
-    text = "o100 sub\no101 if [#1 GT 2]\no101 else\no101 endif\no100 endsub\no100 call [1] [2]\no<x> while [1]\nM30\n"
-    events = parse(text).events
-    assert [(e.kind, e.command) for e in events] == [
+def test_o_words_are_jumps_branches_and_returns_when_the_flow_cannot_be_followed():
+    # The if depends on a probe result: the program is read in file order, O-words as barriers.
+    text = ("o100 sub\no101 if [#5061 GT 2]\no101 else\no101 endif\no100 endsub\no100 call [1] [2]\n"
+            "o<x> while [1]\no<x> endwhile\nM30\n")
+    program = parse(text)
+    assert [(e.kind, e.command) for e in program.events] == [
         (EventKind.JUMP, "O100 sub"),
         (EventKind.BRANCH, "O101 if"),
         (EventKind.BRANCH, "O101 else"),
@@ -311,8 +312,11 @@ def test_o_words_are_jumps_branches_and_returns():
         (EventKind.RETURN, "O100 endsub"),
         (EventKind.JUMP, "O100 call"),
         (EventKind.JUMP, "O<x> while"),
+        (EventKind.JUMP, "O<x> endwhile"),
         (EventKind.RETURN, "M30"),
     ]
+    (warning,) = [d for d in program.diagnostics if d.code == "flow-not-followed"]
+    assert (warning.line, "#5061" in warning.message) == (2, True)
 
 
 def test_home_via_point_and_plain_home():

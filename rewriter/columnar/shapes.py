@@ -194,6 +194,8 @@ class ShapeBook:
             return self._new(after, extractor.diagnostics[0].message, noted=True)
         if block.kind not in (BlockKind.WORDS, BlockKind.PERCENT):
             return self._new(after, f"a {block.kind.value} line")
+        if block.assigns:  # the whole-file pipeline evaluates parameters (and runs O-words)
+            return self._new(after, "a parameter setting")
         targets = [item for item in extractor.items if isinstance(item, Target)]
         events = [item for item in extractor.items if isinstance(item, Event)]
         reason = self._event_reason(events) or (len(targets) > 1 and "two targets on one line") or ""

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from rewriter.commands._common import add_dialect_argument, dialect_of
 from rewriter.files import read_program
-from rewriter.ir import NumberLiteral, Program, Target
+from rewriter.ir import Computed, NumberLiteral, Program, Target
 from rewriter.parse import parse_program
 from rewriter.source import SourceText
 
@@ -37,7 +37,7 @@ def _slot_json(slot) -> dict:
     value = slot.value
     entry = {"axis": slot.axis, "role": slot.role.value, "index": slot.index, "word": slot.word,
              "text": value.text, "span": [value.span.start, value.span.end]}
-    if isinstance(value, NumberLiteral):
+    if isinstance(value, (NumberLiteral, Computed)):
         entry["value"] = value.value
     else:
         entry["unresolved"] = value.reason.value
@@ -68,6 +68,8 @@ def _target_line(target: Target) -> str:
     for slot in target.slots:
         if isinstance(slot.value, NumberLiteral):
             words.append(f"{slot.axis}={slot.value.text}")
+        elif isinstance(slot.value, Computed):
+            words.append(f"{slot.axis}={slot.value.text}={slot.value.value:g}")
         else:
             words.append(f"{slot.axis}=<{slot.value.reason.value}: {slot.value.text}>")
     return (f"{target.line}:{target.column}\t{target.command}\t{target.kind.value}, "

@@ -25,7 +25,7 @@ from enum import Enum
 from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedInput
 
-from rewriter.ir import NumberLiteral, Unresolvable, UnresolvedValue, Value
+from rewriter.ir import Computed, NumberLiteral, Unresolvable, UnresolvedValue, Value
 from rewriter.parse._grammar import lark_parser
 from rewriter.source import Span
 
@@ -50,7 +50,9 @@ class Word:
     A plain number is kept as its text and offset (``text``, ``start``) and
     becomes a :class:`NumberLiteral` only when asked for: most words (F, S,
     G, M) never need one, and building it is the costly part of reading.
-    Any other value is the :class:`UnresolvedValue` in ``unresolved``.
+    Any other value is the :class:`UnresolvedValue` in ``unresolved``, and
+    its tree is ``expr``; once the evaluator knows its value (executing the
+    line), that is ``computed``.
     """
 
     letter: str
@@ -59,17 +61,23 @@ class Word:
     text: str
     start: int
     unresolved: UnresolvedValue | None = None
+    expr: Tree | None = None
+    computed: Computed | None = None
 
     @property
     def value(self) -> Value:
-        """The word's value: a literal, or why it is not one."""
+        """The word's value: a literal, a computed value, or why it is neither."""
+        if self.computed is not None:
+            return self.computed
         if self.unresolved is not None:
             return self.unresolved
         return number_literal(self.text, self.start)
 
     @property
     def number(self) -> float | None:
-        """The value of a plain number, or ``None``."""
+        """The value of a plain number or a computed one, or ``None``."""
+        if self.computed is not None:
+            return self.computed.value
         return (
             None if self.unresolved is not None else float(self.text.translate(_BLANKS))
         )
@@ -82,6 +90,9 @@ class Block:
     ``oword`` is ``(name, keyword)`` for an O-code line (name lower-cased,
     as LinuxCNC folds case; keyword ``""`` for a bare program number), and
     ``first`` is the offset of the first token (the line start if none).
+    ``assigns`` are the line's parameter settings (each the ``assignment``
+    tree) and ``oword_args`` the bracketed expressions after an O-word, for
+    the evaluator; tree positions are relative to the line start.
     """
 
     kind: BlockKind
@@ -94,6 +105,8 @@ class Block:
     assignments: int = 0
     oword: tuple[str, str] | None = None
     setting: str = ""
+    assigns: tuple[Tree, ...] = ()
+    oword_args: tuple[Tree | Token, ...] = ()
 
 
 class LineSyntaxError(Exception):
@@ -171,7 +184,7 @@ class _TreeReader:
     def block(self, node: Tree, span: Span) -> Block:
         fields: dict[str, object] = {"kind": BlockKind.WORDS}
         words: list[Word] = []
-        assignments = 0
+        assigns: list[Tree] = []
         for child in node.children:
             if isinstance(child, Token):
                 if child.type == "SLASH":
@@ -183,10 +196,14 @@ class _TreeReader:
             elif child.data == "word":
                 words.append(self.word(child))
             elif child.data == "assignment":
-                assignments += 1
+                assigns.append(child)
             elif child.data == "oword":
                 fields["kind"] = BlockKind.OWORD
                 fields["oword"] = self.oword(child)
+                fields["oword_args"] = tuple(
+                    c for c in child.children[2:]
+                    if not (isinstance(c, Token) and c.type in ("LSQB", "RSQB"))
+                )
             elif child.data == "message":
                 fields["kind"] = BlockKind.MESSAGE
         first = self.base + node.meta.start_pos if node.children else span.start
@@ -194,7 +211,8 @@ class _TreeReader:
             span=span,
             first=first,
             words=tuple(words),
-            assignments=assignments,
+            assignments=len(assigns),
+            assigns=tuple(assigns),
             **fields,
         )  # type: ignore[arg-type]
 
@@ -210,7 +228,8 @@ class _TreeReader:
         letter, value = node.children
         start, end = value.meta.start_pos, value.meta.end_pos
         text = self.line[start:end]
-        unresolved = None if value.data == "number" else self.unresolved(value, text)
+        plain = value.data == "number"
+        unresolved = None if plain else self.unresolved(value, text)
         return Word(
             str(letter).upper(),
             self.base + letter.start_pos,
@@ -218,6 +237,7 @@ class _TreeReader:
             text,
             self.base + start,
             unresolved,
+            None if plain else value,
         )
 
     def unresolved(self, node: Tree, text: str) -> UnresolvedValue:

@@ -7,7 +7,14 @@ modal rules: one line's units, plane, coordinate system and distance mode
 apply before its motion (``overview.adoc``, "G-code Order of Execution").
 
 A line the grammar cannot read is kept as an ``UNPARSED`` event with a
-warning; parsing never raises for program text.
+warning; parsing never raises for program text, except for what LinuxCNC
+itself would refuse when the program's parameters and O-words are
+evaluated (:class:`~rewriter.parse._gcode_eval.EvaluationError`).
+
+A program with parameters, expressions or O-words is then run offline
+(:mod:`rewriter.parse._gcode_flow`): its items come in execution order, its
+computed values are :class:`~rewriter.ir.Computed`, and a target on a line
+that runs more than once is unresolved (one edit cannot serve every run).
 """
 
 from __future__ import annotations
@@ -44,6 +51,7 @@ from rewriter.parse._gcode_block import (
     build_parser,
     shape_of,
 )
+from rewriter.parse._gcode_flow import Line, NotFollowed, Runner
 from rewriter.source import SourceText, Span, line_spans
 
 __all__ = ["build_parser", "line_spans", "parse_gcode"]
@@ -67,16 +75,134 @@ def parse_gcode(source: SourceText, *, fast_path: bool = True) -> Program:
     """
     reader = _READER if fast_path else BlockReader(use_fast_path=False)
     extractor = _Extractor(source.text, use_plans=fast_path)
+    evaluate = False
     for number, span in enumerate(line_spans(source.text), start=1):
         try:
             block = reader.read(source.text, span)
         except LineSyntaxError as error:
             extractor.unparsed(number, span, error.offset, error.message)
             continue
+        evaluate = evaluate or _needs_evaluator(block)
         extractor.block(number, block)
-    return Program(
+    in_file_order = Program(
         source, Dialect.GCODE, tuple(extractor.items), tuple(extractor.diagnostics)
     )
+    return _evaluated(source, reader, fast_path, in_file_order) if evaluate else in_file_order
+
+
+def _needs_evaluator(block: Block) -> bool:
+    """Parameters, expressions or O-words: the program must be run to know its values."""
+    return (
+        block.kind is BlockKind.OWORD
+        or bool(block.assigns)
+        or any(w.expr is not None for w in block.words)
+    )
+
+
+def _evaluated(
+    source: SourceText, reader: BlockReader, fast_path: bool, in_file_order: Program
+) -> Program:
+    """The program run offline: items in execution order, computed values.
+
+    When the flow depends on a value only the machine has, the program is
+    read in file order (parameters unresolved, O-words barriers), with a warning.
+    """
+    lines = []
+    for number, span in enumerate(line_spans(source.text), start=1):
+        try:
+            lines.append(Line(number, span, reader.read(source.text, span)))
+        except LineSyntaxError as error:
+            lines.append(Line(number, span, None, error))
+    extractor = _Extractor(source.text, use_plans=fast_path)
+
+    def unparsed(number: int, span: Span, error: LineSyntaxError) -> None:
+        extractor.unparsed(number, span, error.offset, error.message)
+
+    runner = Runner(source.text, lines, source.location, extractor.block, unparsed)
+    try:
+        runner.run()
+    except NotFollowed as stop:
+        location = source.location(stop.offset)
+        message = (
+            f"the program's flow depends on {stop.reason}, which the rewriter cannot know"
+            " offline; the program is read in file order, with its parameters unresolved"
+        )
+        diagnostic = Diagnostic(
+            location.line, location.column, Severity.WARNING, "flow-not-followed", message
+        )
+        return replace(
+            in_file_order, diagnostics=(*in_file_order.diagnostics, diagnostic)
+        )
+    runs = {line.number: count for line, count in zip(lines, runner.runs)}
+    items = _one_edit_per_line(extractor.items, runs)
+    notes = [
+        Diagnostic(
+            first,
+            1,
+            Severity.NOTE,
+            "not-executed",
+            (f"lines {first}-{last} do not run" if last > first else f"line {first} does not run")
+            + " (a subroutine that is not called, a branch that is not taken,"
+            " or after the program's end); left as written",
+        )
+        for first, last in runner.not_executed()
+    ]
+    diagnostics = list(dict.fromkeys(extractor.diagnostics))  # a loop repeats its lines' notes
+    return Program(source, Dialect.GCODE, tuple(items), tuple(diagnostics + notes))
+
+
+def _one_edit_per_line(items: list[Item], runs: dict[int, int]) -> list[Item]:
+    """A target on a line that runs more than once cannot be one edit: it becomes unresolved.
+
+    Its first run stays a target (with every slot unresolved, saying how
+    many times it ran and whether with the same values); each later run is
+    a JUMP event, so the tracker forgets where the machine is, as after any
+    target it cannot follow.
+    """
+    runs_of: dict[tuple[int, int], list[Target]] = {}
+    out: list[Item] = []
+    first_at: dict[tuple[int, int], int] = {}
+    for item in items:
+        if not isinstance(item, Target) or runs.get(item.line, 1) <= 1:
+            out.append(item)
+            continue
+        key = (item.line, item.column)
+        runs_of.setdefault(key, []).append(item)
+        if key in first_at:
+            out.append(
+                Event(item.line, item.column, item.span, EventKind.JUMP, f"(line {item.line} again)")
+            )
+        else:
+            first_at[key] = len(out)
+            out.append(item)
+    for key, index in first_at.items():
+        executions = runs_of[key]
+        out[index] = _repeated(executions[0], len(executions), _same_values(executions))
+    return out
+
+
+def _same_values(executions: list[Target]) -> bool:
+    def values(target: Target) -> tuple[object, ...]:
+        return tuple(s.value.value if s.resolved else None for s in target.slots)
+
+    first = values(executions[0])
+    return None not in first and all(values(t) == first for t in executions[1:])
+
+
+def _repeated(target: Target, count: int, same: bool) -> Target:
+    detail = (
+        f"executed {count} times with the same values; the rewriter makes one edit per line"
+        " only for a line that runs once"
+        if same
+        else f"executed {count} times with different values"
+    )
+    slots = tuple(
+        replace(s, value=UnresolvedValue(s.value.text, s.value.span, Unresolvable.REPEATED, detail))
+        if s.resolved
+        else s
+        for s in target.slots
+    )
+    return replace(target, slots=slots)
 
 
 class _Extractor:
@@ -158,6 +284,7 @@ class _Extractor:
             block.kind is BlockKind.WORDS
             and self.plans is not None
             and not block.block_delete
+            and not any(w.computed is not None for w in block.words)
         ):
             self.planned(block)
         elif block.kind is BlockKind.WORDS or block.kind is BlockKind.JOG:
