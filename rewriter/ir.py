@@ -208,7 +208,7 @@ class Target:
         return tuple(s for s in self.slots if s.role is Role.POSITION)
 
     def unresolved(self) -> tuple[Slot, ...]:
-        """The slots whose values are not plain literals."""
+        """The slots whose values are not known (neither a literal nor a computed value)."""
         return tuple(s for s in self.slots if not s.resolved)
 
 

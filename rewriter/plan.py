@@ -16,6 +16,7 @@ words it needs; the modal state of the original line carries over to them.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from decimal import Decimal
 
@@ -447,11 +448,29 @@ def corrected_expression(value: Computed, written: Decimal, places: int) -> tupl
     if delta == 0:
         return None, current
     correction = f"{'+' if delta > 0 else '-'}{abs(delta):f}"
-    if value.appendable:
+    undone = _without_correction(value, delta)
+    if undone is not None:
+        text = undone  # --undo: the correction this tool added comes off again
+    elif value.appendable:
         text = f"{value.text[:-1]}{correction}]"
     else:
         text = f"[{value.text}{correction}]"
     return Edit(value.span, value.text, text), current + delta
+
+
+# A correction this tool appended: `+0.0012]` after the end of an operand, at the top level of a sum.
+_APPENDED = re.compile(r"(?<=[\d.\]>])[ \t]*([+-]\d+\.\d+)\]$")
+# What corrected_expression wraps rather than appends to: a parameter, a negated one, a bracket, a function.
+_WRAPPED = re.compile(r"-?#(?:\d+|<[^>]*>)|\[.*\]|-?[a-z]+\[.*\]", re.IGNORECASE)
+
+
+def _without_correction(value: Computed, delta: Decimal) -> str | None:
+    """The text without its trailing correction, when ``delta`` cancels it exactly; else ``None``."""
+    match = _APPENDED.search(value.text) if value.appendable else None
+    if match is None or Decimal(match.group(1)) != -delta:
+        return None
+    inner = value.text[1 : match.start()]
+    return inner if _WRAPPED.fullmatch(inner) else f"[{inner}]"
 
 
 def _template(slot: Slot | None) -> str:

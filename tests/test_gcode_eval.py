@@ -268,3 +268,18 @@ def test_bad_input_is_a_located_error(text, where, words):
 
 def test_errors_only_where_the_program_runs():
     assert xs("o1 sub\nG0 X[1/0]\no1 endsub\nG0 X1\n") == [1.0]
+
+
+@pytest.mark.parametrize("line", ["M98 P100", "M99", "o1 goto"])
+def test_fanuc_subprograms_and_gotos_are_not_followed(line):
+    program = parse(f"#1 = 5\nG0 X#1\n{line}\nG0 X2\n")
+    assert [d.code for d in program.diagnostics if d.severity is Severity.WARNING] == ["flow-not-followed"]
+    assert isinstance(program.targets[0].slots[0].value, UnresolvedValue)  # file order: parameters unknown
+
+
+def test_a_long_running_program_is_stopped_by_the_line_bound(monkeypatch):
+    from rewriter.parse import _gcode_flow
+
+    monkeypatch.setattr(_gcode_flow, "MAX_EXTRA_LINES", 50)
+    with pytest.raises(EvaluationError, match="more than 50 lines"):
+        parse("o1 repeat [100]\nG0 X1\nG0 X2\no1 endrepeat\n")

@@ -162,3 +162,13 @@ def test_a_line_run_twice_is_not_edited(tmp_path):
     assert any("executed 2 times with different values" in w for w in result.warnings)
     assert lines[-1] != "G1 X200 Y120 C1"  # the last target is absolute and complete: compensated
     assert math.isfinite(float(lines[-1].split()[1][1:]))
+
+
+def test_undo_takes_the_added_corrections_off_again(tmp_path):
+    source, out, undone = tmp_path / "p.ngc", tmp_path / "out.ngc", tmp_path / "undone.ngc"
+    source.write_text(PARAMETRIC)
+    common = ["-s", str(PREXYT), "-q", "--max-deviation", "none"]
+    assert main(["rewrite", str(source), "-o", str(out), *common]) == 0
+    assert main(["rewrite", str(out), "-o", str(undone), "--undo", *common]) == 0
+    # `X[#1]` and `X#1` are compensated alike (`X[#1-0.9487]`); undone, the brackets go.
+    assert undone.read_text() == PARAMETRIC.replace("X[#1] Y[#2] ", "X#1 Y#2 ")

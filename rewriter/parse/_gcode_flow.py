@@ -12,7 +12,8 @@ are left as written.
 
 Bounds (bad input is a located error, never a hang): subroutine calls nest
 at most :data:`MAX_CALL_DEPTH` deep (LinuxCNC's limit), and one program runs
-at most :data:`MAX_ITERATIONS` loop iterations in all. When the flow depends
+at most :data:`MAX_ITERATIONS` loop iterations in all, and at most
+:data:`MAX_EXTRA_LINES` lines more than it has. When the flow depends
 on a value only the machine has (``o100 if [#5061 GT 0]``), the runner stops
 with :class:`NotFollowed` and the caller reads the program in file order.
 """
@@ -45,6 +46,8 @@ from rewriter.source import Span
 MAX_CALL_DEPTH = 10
 #: Loop iterations one program may run offline, all loops together (the rewriter's bound, not LinuxCNC's).
 MAX_ITERATIONS = 100_000
+#: Lines run beyond the file's own count (a long loop body times many iterations): the rewriter's bound.
+MAX_EXTRA_LINES = 1_000_000
 
 _LOOPS = ("while", "do", "repeat")
 
@@ -93,6 +96,7 @@ class Runner:
         self.structure = self.scan()
         self.runs = [0] * len(lines)
         self.iterations = 0
+        self.budget = len(lines) + MAX_EXTRA_LINES  # lines left to run
         self.subs: dict[str, int] = {}  # defined so far: name -> its `sub` line
         self.returns: list[int] = []  # the line after each active call
 
@@ -154,6 +158,10 @@ class Runner:
     def step(self, pc: int) -> int | None:
         line = self.lines[pc]
         self.runs[pc] += 1
+        self.budget -= 1
+        if self.budget < 0:
+            raise self.error(pc, f"the program runs more than {MAX_EXTRA_LINES} lines beyond its own length "
+                                 "(the rewriter's bound)", "a program this long-running cannot be followed offline")
         if line.block is None:
             assert line.error is not None
             self.unparsed(line.number, line.span, line.error)
@@ -278,7 +286,6 @@ class Runner:
             candidate = self.lines[index].block
             assert candidate is not None and candidate.oword is not None
             if candidate.oword[1] == "else":
-                self.runs[index] += index != pc
                 return index + 1
             if self.condition(index, candidate) != 0.0:
                 return index + 1

@@ -141,9 +141,9 @@ def _evaluated(
             1,
             Severity.NOTE,
             "not-executed",
-            (f"lines {first}-{last} do not run" if last > first else f"line {first} does not run")
-            + " (a subroutine that is not called, a branch that is not taken,"
-            " or after the program's end); left as written",
+            (f"lines {first}-{last} are" if last > first else f"line {first} is")
+            + " not reached by the program's flow (a subroutine that is not called, a branch"
+            " that is not taken, or after the program's end); left as written",
         )
         for first, last in runner.not_executed()
     ]
