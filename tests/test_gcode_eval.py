@@ -247,6 +247,8 @@ def test_a_flow_on_a_machine_value_is_read_in_file_order():
     ("G0 X[ACOS[2]]\n", (1, 6), ["ACOS"]),
     ("G0 X[LN[0]]\n", (1, 6), ["LN"]),
     ("G0 X[[-8]**0.5]\n", (1, 6), ["non-integer power"]),
+    ("G0 X[0**-1]\n", (1, 6), ["zero to a negative power"]),
+    ("G0 X[10**400]\n", (1, 6), ["overflows"]),
     ("G0 X#6000\n", (1, 5), ["out of range"]),
     ("o200 call\n", (1, 1), ["o200", "no subroutine"]),
     ("o1 sub\no1 call\no1 endsub\no1 call\n", (2, 1), ["deeper than LinuxCNC's 10 levels"]),

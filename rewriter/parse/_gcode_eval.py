@@ -285,7 +285,9 @@ class Expression:
             raise self.error(node, f"a negative number to a non-integer power in {self.text(node)!r}")
         try:
             result = _BINARY[op](left, right)
-        except (OverflowError, ZeroDivisionError):
+        except ZeroDivisionError:
+            raise self.error(node, f"zero to a negative power in {self.text(node)!r}") from None
+        except OverflowError:
             raise self.error(node, f"{self.text(node)!r} overflows") from None
         if not math.isfinite(result):
             raise self.error(node, f"{self.text(node)!r} is not a finite number")
