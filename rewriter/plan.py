@@ -17,6 +17,7 @@ words it needs; the modal state of the original line carries over to them.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from decimal import Decimal
 
@@ -26,7 +27,7 @@ from rewriter.binding import PROGRAM_LENGTH_SCALE, Binding, Space
 from rewriter.emit import Edit
 from rewriter.errors import CompensationError, LocatedError
 from rewriter.interior import Interior
-from rewriter.ir import Dialect, MotionKind, NumberLiteral, Program, Reference, Role, Target
+from rewriter.ir import Computed, Dialect, MotionKind, NumberLiteral, Program, Reference, Role, Slot, Target
 from rewriter.numbers import GALIL_MAX, GALIL_MIN, format_like, quantize, style_of
 from rewriter.source import Span
 from rewriter.track import ARC_KINDS, Point
@@ -192,8 +193,13 @@ class Planner:
                           for i in range(len(point.nominal)))
         for index, slot in point.given.items():
             literal = slot.value
-            places = self._places(literal.text, index, point.units)
             moved = commanded[index] - Decimal(repr(float(point.nominal[index])))
+            if isinstance(literal, Computed):  # keeps its expression, like a computed target
+                places = decimals_for(self.binding, index, point.units)
+                edit, _ = corrected_expression(literal, Decimal(repr(float(literal.value))) + moved, places)
+                edits += [edit] if edit is not None else []
+                continue
+            places = self._places(literal.text, index, point.units)
             value = Decimal(literal.text.replace(" ", "")) + moved
             text = format_like(float(value), literal.text, **self._style(places))
             edits.append(Edit(literal.span, literal.text, text))
@@ -232,6 +238,15 @@ class Planner:
                     commanded.append(base)
                 continue
             literal = slot.value
+            if isinstance(literal, Computed):
+                # An expression keeps its parameters and gains the correction (see corrected_expression).
+                places = decimals_for(self.binding, index, point.units)
+                quantised = self._on_grid(value, places, frame[index])
+                written = quantised - base if point.relative else quantised - frame[index]
+                edit, executed = corrected_expression(literal, written, places)
+                edits += [edit] if edit is not None else []
+                commanded.append((base if point.relative else frame[index]) + executed)
+                continue
             assert isinstance(literal, NumberLiteral)
             places = self._places(literal.text, index, point.units)
             quantised = self._on_grid(value, places, frame[index])
@@ -249,8 +264,7 @@ class Planner:
         """A split point's commanded position, quantised like the statement's own numbers."""
         frame = self._frame(point)
         return tuple(
-            self._on_grid(value, self._places(point.given[i].value.text if i in point.given else "0", i,
-                                              point.units), frame[i])
+            self._on_grid(value, self._places(_template(point.given.get(i)), i, point.units), frame[i])
             for i, value in enumerate(values)
         )
 
@@ -364,7 +378,7 @@ class Planner:
             if letter is None or not (index in point.given or moved[index]):
                 continue
             slot = point.given.get(index)
-            template = slot.value.text if slot is not None else "0"
+            template = _template(slot)
             places = self._places(template, index, point.units)
             number = format_like(float(value), template, **self._style(places))
             words.append((letter.lower() if lower else letter) + number)
@@ -406,6 +420,10 @@ class Planner:
             radius = np.hypot(*[float(centre[k] - start[plane[k]]) for k in (0, 1)])
             signed = -radius if words.radius.value.value < 0 else radius
             literal = words.radius.value
+            if isinstance(literal, Computed):
+                edit, _ = corrected_expression(literal, quantize(signed, max(places)), max(places))
+                edits += [edit] if edit is not None else []
+                return centre, edits
             text = format_like(signed, literal.text, **self._style(max(places)))
             edits.append(Edit(literal.span, literal.text, text))
             return centre, edits
@@ -418,6 +436,10 @@ class Planner:
                     missing.append((_CENTRE_WORD[words.letters[k]], value, places[k]))
                 continue
             literal = slot.value
+            if isinstance(literal, Computed):
+                edit, _ = corrected_expression(literal, quantize(float(value), places[k]), places[k])
+                edits += [edit] if edit is not None else []
+                continue
             style = self._style(self._places(literal.text, plane[k], point.units))
             text = format_like(float(value), literal.text, **style)
             edits.append(Edit(literal.span, literal.text, text))
@@ -480,6 +502,53 @@ class Planner:
 
     def _offset(self, target: Target) -> int:
         return self.source.line_span(target.line).start + target.column - 1
+
+
+def corrected_expression(value: Computed, written: Decimal, places: int) -> tuple[Edit | None, Decimal]:
+    """A computed G-code value that keeps its expression: ``X[2019*#3+#5]`` → ``X[2019*#3+#5+0.0012]``.
+
+    The correction (``written`` minus the expression's value, to ``places``
+    decimals) is added inside the closing bracket when the expression's top
+    level binds as tightly as ``+`` or tighter, and otherwise the value is
+    wrapped: ``Z#1004`` → ``Z[#1004-0.0021]``, ``X[#1 GT 2]`` → ``X[[#1 GT 2]+0.0012]``.
+    The parameters themselves are never changed. Returns the edit (``None``
+    when the correction rounds to zero) and the value the new text has.
+    """
+    current = Decimal(repr(float(value.value)))
+    delta = quantize(float(written - current), places)
+    if delta == 0:
+        return None, current
+    correction = f"{'+' if delta > 0 else '-'}{abs(delta):f}"
+    undone = _without_correction(value, delta)
+    if undone is not None:
+        text = undone  # --undo: the correction this tool added comes off again
+    elif value.appendable:
+        text = f"{value.text[:-1]}{correction}]"
+    else:
+        text = f"[{value.text}{correction}]"
+    return Edit(value.span, value.text, text), current + delta
+
+
+# A correction this tool appended: `+0.0012]` after the end of an operand, at the top level of a sum.
+_APPENDED = re.compile(r"(?<=[\d.\]>])[ \t]*([+-]\d+\.\d+)\]$")
+# What corrected_expression wraps rather than appends to: a parameter, a negated one, a bracket, a function.
+_WRAPPED = re.compile(r"-?#(?:\d+|<[^>]*>)|\[.*\]|-?[a-z]+\[.*\]", re.IGNORECASE)
+
+
+def _without_correction(value: Computed, delta: Decimal) -> str | None:
+    """The text without its trailing correction, when ``delta`` cancels it exactly; else ``None``."""
+    match = _APPENDED.search(value.text) if value.appendable else None
+    if match is None or Decimal(match.group(1)) != -delta:
+        return None
+    inner = value.text[1 : match.start()]
+    return inner if _WRAPPED.fullmatch(inner) else f"[{inner}]"
+
+
+def _template(slot: Slot | None) -> str:
+    """The literal whose style a new number of this slot's coordinate follows ("0": none, or an expression)."""
+    if slot is None or not isinstance(slot.value, NumberLiteral):
+        return "0"
+    return slot.value.text
 
 
 def _merge_insertions(edits: list[Edit]) -> list[Edit]:

@@ -35,6 +35,7 @@ from rewriter.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
 from rewriter.work_offsets import SYSTEMS as WORK_SYSTEMS
 from rewriter.work_offsets import WorkOffsets, system_of
 from rewriter.ir import (
+    Computed,
     Dialect,
     Event,
     EventKind,
@@ -322,7 +323,7 @@ class Tracker:
         frame = self._frame(target)
         absolute = target.reference in _ABSOLUTE and not isinstance(frame, str)
         defined = {i: s.value.value + frame[i] for i, s in slots.items()
-                   if absolute and i >= 0 and isinstance(s.value, NumberLiteral)}
+                   if absolute and i >= 0 and isinstance(s.value, (NumberLiteral, Computed))}
         unknown = {i: s for i, s in slots.items() if i not in defined}
         if unknown:
             self._forget(f"the unresolved {target.command} at {target.line}:{target.column}", unknown)
@@ -525,7 +526,8 @@ class Tracker:
         where = f"{target.command} at {target.line}:{target.column}"
         scale = self.binding.si_scale(self.units)
         frame = self._frame(target)
-        values = {i: s.value.value for i, s in slots.items() if i >= 0 and isinstance(s.value, NumberLiteral)}
+        values = {i: s.value.value for i, s in slots.items()
+                  if i >= 0 and isinstance(s.value, (NumberLiteral, Computed))}
         system = system_of(_word_number(self.program, target, "P"), self.offsets.current)
         if system is None or len(values) < len(slots):  # a computed word, an axis variable, a P beyond P9
             for index in (range(len(self.nominal)) if any(i < 0 for i in slots) else slots):
