@@ -34,7 +34,7 @@ EXIT_BAD_SIGNATURE = 3
 EXIT_FAILED = 123
 EXIT_INTERNAL = 125
 
-_COMMANDS = ("parse", "rewrite", "simulate", "signature")
+_COMMANDS = ("parse", "rewrite", "simulate", "review", "signature")
 
 
 def build_parser() -> argparse.ArgumentParser:
