@@ -1,4 +1,4 @@
-"""``rewriter review``: what the page says agrees with ``--report`` and the output.
+"""``rewriter review`` and ``simulate --plot``: what the page says agrees with ``--report`` and the output.
 
 Every per-target number on the page is compared with the JSON report that
 ``rewrite --report`` writes for the same program, each marked number with
@@ -185,6 +185,24 @@ def test_exaggeration_is_stated_on_the_plot(tmp_path):
     page_path = tmp_path / "page.html"
     review(EXAMPLES / "prexyt_pick.dmc", PREXYT, page_path, "--exaggerate", "50")
     assert "exaggerated ×50" in page_path.read_text(encoding="utf-8")
+
+
+def test_simulate_plot_writes_png_and_svg(tmp_path, capsys):
+    png, svg = tmp_path / "plot.png", tmp_path / "plot.svg"
+    assert main(["simulate", str(EXAMPLES / "prexyt_square.ngc"), "-s", PREXYT, "--plot", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert main(["simulate", str(EXAMPLES / "gantry_arcs.ngc"), "-s", GANTRY, "--plot", str(svg),
+                 "--exaggerate", "100"]) == 0
+    text = svg.read_text()
+    assert text.lstrip().startswith("<?xml") and "exaggerated ×100" in text and "landing error per target" in text
+    assert "end points as written" in capsys.readouterr().out  # the table is still printed
+
+
+def test_simulate_plot_refuses_other_formats(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["simulate", str(EXAMPLES / "prexyt_square.ngc"), "-s", PREXYT, "--plot", str(tmp_path / "plot.jpg")])
+    assert exit_.value.code == 2
+    assert ".png or .svg" in capsys.readouterr().err
 
 
 def test_start_up_does_not_import_the_plotting_libraries():

@@ -31,10 +31,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--unresolved", choices=["error", "warn"], default="error")
     add_path_arguments(parser)
     add_dialect_argument(parser)
+    parser.add_argument("--plot", metavar="FILE.png|svg", type=_plot_path,
+                        help="also write the path and landing-error plots (those of rewriter review)")
+    parser.add_argument("--exaggerate", type=_positive, metavar="N", default=None,
+                        help="with --plot: multiply the landing errors by N on the path plot (default: chosen)")
     parser.set_defaults(func=run)
 
 
+def _plot_path(text: str) -> Path:
+    path = Path(text)
+    if path.suffix.lower() not in (".png", ".svg"):
+        raise argparse.ArgumentTypeError(f"{text}: the plot is written as .png or .svg")
+    return path
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = 0.0
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
+    return value
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.plot is not None:
+        from rewriter.review import require
+
+        require("simulate --plot", ("matplotlib",))  # before the rewrite: say it at once
     signature = load_signature_cached(signature_path(args))
     source = SourceText.from_bytes(read_program(Path(args.program)), args.program)
     # Even for an identity signature, simulate wants the per-target table.
@@ -46,7 +71,19 @@ def run(args: argparse.Namespace) -> int:
                                                                               result.targets)))
     for warning in result.warnings:
         print(warning)
+    if args.plot is not None:
+        _plot(args, source, signature, result)
     return 0
+
+
+def _plot(args: argparse.Namespace, source: SourceText, signature: Signature, result) -> None:
+    """The review page's two plots, side by side in one file."""
+    from rewriter.review import plots
+    from rewriter.review.model import geometry, review_of
+
+    shape = geometry(review_of(source, result.dialect, signature, result))
+    exaggerate = args.exaggerate if args.exaggerate is not None else plots.auto_exaggeration(shape)
+    plots.save_plots(args.plot, shape, exaggerate, signature.length_unit)
 
 
 def simulation_table(path: str, signature: Signature, pose_names: tuple[str, ...], report: dict) -> str:
