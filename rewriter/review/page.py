@@ -303,7 +303,7 @@ section.warnings{border-left:4px solid #d68910;padding-left:10px}
 table.diff{font:12px/1.35 ui-monospace,SFMono-Regular,Menlo,Consolas,monospace;background:#fff;width:100%;
  border:1px solid #ddd;table-layout:fixed}
 table.diff td.n{width:4.5em;color:#999;text-align:right;user-select:none;border-right:1px solid #eee}
-table.diff td.c{white-space:pre;overflow:hidden;text-overflow:ellipsis}
+table.diff td.c{white-space:pre-wrap;overflow-wrap:anywhere}
 table.diff th:nth-child(odd){width:4.5em}
 tr.k-changed td.c{background:#fffbe6}tr.k-added td.c:last-child{background:#e6f6ea}
 tr.k-removed td.c{background:#fdecea}
