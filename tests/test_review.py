@@ -40,11 +40,25 @@ CASES = [(EXAMPLES / "prexyt_pick.dmc", PREXYT), (EXAMPLES / "prexyt_square.ngc"
 IDS = [p.name for p, _ in CASES]
 
 
+@pytest.fixture(scope="module")
+def reviewed(tmp_path_factory):
+    """``(report entry, rewritten text, page path)`` per example, each made once for the module."""
+    made: dict = {}
+
+    def make(program, signature):
+        if program not in made:
+            folder = tmp_path_factory.mktemp(program.stem)
+            expected, rewritten = report(program, signature, folder)
+            page_path = folder / "page.html"
+            assert review(program, signature, page_path, "--diff-rows", "100000") == 0
+            made[program] = (expected, rewritten, page_path)
+        return made[program]
+    return make
+
+
 @pytest.mark.parametrize(("program", "signature"), CASES, ids=IDS)
-def test_page_numbers_are_the_json_reports(tmp_path, program, signature):
-    expected, _ = report(program, signature, tmp_path)
-    page_path = tmp_path / "page.html"
-    assert review(program, signature, page_path) == 0
+def test_page_numbers_are_the_json_reports(reviewed, program, signature):
+    expected, _, page_path = reviewed(program, signature)
     page = read_page(page_path)
     data = island(page)
     assert data["targets"], "the page carries no target data"
@@ -61,15 +75,13 @@ def test_page_numbers_are_the_json_reports(tmp_path, program, signature):
 
 
 @pytest.mark.parametrize(("program", "signature"), CASES, ids=IDS)
-def test_each_marked_number_is_a_value_of_its_target(tmp_path, program, signature):
+def test_each_marked_number_is_a_value_of_its_target(reviewed, program, signature):
     """A mark on the rewritten side holds emitted values of the target it names; as written, original ones.
 
     Under G91 (``prexyt_square.ngc``) a number is the increment from the previous target; a Galil
     ``VP`` (``gantry_slot.dmc``) is relative to the start of its vector sequence.
     """
-    expected, _ = report(program, signature, tmp_path)
-    page_path = tmp_path / "page.html"
-    review(program, signature, page_path)
+    expected, _, page_path = reviewed(program, signature)
     page = read_page(page_path)
     target_marks = [m for m in page.marks if m["target"] is not None]
     axes = set(island(page)["axes"]) - {None}
@@ -96,14 +108,12 @@ def test_each_marked_number_is_a_value_of_its_target(tmp_path, program, signatur
 
 
 @pytest.mark.parametrize(("program", "signature"), CASES, ids=IDS)
-def test_the_two_sides_are_the_input_and_the_output(tmp_path, program, signature):
+def test_the_two_sides_are_the_input_and_the_output(reviewed, program, signature):
     """Each row's left cell is its line of the input, its right cell its line of the rewritten file.
 
     Gaps (unchanged lines collapsed) must account for every line not shown.
     """
-    _, rewritten = report(program, signature, tmp_path)
-    page_path = tmp_path / "page.html"
-    review(program, signature, page_path, "--diff-rows", "100000")
+    _, rewritten, page_path = reviewed(program, signature)
     rows = read_page(page_path).rows
     original_lines = LINE_BREAK.split(program.read_bytes().decode("latin-1"))
     rewritten_lines = LINE_BREAK.split(rewritten)
@@ -235,3 +245,49 @@ def test_highlighting_keeps_every_character(program):
     for line in LINE_BREAK.split(program.read_bytes().decode("latin-1")):
         rendered = highlight(line, dialect)
         assert html.unescape(re.sub(r"<[^>]+>", "", rendered)) == line
+
+
+def test_motions_left_as_written_are_counted_with_their_reason(tmp_path):
+    program = tmp_path / "warn.dmc"
+    program.write_text("DP 0,0,0\nPA 55118,157480,157480;BG ABC\n#LOOP\nPR 1000,0,0;BG ABC\nJP #LOOP\nEN\n")
+    page_path = tmp_path / "warn.html"
+    assert review(program, PREXYT, page_path, "--unresolved", "warn") == 0
+    page = read_page(page_path)
+    text = page_path.read_text(encoding="utf-8")
+    assert "1 left as written (--unresolved warn)" in text and "after label #LOOP" in text
+    assert "#L4" in page.links  # the warning links to its line, and the line is on the page
+    annotation = next(r for r in page.rows if r["kind"].startswith("ann"))
+    assert "unresolved target" in annotation["cells"][1]
+    assert int(page.cells["count-targets"]) == 1
+
+
+def test_exaggeration_is_a_round_factor_of_at_least_one():
+    import numpy as np
+
+    from rewriter.review.model import Geometry
+    from rewriter.review.plots import auto_exaggeration
+
+    def shape(points, errors):
+        points, errors = np.array(points, float), np.array(errors, float)
+        return Geometry(("x", "y"), ("mm", "mm"), (0, 1), points, errors, errors * 0, np.zeros(len(points), bool))
+
+    # 100 mm of workspace, 1 mm of error: a tenth of the span is 10 mm, ten times the error.
+    assert auto_exaggeration(shape([[0, 0], [100, 0]], [[1, 0], [0, 0]])) == 10
+    assert auto_exaggeration(shape([[0, 0], [100, 0]], [[0.03, 0], [0, 0]])) == 200  # 333 rounds down to 200
+    assert auto_exaggeration(shape([[5, 5]], [[1, 0]])) == 1  # one target: no span to scale by
+    assert auto_exaggeration(shape([[0, 0], [1, 0]], [[5, 0], [0, 0]])) == 1  # never shrinks the errors
+
+
+@pytest.mark.parametrize(("text", "signature", "status"), [
+    ("", PREXYT, "unchanged"),
+    ((EXAMPLES / "prexyt_pick.dmc").read_text(), str(EXAMPLES.parent / "signatures" / "prexyt-nominal.toml"),
+     "unchanged"),
+], ids=["empty program", "identity signature"])
+def test_a_program_that_does_not_change_gets_a_page(tmp_path, text, signature, status):
+    program = tmp_path / "p.dmc"
+    program.write_text(text)
+    page_path = tmp_path / "p.html"
+    assert review(program, signature, page_path) == 0
+    page = read_page(page_path)
+    assert island(page)["status"] == status
+    assert not [m for m in page.marks if m["target"] is not None]

@@ -40,8 +40,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--exaggerate", type=float, metavar="N", default=None,
                         help="multiply the predicted landing errors by N on the path plot "
                              "(default: chosen so the largest shows at about a tenth of the workspace)")
-    parser.add_argument("--diff-rows", type=int, metavar="N", default=2500,
-                        help="at most about N rows of diff per page (default 2500); the rest is collapsed")
+    parser.add_argument("--diff-rows", type=int, metavar="N", default=2000,
+                        help="at most about N rows of diff per page (default 2000); the rest is collapsed")
     parser.add_argument("--unresolved", choices=["error", "warn"], default="error",
                         help="as for rewrite: unresolved targets fail the program (default) or are left as written")
     add_path_arguments(parser)

@@ -113,7 +113,8 @@ def highlight(line: str, dialect: Dialect, marks: Sequence[Mark] = ()) -> str:
                 open_mark = next((m for m in marks if m.start <= piece_start < m.end), None)
                 if open_mark is not None:
                     out.append(f"<span {open_mark.attributes}>")
-            out.append(_span(kind, piece))
+            # Inside a mark the mark's colour is what counts: no token span (a CAM page has 10^4 marks).
+            out.append(html.escape(piece, quote=False) if open_mark is not None else _span(kind, piece))
             position = piece_end
     if open_mark is not None:
         out.append("</span>")
@@ -136,6 +137,8 @@ def _cut(start: int, text: str, cuts: Iterable[int]) -> list[tuple[int, str]]:
 
 def _span(kind: object, text: str) -> str:
     escaped = html.escape(text, quote=False)
+    if kind in Text:  # plain text and white space carry no colour
+        return escaped
     while kind is not None and kind not in STANDARD_TYPES:
         kind = kind.parent
     css = STANDARD_TYPES.get(kind, "")

@@ -133,9 +133,11 @@ def _warning_problems(path: str, warnings: tuple[str, ...]) -> list[Problem]:
         rest = text[len(path):] if text.startswith(path) else text
         match = _LOCATED.match(rest)
         if match:
-            message = match[4]
-            kind = "unresolved target" if message.startswith("unresolved target") else (
-                "not compensated" if message.startswith("not compensated") else "warning")
+            kind, message = "warning", match[4]
+            for left in ("unresolved target", "not compensated"):
+                prefix = f"{left}, left as written: "
+                if message.startswith(prefix):
+                    kind, message = left, message[len(prefix):]
             problems.append(Problem(int(match[1]), int(match[2]), "warning", kind, message))
         else:
             problems.append(Problem(0, 0, "warning", "warning", text))

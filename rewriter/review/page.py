@@ -26,7 +26,7 @@ class PageOptions:
     """How the page is drawn: the exaggeration (None: chosen per program) and the diff's row budget."""
 
     exaggerate: float | None = None
-    diff_rows: int = 2500
+    diff_rows: int = 2000
     settings: str = ""  # the rewrite options, stated in the header
 
 
@@ -62,7 +62,7 @@ def _header(review: Review, options: PageOptions) -> str:
         ("program", review.path), ("dialect", review.dialect.value),
         ("robot", f"{signature.serial} ({signature.model})" + (
             f" — {signature.description}" if getattr(signature, "description", "") else "")),
-        ("signature", f"{signature.path} · hash <code>{signature.hash[:16]}</code>"),
+        ("signature", f"{html.escape(signature.path)} · hash <code>{signature.hash[:16]}</code>"),
         ("program hash", f"sha256 <code>{review.program_hash[:16]}</code>"),
     ]
     if review.output_hash is not None:
@@ -123,7 +123,7 @@ def _look_first(review: Review) -> str:
     items = []
     unresolved = [p for p in review.warnings if p.kind in ("unresolved target", "not compensated")]
     if review.warnings:
-        items.append(f"<li>{len(review.warnings)} warnings ({len(unresolved)} motions left as written): "
+        items.append(f"<li>{_plural(len(review.warnings), 'warning')} ({len(unresolved)} left as written): "
                      f'<a href="#problems">see above</a></li>')
     targets = review.report["targets"]
     unit = review.report["error_unit"]

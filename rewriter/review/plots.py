@@ -48,13 +48,14 @@ def auto_exaggeration(geometry: Geometry) -> float:
     if geometry.plane is None or not len(geometry.intended):
         return 1.0
     xy = geometry.intended[:, list(geometry.plane)]
-    span = float(np.ptp(xy, axis=0).max()) or 1.0
+    span = float(np.ptp(xy, axis=0).max())
     error = float(np.linalg.norm(geometry.error_before[:, list(geometry.plane)], axis=1).max())
-    if error <= 0:
+    if error <= 0 or span <= 0:  # one target (or one place): nothing to scale by
         return 1.0
     raw = 0.1 * span / error
     power = 10 ** math.floor(math.log10(raw))
-    return float(max((m * power for m in (1, 2, 5) if m * power <= raw), default=power))
+    # Never below 1: the plot exaggerates or shows errors as they are, it never shrinks them.
+    return float(max(1.0, max((m * power for m in (1, 2, 5) if m * power <= raw), default=power)))
 
 
 def draw_path(ax, geometry: Geometry, exaggerate: float) -> None:
