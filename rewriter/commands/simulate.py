@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from rewriter.commands._common import (
@@ -19,6 +20,7 @@ from rewriter.report import target_report
 from rewriter.rewrite import RewriteOptions, rewrite_text
 from rewriter.signature import Signature
 from rewriter.source import SourceText
+from rewriter.terminal import print_table, wants_rich
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -31,6 +33,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--unresolved", choices=["error", "warn"], default="error")
     add_path_arguments(parser)
     add_dialect_argument(parser)
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="plain fixed-width text even on a terminal (it always is when piped)")
     parser.add_argument("--plot", metavar="FILE.png|svg", type=_plot_path,
                         help="also write the path and landing-error plots (those of rewriter review)")
     parser.add_argument("--exaggerate", type=_positive, metavar="N", default=None,
@@ -67,8 +71,13 @@ def run(args: argparse.Namespace) -> int:
                              max_deviation=max_deviation(args, signature), arcs=args.arcs)
     result = rewrite_text(source, dialect_of(args.program, args.dialect), signature, options)
     pose_names = tuple(signature.kinematics.pose_names)
-    print(simulation_table(args.program, signature, pose_names, target_report(signature, pose_names,
-                                                                              result.targets)))
+    report = target_report(signature, pose_names, result.targets)
+    if wants_rich(sys.stdout, args.quiet):
+        header, rows, footer = _table_parts(pose_names, report)
+        print_table(_title(args.program, signature, report), header, rows, footer,
+                    right=[True, False] + [True] * (len(header) - 2))
+    else:
+        print(simulation_table(args.program, signature, pose_names, report))
     for warning in result.warnings:
         print(warning)
     if args.plot is not None:
@@ -88,31 +97,42 @@ def _plot(args: argparse.Namespace, source: SourceText, signature: Signature, re
 
 def simulation_table(path: str, signature: Signature, pose_names: tuple[str, ...], report: dict) -> str:
     """The reviewer's table: per target, intended pose, landing error and path deviation before/after."""
+    header, rows, footer = _table_parts(pose_names, report)
+    rows = [header, *rows]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
+    lines = [_title(path, signature, report)]
+    for number, row in enumerate(rows):
+        lines.append("  ".join(cell.rjust(w) if number else cell.ljust(w) for cell, w in zip(row, widths)))
+    return "\n".join(lines + footer)
+
+
+def _title(path: str, signature: Signature, report: dict) -> str:
+    return f"{path} on {signature.serial} ({signature.model}), {len(report['targets'])} targets"
+
+
+def _table_parts(pose_names: tuple[str, ...], report: dict) -> tuple[list[str], list[list[str]], list[str]]:
+    """The header, the formatted rows and the summary lines, shared by the plain and the rich table."""
     unit = report["error_unit"]
     header = ["target", "command"] + [f"{n} [{report['units'][n]}]" for n in pose_names] + [
         f"error as written [{unit}]", f"error rewritten [{unit}]", f"path as written [{unit}]",
         f"path rewritten [{unit}]", "lines added"]
-    rows = [header]
+    rows = []
     for t in report["targets"]:
         pose = [f"{t['intended_pose'][n]:.4f}" for n in pose_names]
         rows.append([f"{t['line']}:{t['column']}", t["command"], *pose,
                      f"{t['error_before']:.6f}", f"{t['error_after']:.6f}",
                      _path(t["path_deviation_before"], t["interior"]), _path(t["path_deviation_after"], t["interior"]),
                      str(t["lines_added"]) if t["interior"] != "none" else "-"])
-    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
-    lines = [f"{path} on {signature.serial} ({signature.model}), {len(report['targets'])} targets"]
-    for number, row in enumerate(rows):
-        lines.append("  ".join(cell.rjust(w) if number else cell.ljust(w) for cell, w in zip(row, widths)))
     before, after = report["error_before"], report["error_after"]
-    lines.append(f"end points as written: max {before['max']:.6f}  mean {before['mean']:.6f}  "
-                 f"rms {before['rms']:.6f} {unit}")
-    lines.append(f"end points rewritten:  max {after['max']:.6f}  mean {after['mean']:.6f}  "
-                 f"rms {after['rms']:.6f} {unit}")
-    lines.append(f"path deviation: max {report['path_deviation_before']:.6f} {unit} as written, "
-                 f"{report['path_deviation_after']:.6f} {unit} rewritten; {report['lines_added']} lines added")
+    footer = [f"end points as written: max {before['max']:.6f}  mean {before['mean']:.6f}  "
+              f"rms {before['rms']:.6f} {unit}",
+              f"end points rewritten:  max {after['max']:.6f}  mean {after['mean']:.6f}  "
+              f"rms {after['rms']:.6f} {unit}",
+              f"path deviation: max {report['path_deviation_before']:.6f} {unit} as written, "
+              f"{report['path_deviation_after']:.6f} {unit} rewritten; {report['lines_added']} lines added"]
     if any(t["interior"] == "none" for t in report["targets"]):
-        lines.append("(-: a rapid or an independent-axis move has no defined path; only its end point counts)")
-    return "\n".join(lines)
+        footer.append("(-: a rapid or an independent-axis move has no defined path; only its end point counts)")
+    return header, rows, footer
 
 
 def _path(value: float | None, interior: str) -> str:
