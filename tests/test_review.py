@@ -291,3 +291,21 @@ def test_a_program_that_does_not_change_gets_a_page(tmp_path, text, signature, s
     page = read_page(page_path)
     assert island(page)["status"] == status
     assert not [m for m in page.marks if m["target"] is not None]
+
+
+@pytest.mark.parametrize("newline", ["\r\n", "\r"], ids=["CRLF", "CR"])
+def test_other_line_breaks_give_the_same_rows(tmp_path, newline):
+    """Galil controllers write CR, Windows tools CRLF: the rows hold the lines without their breaks."""
+    lf = (EXAMPLES / "prexyt_pick.dmc").read_text()
+    program = tmp_path / "pick.dmc"
+    program.write_bytes(lf.replace("\n", newline).encode("latin-1"))
+    lf_page, other_page = tmp_path / "lf.html", tmp_path / "other.html"
+    review(EXAMPLES / "prexyt_pick.dmc", PREXYT, lf_page)
+    review(program, PREXYT, other_page)
+    assert read_page(other_page).rows == read_page(lf_page).rows
+    assert island(read_page(other_page))["targets"] == island(read_page(lf_page))["targets"]
+
+
+def test_an_output_folder_for_one_program_gets_its_page(tmp_path):
+    assert review(EXAMPLES / "prexyt_pick.dmc", PREXYT, tmp_path) == 0
+    assert (tmp_path / "prexyt_pick.dmc.review.html").is_file()

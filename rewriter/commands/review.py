@@ -80,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
     signature = load_signature_cached(signature_path(args))
     options = RewriteOptions(unresolved=args.unresolved, identity_shortcut=False, report=True,
                              max_deviation=max_deviation(args, signature), arcs=args.arcs)
+    if "-" in args.programs:
+        raise InputError("review reads program files, not standard input: name the file")
     found = list(discover([Path(p) for p in args.programs]))
     if not found:
         raise InputError("no programs found in " + " ".join(args.programs))
@@ -99,13 +101,15 @@ def run(args: argparse.Namespace) -> int:
             output = Path(args.output) / relative.with_name(relative.name + ".html")
         else:
             output = Path(args.output) if args.output else Path(path.name + ".review.html")
+            if output.is_dir():
+                output = output / (path.name + ".review.html")
         write_atomically(output, render_page(review, page_options).encode("utf-8"))
         entries.append((review, str(output.relative_to(args.output)) if several else output.name))
         if not args.quiet:
             print(f"{path} -> {output} ({review.status})", file=sys.stderr)
         for problem in review.errors:
-            print(f"error: {path}:{problem.line}:{problem.column}: {problem.kind}: {problem.message}",
-                  file=sys.stderr)
+            where = f"{path}:{problem.line}:{problem.column}: {problem.kind}: " if problem.line else ""
+            print(f"error: {where}{problem.message}", file=sys.stderr)
     if several:
         index = Path(args.output) / "index.html"
         write_atomically(index, render_index(entries).encode("utf-8"))

@@ -155,7 +155,7 @@ def _error_problems(error: RewriterError | None) -> list[Problem]:
             problems.append(Problem(item.location.line, item.location.column, "error", item.kind,
                                     item.message, item.hint))
         else:
-            problems.append(Problem(0, 0, "error", type(item).__name__, str(item)))
+            problems.append(Problem(0, 0, "error", "error", str(item)))
     return problems
 
 
