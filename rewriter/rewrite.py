@@ -86,6 +86,9 @@ class RewriteResult:
     warnings: tuple[str, ...] = ()
     diagnostics: tuple[Diagnostic, ...] = ()
     binding: Binding | None = field(default=None, compare=False)
+    #: Per edit, the index in ``targets`` of the target it compensates (None: the marker, or no report).
+    #: A Galil BG group's edits are in the statements that set its axes, before the target's own place.
+    edit_owners: tuple[int | None, ...] = ()
 
     @property
     def changed(self) -> bool:
@@ -132,8 +135,16 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     _verify(source, dialect, binding, text, planned, track_options)
     reports = () if options.undo or batch is None or not options.report else _reports(
         binding, signature, planned, batch)
+    owners = _edit_owners(edits, planned) if reports else ()
     return RewriteResult(source, dialect, text, tuple(edits), reports,
-                         tuple(warnings), program.diagnostics, binding)
+                         tuple(warnings), program.diagnostics, binding, owners)
+
+
+def _edit_owners(edits: list[Edit], planned: list[PlannedTarget]) -> tuple[int | None, ...]:
+    """Which reported target (``_reports`` order) each final edit came from, by where it starts."""
+    reported = [plan for plan in planned if not plan.point.rebase]
+    by_start = {edit.span.start: i for i, plan in enumerate(reported) for edit in plan.edits}
+    return tuple(by_start.get(edit.span.start) for edit in edits)
 
 
 def _track_options(signature: Signature, binding: Binding, options: RewriteOptions) -> TrackOptions:
