@@ -182,6 +182,7 @@ class ModalState:
     coordinate_system: str | None = None  # "G54" ... "G59.3"
     motion_mode: str | None = None  # the modal motion code: "G1", "G81", ...
     motion_axes: tuple[str, ...] = ()  # Galil LM/VM/CM axes in order
+    retract: str | None = None  # G-code canned cycles: "G98" (back to the level before) or "G99" (to R)
     frame: str | None = None  # MAVLink MAV_FRAME
 
 

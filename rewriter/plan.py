@@ -127,6 +127,8 @@ class Planner:
                 continue
             if point.rebase:
                 plan = self._rebased(point)
+            elif point.retract is not None:
+                plan = self._retracted(point, self.corrected[index])
             elif index in self.as_written:
                 plan = self._left_as_written(point)
             else:
@@ -150,6 +152,11 @@ class Planner:
         return self.commanded[point.base[index]][index] if point.base[index] >= 0 else Decimal(0)
 
     def _defined(self, point: Point) -> tuple[Decimal, ...]:
+        if point.rescale is not None or point.shift is not None:  # G20/G21, a move left as written
+            scale = point.rescale if point.rescale is not None else np.ones(len(point.nominal))
+            shift = point.shift if point.shift is not None else np.zeros(len(point.nominal))
+            return tuple(self._base(point, i) * Decimal(repr(float(f))) + Decimal(repr(float(d)))
+                         for i, (f, d) in enumerate(zip(scale, shift)))
         return tuple(
             Decimal(repr(float(point.nominal[i]))) if i in point.defines else self._base(point, i)
             for i in range(len(point.nominal))
@@ -205,11 +212,43 @@ class Planner:
             edits.append(Edit(literal.span, literal.text, text))
         return PlannedTarget(point, (commanded,), tuple(edits))
 
+    def _retracted(self, point: Point, values: np.ndarray) -> PlannedTarget:
+        """A canned cycle's R level: the depth axis's correction at the hole; the rest stays at the hole."""
+        commanded = [self._base(point, i) for i in range(len(values))]
+        edits = []
+        frame = self._frame(point)
+        for index, slot in point.given.items():  # the R word, on the depth axis
+            literal = slot.value
+            places = self._places(_template(slot), index, point.units)
+            level = self._on_grid(values[index], places, frame[index])
+            if isinstance(literal, Computed):
+                edit, executed = corrected_expression(literal, level - frame[index], places)
+                edits += [edit] if edit is not None else []
+                commanded[index] = frame[index] + executed
+                continue
+            text = format_like(float(level - frame[index]), literal.text, **self._style(places))
+            edits.append(Edit(literal.span, literal.text, text))
+            commanded[index] = frame[index] + Decimal(text.replace(" ", ""))
+        depth = point.retract
+        if depth not in point.given:  # R from the block before: right only if this hole needs the same
+            places = decimals_for(self.binding, depth, point.units)
+            if self._on_grid(values[depth], places, frame[depth]) != commanded[depth]:
+                self.errors.append(CompensationError(
+                    self.source.location(point.target.span.start),
+                    f"{point.target.command}: the R level carried from the block before needs another "
+                    "correction at this hole", "write the R word on this block too"))
+        return PlannedTarget(point, (tuple(commanded),), tuple(edits))
+
     def _left_as_written(self, point: Point) -> PlannedTarget:
         """A statement that keeps its numbers: it commands what it says, other coordinates stay."""
-        commanded = tuple(
-            Decimal(repr(float(point.nominal[i]))) if i in point.given or i in point.free else self._base(point, i)
-            for i in range(len(point.nominal)))
+        def as_written(i: int) -> Decimal:
+            if i in point.given and point.relative:  # it moves by its number from where the machine is
+                return self._base(point, i) + Decimal(repr(float(point.given[i].value.value)))
+            if i in point.given or i in point.free:
+                return Decimal(repr(float(point.nominal[i])))
+            return self._base(point, i)
+
+        commanded = tuple(as_written(i) for i in range(len(point.nominal)))
         edits = self._motion_mode(point, keep=True) if self.program.dialect is Dialect.GCODE else []
         return PlannedTarget(point, (commanded,), tuple(edits))
 

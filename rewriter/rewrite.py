@@ -120,8 +120,16 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
         errors += _limit_errors(program, signature, batch)
     planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
                                       undo=options.undo, as_written=as_written)
-    errors += plan_errors
-    edits = [e for p in planned for e in p.edits]
+    edits, repeat_errors = _one_edit_per_place(program, planned)
+    if repeat_errors and options.unresolved == "warn":  # those lines run as written, every time
+        spans = {(e.location.line, e.location.column) for e in repeat_errors}
+        as_written |= {i for i, p in enumerate(track.points)
+                       if p.target is not None and (p.target.line, p.target.column) in spans}
+        warnings += [f"{e.location}: warning: left as written: {e.message}" for e in repeat_errors]
+        planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
+                                          undo=options.undo, as_written=as_written)
+        edits, repeat_errors = _one_edit_per_place(program, planned)
+    errors += plan_errors + repeat_errors
     if dialect is Dialect.GALIL:
         edits = effective_edits(edits)
         errors += _line_length_errors(source, edits, options.line_length)
@@ -140,11 +148,39 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
                          tuple(warnings), program.diagnostics, binding, owners)
 
 
+def _reported(point: Point) -> bool:
+    """A landing to report: not a G92 / G10 L20, not a canned cycle's R level (its hole is reported)."""
+    return not point.rebase and point.retract is None
+
+
 def _edit_owners(edits: list[Edit], planned: list[PlannedTarget]) -> tuple[int | None, ...]:
     """Which reported target (``_reports`` order) each final edit came from, by where it starts."""
-    reported = [plan for plan in planned if not plan.point.rebase]
+    reported = [plan for plan in planned if _reported(plan.point)]
     by_start = {edit.span.start: i for i, plan in enumerate(reported) for edit in plan.edits}
     return tuple(by_start.get(edit.span.start) for edit in edits)
+
+
+def _one_edit_per_place(program: Program, planned: list[PlannedTarget]) -> tuple[list[Edit], list[LocatedError]]:
+    """Every planned edit once; a line that runs several times (a G-code loop, a subroutine called twice)
+    is one edit only if every run plans the same edits, none included."""
+    runs: dict[tuple[int, int], PlannedTarget] = {}
+    conflicts: list[LocatedError] = []
+    edits: list[Edit] = []
+    for plan in planned:
+        key = (plan.target.span.start, plan.target.span.end, plan.point.retract is None)
+        first = runs.setdefault(key, plan)
+        if first is plan:
+            edits += plan.edits
+        elif _edit_texts(first) != _edit_texts(plan) and all(e.location.line != plan.target.line for e in conflicts):
+            conflicts.append(CompensationError(
+                program.source.location(plan.target.span.start),
+                f"{plan.target.command}: the line runs more than once, and its runs need different corrections",
+                "one edit cannot serve every run: write the runs out, or pass --unresolved warn"))
+    return edits, conflicts
+
+
+def _edit_texts(plan: PlannedTarget) -> list[tuple[int, int, str]]:
+    return sorted((e.span.start, e.span.end, e.new_text) for e in plan.edits if not e.is_noop)
 
 
 def _track_options(signature: Signature, binding: Binding, options: RewriteOptions) -> TrackOptions:
@@ -519,7 +555,7 @@ def _check_arc_radius(path: str, point: Point) -> None:
 
 def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget],
              batch: _Batch, interiors: dict | None = None) -> tuple[TargetReport, ...]:
-    planned = [plan for plan in planned if not plan.point.rebase]  # G92 / G10 L20: no landing to report
+    planned = [plan for plan in planned if _reported(plan.point)]
     ends = batch.is_end
     intended = batch.correction.intended[ends]
     units = [u for u, end in zip(batch.units, ends) if end]

@@ -60,6 +60,7 @@ _COMPENSATED = {
     MotionKind.ARC_CW,
     MotionKind.ARC_CCW,
     MotionKind.CIRCLE,
+    MotionKind.CANNED,
 }
 #: Motions whose interior the controller interpolates (a line in its own space);
 #: rapids and Galil's independent PA/PR moves have no defined path between end points.
@@ -71,7 +72,6 @@ CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}
 _UNSUPPORTED = {
     MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
-    MotionKind.CANNED: "canned cycles are not compensated yet; expand them into G0/G1 moves",
     MotionKind.SPLINE: "splines (G5.x) are not compensated yet; replace them by line segments",
     MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
     "machine position; move to the point with G0 first",
@@ -175,6 +175,12 @@ class Point:
     frame: np.ndarray | None = None
     #: G92 / G10 L20: not a move; its numbers name where the machine is, so they follow its correction.
     rebase: bool = False
+    #: A canned cycle's R level: the depth coordinate, the only one that is the statement's (its R word).
+    retract: int | None = None
+    #: A defined point whose commanded value is its base's times ``rescale`` plus ``shift`` (per coordinate):
+    #: a G20/G21 switch (the machine stays, its numbers change), a relative move left as written.
+    rescale: np.ndarray | None = None
+    shift: np.ndarray | None = None
     group: object | None = None  # Galil: the BG group this target is (rewriter.galil_track.GroupPlan)
 
 
@@ -204,6 +210,8 @@ class Tracker:
         self.source: list[int] = [-1] * n  # point whose compensated value is the current one
         self.origin: tuple[list[float | None], list[int]] | None = None  # Galil VM sequence start
         self.offsets = WorkOffsets(n, self.options.work_offsets)  # G-code: the frame of every number
+        # Canned cycles: the sticky bottom and R levels (robot frame, and the point whose commanded value they are).
+        self.cycle: dict[str, tuple[float, int]] = {}
         self.units = "mm"  # G-code: the units the carried positions are in (a program without G20/G21: mm)
         self.points: list[Point] = []
         self.issues: list[Issue] = []
@@ -237,6 +245,8 @@ class Tracker:
         if target.kind is MotionKind.HOME_VIA and self.program.dialect is Dialect.GCODE:
             self._home_via(target, robot_slots)
             return
+        if target.kind is not MotionKind.CANNED:
+            self.cycle = {}  # Z and R are sticky only from one cycle block to the next
         if target.kind in (MotionKind.DEFINE, MotionKind.OFFSET):
             self._on_define(target, robot_slots)
             return
@@ -256,6 +266,9 @@ class Tracker:
             return
         if self.program.dialect is Dialect.GCODE:
             self.offsets.fix_reference()  # the robot's frame: the program frame of the first robot target
+        if target.kind is MotionKind.CANNED:
+            self._canned(target, robot_slots)
+            return
         why = self._why_unresolved(target, robot_slots)
         free = self._start_window(target, robot_slots) if why else None
         if free is not None and target.kind in (MotionKind.RAPID, MotionKind.LINEAR) \
@@ -273,6 +286,95 @@ class Tracker:
                 self.unstated = [u and v is None for u, v in zip(unstated, self.nominal)]
             return
         self._add_target(target, robot_slots)
+
+    def _canned(self, target: Target, slots: dict[int, Slot]) -> None:
+        """G73, G81-G89 in G90: the hole (its plane position at the bottom) and the R level, as two points.
+
+        What must land is the hole: the plane position at the bottom level,
+        which is the point compensated. The controller then moves along the
+        depth axis only, so the R level gets the depth axis's correction at
+        the hole (the second point, whose only number is R). After the cycle
+        the tool is at the hole, at R (G99) or back at the level it had
+        before the block (G98, when that is above R). Bottom and R are sticky
+        from block to block (LinuxCNC's canned-cycle rules).
+        """
+        where = f"the {target.command} at {target.line}:{target.column}"
+        depth_letter = {"XY": "Z", "ZX": "Y", "YZ": "X"}[target.modal.plane]
+        depth = self.binding.index(depth_letter)
+        retract = next((s for s in target.slots if s.role is Role.RETRACT), None)
+        refusal = self._canned_refusal(target, depth, retract)
+        if refusal:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, refusal)
+            self._forget(where)
+            self.cycle = {}
+            return
+        before = self.nominal[depth] if depth is not None else None
+        before_source = self.source[depth] if depth is not None else -1
+        hole = dict(slots)
+        sticky_base = None
+        if depth is not None and depth not in slots:
+            bottom, sticky_base = self.cycle["bottom"]
+            self.nominal[depth], self.source[depth] = bottom, sticky_base
+        why = self._why_unresolved(target, hole)
+        if why:
+            self._issue(IssueKind.UNRESOLVED, target.line, target.column, target.command, why)
+            self._forget(where)
+            self.cycle = {}
+            return
+        self._add_target(target, hole)
+        hole_index = len(self.points) - 1
+        if depth is None:
+            return
+        self.cycle["bottom"] = (self.nominal[depth], hole_index)
+        r_level = self._r_level(target, retract, depth)
+        r_base = self.cycle["r"][1] if retract is None else hole_index
+        base = list(self.source)
+        base[depth] = r_base
+        nominal = np.array(self.nominal, dtype=float)
+        nominal[depth] = r_level
+        given = {depth: retract} if retract is not None else {}
+        self.points.append(Point(nominal, tuple(base), target, given, units=target.modal.units,
+                                 before=tuple(self.source), retract=depth, frame=self.points[hole_index].frame))
+        self.cycle["r"] = (r_level, len(self.points) - 1)
+        self._after_cycle(target, depth, (before, before_source), r_level, len(self.points) - 1)
+
+    def _canned_refusal(self, target: Target, depth: int | None, retract: Slot | None) -> str:
+        if target.command.upper() == "G76":
+            return "G76 threading cycles are not compensated yet; expand them into G33/G1 moves"
+        if target.modal.distance is not Reference.ABSOLUTE:
+            return ("a canned cycle in G91 (its holes step from one another, L times) is not compensated yet; "
+                    "write the holes in G90")
+        if depth is None:
+            return ""
+        if retract is None and "r" not in self.cycle:
+            return "a canned cycle without an R level (and none from the block before)"
+        if depth not in self._robot_slots(target) and "bottom" not in self.cycle:
+            return "a canned cycle without a bottom level (and none from the block before)"
+        if retract is not None and not retract.resolved:
+            return f"R is {retract.value.reason.value} {retract.value.text!r}"
+        return ""
+
+    def _r_level(self, target: Target, retract: Slot | None, depth: int) -> float:
+        """The R level in the robot's frame (sticky from the block before when the block has none)."""
+        if retract is None:
+            return self.cycle["r"][0]
+        frame = self._frame(target)
+        return retract.value.value + (0.0 if isinstance(frame, str) else frame[depth])
+
+    def _after_cycle(self, target: Target, depth: int, before: tuple[float | None, int], r_level: float,
+                     retract: int) -> None:
+        """Where the tool is after the cycle along the depth axis: R (G99), or back where it was (G98)."""
+        mode = target.modal.retract
+        level, source = before
+        if mode == "G99" or (mode == "G98" and level is not None and level <= r_level):
+            self._set([depth], [r_level if i == depth else None for i in range(len(self.nominal))], retract)
+        elif mode == "G98" and level is not None:
+            self.nominal[depth], self.source[depth] = level, source  # the level before the block
+        else:
+            self.nominal[depth] = None
+            self.unknown_why[depth] = (f"after the {target.command} at {target.line}:{target.column}, whose "
+                                       "retract level depends on G98/G99, which the program has not set")
+            self.unstated[depth] = True
 
     def _start_window(self, target: Target, slots: dict[int, Slot]) -> frozenset[int] | None:
         """The unstated coordinates, when they alone make the target's position unknown; else None."""
@@ -305,7 +407,18 @@ class Tracker:
             for i, angle in enumerate(self.binding.revolute):
                 if not angle and carried[i] is not None:
                     carried[i] *= factor
+        self.cycle = {}  # a canned cycle's sticky levels are not carried across a units switch
         self.units = units
+        # The commanded (compensated) position is re-expressed too: a point that scales its base.
+        lengths = [i for i, (angle, v) in enumerate(zip(self.binding.revolute, self.nominal))
+                   if not angle and v is not None]
+        if lengths:
+            scale = np.ones(len(self.nominal))
+            scale[lengths] = factor
+            held = np.array([0.0 if v is None else v for v in self.nominal], dtype=float)
+            self.points.append(Point(held, tuple(self.source), rescale=scale))
+            for i in lengths:
+                self.source[i] = len(self.points) - 1
 
     def _refusal(self, target: Target) -> str:
         """Why the rewriter will not compensate this kind of motion, or ''."""
@@ -325,10 +438,32 @@ class Tracker:
         defined = {i: s.value.value + frame[i] for i, s in slots.items()
                    if absolute and i >= 0 and isinstance(s.value, (NumberLiteral, Computed))}
         unknown = {i: s for i, s in slots.items() if i not in defined}
+        moved = self._moved_as_written(target, unknown)
+        unknown = {i: s for i, s in unknown.items() if i not in moved}
         if unknown:
             self._forget(f"the unresolved {target.command} at {target.line}:{target.column}", unknown)
         if defined:
             self._add_defined(set(defined), defined)
+        if moved:
+            self._shift(moved)
+
+    def _moved_as_written(self, target: Target, slots: dict[int, Slot]) -> dict[int, float]:
+        """G-code G91 words of a move left as written: it moves by them, from where the machine was."""
+        if self.program.dialect is not Dialect.GCODE or target.reference is not Reference.RELATIVE:
+            return {}
+        return {i: s.value.value for i, s in slots.items()
+                if i >= 0 and self.nominal[i] is not None and isinstance(s.value, (NumberLiteral, Computed))}
+
+    def _shift(self, moved: dict[int, float]) -> None:
+        """The machine moved by ``moved`` as written: nominal and commanded both move by it."""
+        shift = np.zeros(len(self.nominal))
+        for i, delta in moved.items():
+            shift[i] = delta
+            self.nominal[i] += delta
+        held = np.array([0.0 if v is None else v for v in self.nominal], dtype=float)
+        self.points.append(Point(held, tuple(self.source), shift=shift))
+        for i in moved:
+            self.source[i] = len(self.points) - 1
 
     def _robot_slots(self, target: Target) -> dict[int, Slot]:
         """Position slots on robot axes, by model coordinate; queries are not targets."""

@@ -56,12 +56,14 @@ def parsed(path: Path) -> Program:
 
 
 def literals(program: Program) -> list[NumberLiteral]:
-    return [
-        s.value
+    """Each literal once: a line that runs several times with the same values is a target per run."""
+    found = {
+        s.value.span: s.value
         for t in program.targets
         for s in t.slots
         if isinstance(s.value, NumberLiteral)
-    ]
+    }
+    return list(found.values())
 
 
 def assert_round_trip(program: Program) -> None:

@@ -175,10 +175,12 @@ def test_the_sawtooth_while_loop_runs_ten_times():
     program = parse(text)
     targets = [i for i in program.items if isinstance(i, Target)]
     again = [i for i in program.items if not isinstance(i, Target) and i.kind is EventKind.JUMP]
-    assert [t.line for t in targets] == [1, 5, 6]
-    assert len(again) == 2 * 9  # each later run of the two loop lines
+    # G1 X0 runs with the same values every time: a target per run (the rewrite makes one edit if
+    # every run needs the same); the other line is one unresolved target, its later runs jumps.
+    assert [t.line for t in targets] == [1, 5, 6] + [5] * 9
+    assert len(again) == 9
     five, six = targets[1], targets[2]
-    assert "executed 10 times with the same values" in five.slots[0].value.detail
+    assert all(s.resolved for s in five.slots) and five.slots[0].value.value == 0.0
     assert six.slots[0].value.detail == "executed 10 times with different values"
     assert all(s.value.reason is Unresolvable.REPEATED for s in six.slots)
 
@@ -200,8 +202,9 @@ def test_repeat_and_break():
     # o-code.adoc "Example with repeat": G91 moves, 5 times.
     text = "G91\no103 repeat [5]\nG0 X1 Y1\no103 endrepeat\nG90\nG0 X#<_value_returned>\n"
     program = parse(text)
-    (target,) = [t for t in program.targets if t.line == 3]
-    assert target.slots[0].value.detail.startswith("executed 5 times")
+    runs = [t for t in program.targets if t.line == 3]
+    # The same increments every run: a target per run, followed by the tracker like any G91 move.
+    assert len(runs) == 5 and all(s.resolved and s.value.value == 1.0 for t in runs for s in t.slots)
     broken = "#1 = 0\no1 repeat [5]\n#1 = [#1 + 1]\no2 if [#1 EQ 2]\no1 break\no2 endif\no1 endrepeat\nG0 X#1\n"
     assert xs(broken) == [2.0]
 

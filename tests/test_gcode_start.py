@@ -10,6 +10,7 @@ file with the independent models of ``independent.py``.
 
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 
@@ -174,3 +175,44 @@ def test_the_streaming_lane_and_the_whole_file_pipeline_agree_on_a_program_start
     diff = capsys.readouterr().out
     added = [line[1:] for line in diff.splitlines() if line.startswith("+") and not line.startswith("+++")]
     assert added and all(line in out.read_text().splitlines() for line in added)
+
+
+def test_a_units_switch_carries_the_compensated_position_in_the_new_units(tmp_path, capsys):
+    # X and Y are compensated in inches; after G21 the Z move must keep them where the machine is.
+    text = "G20 G90\nG0 X1 Y1 Z1\nG21\nG1 Z10 F100\n"
+    code, out = rewrite(tmp_path, text, GANTRY)
+    assert code == 0, capsys.readouterr().err
+    lines = out.splitlines()[1:]
+    position, landed = np.zeros(3), []
+    for line in lines[1:]:
+        inch = 25.4 if "G21" not in "".join(lines[: lines.index(line) + 1]) else 1.0
+        for axis, value in re.findall(r"([XYZ])([-+]?\d*\.?\d+)", line):
+            position["XYZ".index(axis)] = float(value) * inch
+        if re.search(r"[XYZ]", line):
+            landed.append(gantry_landing(gantry_data(), position.copy()))
+    assert np.abs(landed[0] - [25.4, 25.4, 25.4]).max() < 5e-4  # 5 decimals in inches: 0.25 µm
+    assert np.abs(landed[1] - [25.4, 25.4, 10.0]).max() < 5e-4
+
+
+def test_a_relative_move_left_as_written_keeps_the_axes_it_moves_known(tmp_path, capsys):
+    # X is not stated when the G91 move runs: it is left as written, and moves X by 10 from wherever
+    # that is; Z stays known through it, so the later G91 Z move is compensated from the G0 Z5.
+    text = "G21 G90\nG0 Z5\nG91 G1 X10 F100\nG90 G0 X20 Y20\nG91 G1 Z-2\n"
+    code, out = rewrite(tmp_path, text, GANTRY)
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "in.ngc:3:5: warning: left as written: G1" in err
+    lines = out.splitlines()[1:]
+    assert lines[2] == "G91 G1 X10 F100"
+    position, relative, landed = np.zeros(3), False, []
+    for line in lines[1:]:
+        relative = "G91" in line or (relative and "G90" not in line)
+        for axis, value in re.findall(r"([XYZ])([-+]?\d*\.?\d+)", line):
+            i = "XYZ".index(axis)
+            position[i] = position[i] + float(value) if relative else float(value)
+        landed.append(gantry_landing(gantry_data(), position.copy()))
+    z_first = float(re.search(r"Z([-+]?\d*\.?\d+)", lines[1]).group(1))
+    # G0 X20 Y20 keeps Z at the compensated Z5; the G91 Z-2 (with the X, Y it needs) lands at Z3.
+    landed_first = gantry_landing(gantry_data(), [20.0, 20.0, z_first])
+    assert abs(landed_first[2] - 5.0) < 1.5e-4
+    assert np.abs(landed[-1] - [20.0, 20.0, 3.0]).max() < 1.5e-4

@@ -152,22 +152,29 @@ def _evaluated(
 
 
 def _one_edit_per_line(items: list[Item], runs: dict[int, int]) -> list[Item]:
-    """A target on a line that runs more than once cannot be one edit: it becomes unresolved.
+    """A target on a line that runs more than once with different values cannot be one edit.
 
     Its first run stays a target (with every slot unresolved, saying how
-    many times it ran and whether with the same values); each later run is
-    a JUMP event, so the tracker forgets where the machine is, as after any
-    target it cannot follow.
+    many times it ran); each later run is a JUMP event, so the tracker
+    forgets where the machine is, as after any target it cannot follow.
+    A line that runs with the same values every time stays a target at every
+    run: the rewrite makes its one edit when every run needs the same
+    (``rewriter.rewrite``), and says where they differ.
     """
     runs_of: dict[tuple[int, int], list[Target]] = {}
+    for item in items:
+        if isinstance(item, Target) and runs.get(item.line, 1) > 1:
+            runs_of.setdefault((item.line, item.column), []).append(item)
     out: list[Item] = []
     first_at: dict[tuple[int, int], int] = {}
     for item in items:
         if not isinstance(item, Target) or runs.get(item.line, 1) <= 1:
             out.append(item)
             continue
+        if _same_values(runs_of[(item.line, item.column)]):
+            out.append(item)  # every run is followed; the rewrite makes one edit if all runs need the same
+            continue
         key = (item.line, item.column)
-        runs_of.setdefault(key, []).append(item)
         if key in first_at:
             out.append(
                 Event(item.line, item.column, item.span, EventKind.JUMP, f"(line {item.line} again)")
@@ -383,6 +390,8 @@ class _Extractor:
                 changes["arc_distance"] = gm.ARC_DISTANCE[name]
             elif name in gm.COORDINATE_SYSTEMS:
                 changes["coordinate_system"] = name
+            elif name in ("G98", "G99"):
+                changes["retract"] = name
         if line.motions:
             name = line.motions[-1][0]
             changes["motion_mode"] = None if name == "G5.3" else name
