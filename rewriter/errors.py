@@ -130,8 +130,30 @@ class InputError(RewriterError):
     exit_code = 123
 
 
+class OutputError(RewriterError):
+    """An output that cannot be written (a folder that is a file, a full disk, no permission).
+
+    The program failed, but nothing was lost: the input and any existing
+    output are left as they were, so it is an ordinary failure (123).
+    """
+
+    exit_code = 123
+
+
+class UsageError(RewriterError):
+    """Arguments that contradict each other or the files they name (exit code 2, as argparse's)."""
+
+    exit_code = 2
+
+
+#: The exit code of a bug in the rewriter (the README's "internal error").
+INTERNAL_EXIT_CODE = 125
+
+
 class VerificationError(RewriterError):
     """The output failed the rewriter's own check: a bug in the rewriter, not in the program."""
+
+    exit_code = INTERNAL_EXIT_CODE
 
     def __init__(self, path: str, message: str) -> None:
         super().__init__(
@@ -146,3 +168,5 @@ class VerificationError(RewriterError):
 
 class InternalError(RewriterError):
     """An invariant of the rewriter broke."""
+
+    exit_code = INTERNAL_EXIT_CODE

@@ -14,8 +14,12 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from rewriter.errors import InputError
+from rewriter.errors import InputError, OutputError
 from rewriter.parse import DIALECT_EXTENSIONS
+
+
+#: The ending of the temporary file a write goes through (``.NAME.XXXXXXXX.tmp`` beside the output).
+TEMPORARY_SUFFIX = ".tmp"
 
 
 def read_program(path: Path) -> bytes:
@@ -45,15 +49,25 @@ class AtomicFile:
     """
 
     def __init__(self, path: Path) -> None:
-        self.path = path
-        folder = path.parent if str(path.parent) else Path(".")
-        folder.mkdir(parents=True, exist_ok=True)
-        handle, self.temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+        self.shown = path  # the name the user gave, for messages
+        # A symbolic link is written through, as ``sed -i --follow-symlinks`` does: the file it
+        # points to gets the new program and the link stays a link.
+        self.path = Path(os.path.realpath(path)) if path.is_symlink() else path
+        folder = self.path.parent if str(self.path.parent) else Path(".")
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            handle, self.temporary = tempfile.mkstemp(dir=folder, prefix=f".{self.path.name}.",
+                                                      suffix=TEMPORARY_SUFFIX)
+        except OSError as error:
+            raise _cannot_write(path, error) from None
         self.handle = os.fdopen(handle, "wb")
         self.keep = True
 
     def write(self, data: bytes) -> None:
-        self.handle.write(data)
+        try:
+            self.handle.write(data)
+        except OSError as error:
+            raise _cannot_write(self.shown, error) from None
 
     def restart(self) -> None:
         """Forget what was written so far."""
@@ -77,10 +91,25 @@ class AtomicFile:
                 os.chmod(self.temporary, _mode_for(self.path))
                 os.replace(self.temporary, self.path)
                 return
+        except OSError as failure:
+            _remove(self.temporary)
+            raise _cannot_write(self.shown, failure) from None
         except BaseException:
-            Path(self.temporary).unlink(missing_ok=True)
+            _remove(self.temporary)
             raise
-        Path(self.temporary).unlink(missing_ok=True)
+        _remove(self.temporary)
+
+
+def _remove(temporary: str) -> None:
+    try:
+        Path(temporary).unlink(missing_ok=True)
+    except OSError:
+        pass  # the folder went away or became read-only: nothing more can be done here
+
+
+def _cannot_write(path: Path, error: OSError) -> OutputError:
+    return OutputError(f"{path}: cannot write the output: {error.strerror or error} "
+                       "(nothing was written; the input and any existing output are as they were)")
 
 
 def _mode_for(path: Path) -> int:

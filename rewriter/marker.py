@@ -55,11 +55,25 @@ def find_marker(source: SourceText) -> Marker | None:
 
 def marker_text(dialect: Dialect, serial: str, signature_hash: str, model: str, uses_parens: bool) -> str:
     """The marker comment, without a line break; G-code in ( ) unless the file only uses ``;``."""
-    serial = serial.replace("(", "[").replace(")", "]")
+    serial = safe_comment_text(serial)
     body = f"{MARKER_PHRASE} {__version__} for {serial}: signature {signature_hash[:16]}, model {model}"
     if dialect is Dialect.GALIL:
         return f"REM {body}"
     return f"({body})" if uses_parens else f"; {body}"
+
+
+def safe_comment_text(text: str) -> str:
+    """``text`` as one line that every dialect's comment holds.
+
+    ``signature check`` refuses serials that need this; it is the marker's own
+    guard all the same: a line break (CR included, which ends a Galil line)
+    would make the rest of the text a command of the program, ``;`` separates
+    Galil statements, a backtick continues a Galil line, ``( )`` would end a
+    G-code comment, and a program is latin-1 bytes.
+    """
+    text = text.replace("(", "[").replace(")", "]")
+    return "".join("_" if ord(ch) < 0x20 or 0x7F <= ord(ch) <= 0x9F or ord(ch) > 0xFF or ch in ";`" else ch
+                   for ch in text)
 
 
 def uses_parens(text: str) -> bool:

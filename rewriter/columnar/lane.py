@@ -439,8 +439,14 @@ class Checker:
         tracker.known[:], tracker.nominal[:] = start.known, start.nominal
         tracker.has_start, tracker.system_set, tracker.system = start.has_start, start.system_set, start.system
         tracker.inch = start.inch
-        read = self.reader.read(out, self.book.modal_id(start.modal), start.line)
-        at = tracker.positions(read, self.reader.tables, read.parts[1::2], start.line)
+        try:
+            read = self.reader.read(out, self.book.modal_id(start.modal), start.line)
+            at = tracker.positions(read, self.reader.tables, read.parts[1::2], start.line)
+        except Declined as error:
+            # The output's skeletons are the input's (plus added words), which the lane took: a line
+            # it cannot read back as the grammar reads it is the lane's own mistake, never passed on.
+            raise VerificationError(self.path, f"the output cannot be read back as the grammar reads it: "
+                                               f"{error}") from None
         if len(at.lines) != len(commanded):
             raise VerificationError(self.path, f"{len(commanded)} targets planned, {len(at.lines)} read back")
         expected = commanded / _SCALE

@@ -34,7 +34,7 @@ from rewriter.ir import (
     Role,
     Target,
 )
-from rewriter.parse._gcode_block import BlockKind, LineSyntaxError, lark_block
+from rewriter.parse._gcode_block import Block, BlockKind, LineSyntaxError, lark_block
 from rewriter.parse.gcode import _Extractor
 from rewriter.source import Span
 from rewriter.track import CENTRE_AXIS, PLANE_AXES
@@ -43,6 +43,10 @@ from rewriter.track import CENTRE_AXIS, PLANE_AXES
 #: Everything else of a line stays in its skeleton, so G and M codes are part of the shape.
 TOKEN = re.compile(r"((?<=[A-FH-LN-Za-fh-ln-z])[-+]?(?:\d+\.?\d*|\.\d+)|\([^()\r\n]*\)|;[^\r\n]*)")
 PLACEHOLDER = "\x00"
+#: A number token that blanks then a digit or a point follow: RS274NGC drops blanks inside a
+#: number, so ``C1 0`` is C10 and ``X1 .5`` is X1.5 (the grammar's NUMBER), but the token is ``1``.
+#: The follower is part of the skeleton, so the rule holds for every line of the shape.
+_NUMBER_GOES_ON = re.compile(r"(?<=[A-FH-LN-Za-fh-ln-z])(?>[-+]?(?:\d+\.?\d*|\.\d+))[ \t]*[\d.]")
 #: Events after which the program may arrive from anywhere (as in rewriter.track).
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.HOME}
 #: Targets that move robot axes their words do not name (rewriter.track: _moves_robot_implicitly).
@@ -188,6 +192,11 @@ class ShapeBook:
             block = lark_block(line, Span(0, len(line)))
         except LineSyntaxError as error:
             return self._new(modal, f"a line the grammar cannot read ({error.message})", noted=True)
+        split = _split_number(line, block)
+        if split:
+            # Declined before anything else, in every modal state: the line's tokens are not the
+            # grammar's numbers, so neither the input nor a read-back of the output could trust them.
+            return self._new(modal, split)
         extractor.block(1, block)
         after = extractor.modal
         if extractor.diagnostics:
@@ -285,6 +294,26 @@ def shared_book(binding: Binding) -> ShapeBook:
     if book is None or len(book.shapes) > _MAX_SHAPES // 2:
         book = _BOOKS[binding] = ShapeBook(binding)
     return book
+
+
+def _split_number(line: str, block: Block) -> str:
+    """Why the lane's tokens would misread this line's numbers ('' when they read them as the grammar does).
+
+    A number with blanks inside it (``C1 0``) is one NUMBER to the grammar but
+    a token and skeleton text to :data:`TOKEN`; so is any other disagreement
+    between the grammar's plain numbers and the tokens.
+    """
+    spread = _NUMBER_GOES_ON.search(line)
+    if spread:
+        return f"a number with blanks inside it ({spread.group()!r}: RS274NGC ignores them)"
+    # A number that does not start at a token lies wholly in the skeleton (a token needs a letter
+    # right before it, and a number holds none): every line of the shape has it, the same.
+    ends = {m.start(): m.end() for m in TOKEN.finditer(line)}
+    for word in block.words:
+        end = ends.get(word.start)
+        if word.unresolved is None and end is not None and end != word.start + len(word.text):
+            return f"the {word.letter} number {word.text!r} is not one token"
+    return ""
 
 
 def _word_style(line: str, number_start: int) -> tuple[bool, bool]:

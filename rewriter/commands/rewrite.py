@@ -18,7 +18,7 @@ from rewriter.commands._common import (
     max_deviation,
     signature_path,
 )
-from rewriter.errors import InputError, RewriterError
+from rewriter.errors import InputError, RewriterError, UsageError
 from rewriter.files import default_output, discover, read_program, write_atomically
 from rewriter.ir import Dialect
 from rewriter.report import FileOutcome, Status, Summary, target_report, unified_diff
@@ -115,7 +115,38 @@ def _jobs(args: argparse.Namespace, signature: str, options: RewriteOptions) -> 
             output = str(default_output(path, serial))
         jobs.append(Job(str(path), output, signature, args.dialect, options, args.diff, bool(args.report),
                         lane_worker=args.jobs <= 1 and (os.cpu_count() or 1) > 1))
+    if args.output:
+        _refuse_outputs_over_inputs(jobs)
     return jobs
+
+
+def _refuse_outputs_over_inputs(jobs: list[Job]) -> None:
+    """Only ``--in-place`` replaces an input: an ``-o`` that names one (``-o dir`` beside it) is refused.
+
+    Inputs are compared as files (symbolic and hard links included), so no
+    spelling of a path gets around it.
+    """
+    inputs = {}
+    for job in jobs:
+        identity = _file_identity(job.path)
+        if identity is not None:
+            inputs[identity] = job.path
+    for job in jobs:
+        if job.output is None:
+            continue
+        named = inputs.get(_file_identity(job.output))
+        if named is not None:
+            raise UsageError(f"the output {job.output} is the input {named}: rewriting into it would replace "
+                             "the program; use --in-place to do that, or give -o another file or folder")
+
+
+def _file_identity(path: str) -> tuple[int, int] | None:
+    """(device, inode) of an existing file, following links; None when there is none."""
+    try:
+        status = os.stat(path)
+    except OSError:
+        return None
+    return status.st_dev, status.st_ino
 
 
 def _execute(jobs: list[Job], workers: int):

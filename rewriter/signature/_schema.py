@@ -109,6 +109,28 @@ class _Reader:
             raise self.fail(key, f"{value!r} is not one of {', '.join(choices)}")
         return value
 
+    def one_line(self, text: str, key: str) -> None:
+        """Text that is shown on one line: no line break or other control character."""
+        bad = next((ch for ch in text if _breaks_a_line(ch)), None)
+        if bad is not None:
+            raise self.fail(key, f"must be one line of text; it holds the control character {bad!r}")
+
+    def marker_text(self, text: str, key: str) -> None:
+        """Text written into a program's marker comment: one line that every dialect's comment holds.
+
+        A line break would end the comment and make the rest a command of the
+        program (Galil ``REM`` ends at a CR as well as at an LF); a ``;`` is a
+        Galil statement separator and a backtick a Galil line continuation;
+        programs are latin-1 bytes, so nothing beyond it can be written.
+        """
+        self.one_line(text, key)
+        bad = next((ch for ch in text if ch in _MARKER_FORBIDDEN or ord(ch) > 0xFF), None)
+        if bad is not None:
+            raise self.fail(key, f"{bad!r} cannot be written in a program's marker comment "
+                                 "(use letters, digits, '-', '_', '.', spaces)")
+        if len(text) > _MARKER_TEXT_MAX:
+            raise self.fail(key, f"is {len(text)} characters long; at most {_MARKER_TEXT_MAX} fit in a marker")
+
     def number(self, value: Any, key: str) -> float:
         # bool is an int in Python, but `lead = true` is a mistake, not 1.
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -197,8 +219,10 @@ class _Reader:
         serial = self.string(self.required(table, "serial", "robot"), "robot.serial")
         if not serial.strip():
             raise self.fail("robot.serial", "must not be empty")
+        self.marker_text(serial, "robot.serial")
         model = self.string(self.required(table, "model", "robot"), "robot.model", MODEL_NAMES)
         description = self.string(table.get("description", ""), "robot.description")
+        self.one_line(description, "robot.description")
         length_unit = self.string(
             self.required(table, "length_unit", "robot"), "robot.length_unit", tuple(LENGTH_UNITS)
         )
@@ -337,6 +361,19 @@ class _Reader:
         if not words:
             raise self.fail("gcode", f"maps no word (give one of {', '.join(names)})")
         return GcodeMapping(words=MappingProxyType(words), space=space)  # type: ignore[arg-type]
+
+
+#: Characters a serial cannot hold (see ``_Reader.marker_text``): Galil's statement separator and
+#: its line continuation. (G-code's ``( )`` are written as ``[ ]`` by the marker.)
+_MARKER_FORBIDDEN = frozenset(";`")
+#: A serial names a robot: this keeps the marker one readable line.
+_MARKER_TEXT_MAX = 64
+
+
+def _breaks_a_line(char: str) -> bool:
+    """Control characters (C0, DEL, C1) and the Unicode line and paragraph separators."""
+    code = ord(char)
+    return code < 0x20 or 0x7F <= code <= 0x9F or code in (0x2028, 0x2029)
 
 
 def _type_name(value: Any) -> str:

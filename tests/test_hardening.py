@@ -1,0 +1,168 @@
+"""Issue 14, item 0: no silent wrong output.
+
+Numbers with blanks inside them are read one way by both pipelines; text
+from a signature cannot become a command of a program; outputs never land
+on an input, a symbolic link is written through, and a write that fails is
+an ordinary failure (123) that leaves everything as it was.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import errno
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rewriter.cli import EXIT_BAD_SIGNATURE, EXIT_FAILED, EXIT_USAGE, main
+from rewriter.columnar.lane import Checker, Plan, ReadState
+from rewriter.columnar.spelling import SCALE_DECIMALS
+from rewriter.errors import VerificationError
+from rewriter.ir import Dialect, ModalState
+from rewriter.marker import find_marker
+from rewriter.parse import parse_program
+from rewriter.rewrite import RewriteOptions, rewrite_text
+from rewriter.binding import binding_for
+from rewriter.signature import load_signature
+from rewriter.source import SourceText
+
+ROOT = Path(__file__).resolve().parents[1]
+PREXYT = str(ROOT / "signatures" / "prexyt-ets.toml")
+BAD = ROOT / "tests" / "data" / "signatures" / "bad"
+
+
+def whole_file(text: str, signature: str = PREXYT, dialect: Dialect = Dialect.GCODE) -> str:
+    """The whole-file pipeline's rewrite of ``text`` (the grammar of record reads it)."""
+    return rewrite_text(SourceText(text, "p"), dialect, load_signature(signature), RewriteOptions()).text
+
+
+def values(text: str) -> list[list[float]]:
+    """Every target's position words as the whole-file parser reads them."""
+    program = parse_program(SourceText(text, "p"), Dialect.GCODE)
+    return [[s.value.value for s in t.positions()] for t in program.targets]
+
+
+# --- numbers with blanks inside ---------------------------------------------------------------
+
+@pytest.mark.parametrize("line", [
+    "G1 X210 Y120 C1 0",     # the issue's case: C10 to RS274NGC
+    "G1 X210 Y12 0",         # Y120
+    "G1 X210 Y120 C1 .5",    # C1.5
+    "G1 X210 Y120 C1. 5",    # C1.5
+    "N1 0 G1 X210 Y120",     # N10
+    "G1 X2 1 0 Y120",        # X210
+])
+def test_a_number_with_blanks_inside_is_read_as_rs274ngc_reads_it(tmp_path, capsysbinary, line):
+    program = tmp_path / "p.ngc"
+    program.write_text(f"G0 X200 Y100 C0\n{line}\n")
+    out = tmp_path / "out.ngc"
+    assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(out), "-q"]) == 0
+    written = out.read_text()
+    assert written == whole_file(program.read_text())  # the default (streaming) path = the whole-file one
+    assert main(["rewrite", str(program), "-s", PREXYT, "--diff"]) == 0
+    after = [row[1:] for row in capsysbinary.readouterr().out.decode().splitlines()
+             if row.startswith("+") and not row.startswith("+++")]
+    assert after == written.splitlines()  # what a reviewer sees is what the machine gets
+    # and the output reads back with every number whole: no dangling " 0"
+    assert len(values(written)) == 2 and all(len(row) == 3 for row in values(written))
+
+
+def test_the_lane_read_back_refuses_a_number_it_would_split(tmp_path):
+    """The issue's wrong output, fed to the lane's check: it must not pass as the planned C0.8951."""
+    signature = load_signature(PREXYT)
+    checker = Checker(binding_for(signature, Dialect.GCODE), "p.ngc")
+    commanded = np.array([[209.0579, 119.6536, 0.8951]]) * 10**SCALE_DECIMALS
+    plan = Plan(np.rint(commanded).astype(np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
+    start = ReadState(ModalState(), 2, (True, True, True), (199.051, 99.6848, -0.1038), True, True, None, None)
+    with pytest.raises(VerificationError, match="blanks inside"):
+        checker.check("G1 X209.0579 Y119.6536 C0.8951 0\n", plan, start)
+    assert checker.check("G1 X209.0579 Y119.6536 C0.8951\n", plan, start).line == 3  # the right one passes
+
+
+# --- text from a signature ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("name, key", [
+    ("serial-carriage-return", "robot.serial"), ("serial-line-feed", "robot.serial"),
+    ("serial-semicolon", "robot.serial"), ("serial-not-latin-1", "robot.serial"),
+    ("description-line-break", "robot.description"),
+])
+def test_signature_check_refuses_text_that_could_reach_a_program(capsys, name, key):
+    assert main(["signature", "check", str(BAD / f"{name}.toml")]) == EXIT_BAD_SIGNATURE
+    assert f"{name}.toml: {key}:" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("dialect, program", [
+    (Dialect.GALIL, "DP 0,0,0\nPA 55118,157480,157480;BG ABC;AM ABC\n"),
+    (Dialect.GCODE, "G0 X200 Y100 C0\nG1 X210 Y120 C1\n"),
+])
+@pytest.mark.parametrize("serial", ["X\rMO ABC;'", "X\nG0 X0 Y0", "A)(B", "T€ST`", "X\u2028Y\x85Z"])
+def test_the_marker_holds_any_serial_on_one_comment_line(dialect, program, serial):
+    """Even a serial that skipped validation cannot add a statement or a line to the program."""
+    signature = dataclasses.replace(load_signature(PREXYT), serial=serial)
+    result = rewrite_text(SourceText(program, "p"), dialect, signature, RewriteOptions())
+    assert result.text.count("\n") == program.count("\n") + 1 and "\r" not in result.text
+    result.text.encode("latin-1")
+    marker = result.text.splitlines()[0]
+    assert ";" not in marker and "`" not in marker
+    if dialect is Dialect.GCODE:
+        assert marker.startswith("(") and marker.count("(") == 1 and marker.count(")") == 1
+    again = parse_program(SourceText(result.text, "p"), dialect)
+    assert len(again.targets) == len(parse_program(SourceText(program, "p"), dialect).targets)
+    assert find_marker(SourceText(result.text, "p")) is not None
+
+
+# --- where outputs go ---------------------------------------------------------------------------
+
+def test_in_place_on_a_symbolic_link_rewrites_the_file_it_points_to(tmp_path):
+    target = tmp_path / "real" / "p.ngc"
+    target.parent.mkdir()
+    target.write_text("G0 X200 Y100 C0\nG1 X210 Y120 C1\n")
+    link = tmp_path / "link.ngc"
+    link.symlink_to(target)
+    expected = whole_file(target.read_text())
+    assert main(["rewrite", str(link), "-s", PREXYT, "--in-place", "-q"]) == 0
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert target.read_text() == expected
+    assert sorted(p.name for p in target.parent.iterdir()) == ["p.ngc"]
+
+
+@pytest.mark.parametrize("how", ["folder", "file", "link"])
+def test_an_output_that_names_an_input_is_refused(tmp_path, capsys, how):
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    program = folder / "p.ngc"
+    program.write_text("G0 X200 Y100 C0\n")
+    (tmp_path / "alias.ngc").symlink_to(program)
+    output = {"folder": folder, "file": program, "link": tmp_path / "alias.ngc"}[how]
+    assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(output)]) == EXIT_USAGE
+    assert "is the input" in capsys.readouterr().err
+    assert program.read_text() == "G0 X200 Y100 C0\n"
+    assert sorted(p.name for p in folder.iterdir()) == ["p.ngc"]
+
+
+def test_an_output_under_a_file_fails_the_program_with_123(tmp_path, capsys):
+    program = tmp_path / "p.ngc"
+    program.write_text("G0 X200 Y100 C0\n")
+    (tmp_path / "plain").write_text("not a folder")
+    assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(tmp_path / "plain" / "out.ngc")]) == EXIT_FAILED
+    err = capsys.readouterr().err
+    assert "plain/out.ngc: cannot write the output" in err and "0 programs rewritten, 0 unchanged, 1 failed" in err
+
+
+@pytest.mark.parametrize("lines", [2, 40_000])  # the whole-file path, and the streaming lane
+def test_a_full_disk_fails_the_program_with_123_and_keeps_the_old_output(tmp_path, capsys, monkeypatch, lines):
+    program = tmp_path / "p.ngc"
+    program.write_text("G21 G90\n" + "".join(f"G1 X{200 + i % 50} Y{100 + i % 30} C{i % 7}\n" for i in range(lines)))
+    out = tmp_path / "out.ngc"
+    out.write_text("the previous output\n")
+
+    def full(descriptor: int) -> None:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "fsync", full)
+    assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(out)]) == EXIT_FAILED
+    assert "No space left on device" in capsys.readouterr().err
+    assert out.read_text() == "the previous output\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.ngc", "p.ngc"]
