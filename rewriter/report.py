@@ -14,6 +14,7 @@ from enum import Enum
 import numpy as np
 
 from rewriter.binding import angular_poses
+from rewriter.errors import INTERNAL_EXIT_CODE, RewriterError
 from rewriter.rewrite import TargetReport
 from rewriter.signature import Signature
 
@@ -38,25 +39,35 @@ class FileOutcome:
     report: dict | None = None
 
 
+#: Exit codes of a batch (README, "Exit codes"); this module is their one owner for ``rewrite``.
+EXIT_CHANGED_ON_CHECK = 1
+EXIT_FAILED = 123
+EXIT_INTERNAL = INTERNAL_EXIT_CODE
+
+
 @dataclass
 class Summary:
-    """Counts of outcomes, and the command's exit code."""
+    """Counts of outcomes, and the command's exit code (black's ``Report``)."""
 
     check: bool = False
     counts: dict[Status, int] = field(default_factory=lambda: {s: 0 for s in Status})
-    failure_code: int = 0
+    internal: int = 0  # failed programs whose failure is a bug of the rewriter (exit code 125)
 
     def add(self, outcome: FileOutcome) -> None:
         self.counts[outcome.status] += 1
-        if outcome.status is Status.FAILED:
-            self.failure_code = max(self.failure_code, outcome.exit_code)
+        if outcome.status is Status.FAILED and outcome.exit_code == EXIT_INTERNAL:
+            self.internal += 1
 
     @property
     def return_code(self) -> int:
+        """125 if any program met an internal error, else 123 if any failed, else 1 for ``--check``
+        findings, else 0; always decided after every program ran."""
+        if self.internal:
+            return EXIT_INTERNAL
         if self.counts[Status.FAILED]:
-            return self.failure_code
+            return EXIT_FAILED
         if self.check and self.counts[Status.CHANGED]:
-            return 1
+            return EXIT_CHANGED_ON_CHECK
         return 0
 
     def line(self) -> str:
@@ -64,8 +75,25 @@ class Summary:
         changed = self.counts[Status.CHANGED]
         verb = "would be rewritten" if self.check else "rewritten"
         noun = "program" if changed == 1 else "programs"
+        internal = f" ({self.internal} internal error{'s' if self.internal != 1 else ''})" if self.internal else ""
         return (f"{changed} {noun} {verb}, {self.counts[Status.UNCHANGED]} unchanged, "
-                f"{self.counts[Status.FAILED]} failed")
+                f"{self.counts[Status.FAILED]} failed{internal}")
+
+
+def failed(path: str, error: BaseException) -> FileOutcome:
+    """The outcome of a program that raised ``error``: its message names the file, its code is the error's.
+
+    A :class:`RewriterError` is the program's (or the rewriter's own check's);
+    anything else is a bug, reported as an internal error for this file only.
+    """
+    if isinstance(error, RewriterError):
+        message = str(error)
+        if path not in message:
+            message = f"{path}: {message}"
+        return FileOutcome(path, Status.FAILED, message=message, exit_code=error.exit_code)
+    return FileOutcome(path, Status.FAILED, exit_code=EXIT_INTERNAL, message=(
+        f"{path}: internal error: {type(error).__name__}: {error} "
+        "(please report this; nothing was written for this program)"))
 
 
 def unified_diff(path: str, before: str, after: str) -> str:

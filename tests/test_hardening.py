@@ -166,3 +166,90 @@ def test_a_full_disk_fails_the_program_with_123_and_keeps_the_old_output(tmp_pat
     assert "No space left on device" in capsys.readouterr().err
     assert out.read_text() == "the previous output\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.ngc", "p.ngc"]
+
+
+# --- a batch never stops for one program (item 2) ----------------------------------------------
+
+PICK = ROOT / "examples" / "prexyt_pick.dmc"
+
+
+def _batch(tmp_path: Path, good: int = 6) -> tuple[Path, list[Path]]:
+    folder = tmp_path / "in"
+    folder.mkdir()
+    programs = [folder / f"p{i:02d}.dmc" for i in range(good)]
+    for program in programs:
+        program.write_bytes(PICK.read_bytes())
+    (folder / "p03-bad.dmc").write_bytes(PICK.read_bytes())  # sorted among the good ones
+    return folder, programs
+
+
+@pytest.mark.parametrize("jobs", ["1", "3"])
+def test_an_internal_error_fails_its_program_only_and_the_batch_exits_125(tmp_path, capsys, monkeypatch, jobs):
+    from rewriter.commands import rewrite as command
+
+    real = command.rewrite_text
+
+    def buggy(source, *args, **kwargs):
+        if "bad" in source.path:
+            raise ZeroDivisionError("a bug the tests plant")
+        return real(source, *args, **kwargs)
+
+    monkeypatch.setattr(command, "rewrite_text", buggy)  # the workers are forked: they inherit it
+    folder, programs = _batch(tmp_path)
+    out = tmp_path / "out"
+    assert main(["rewrite", str(folder), "-s", PREXYT, "-o", str(out), "--jobs", jobs]) == 125
+    err = capsys.readouterr().err
+    assert f"{folder / 'p03-bad.dmc'}: internal error: ZeroDivisionError: a bug the tests plant" in err
+    assert err.rstrip().endswith("6 programs rewritten, 0 unchanged, 1 failed (1 internal error)")
+    assert sorted(p.name for p in out.iterdir()) == [p.name for p in programs]
+
+
+def test_an_ordinary_failure_and_a_verification_failure_give_123_and_125(tmp_path, capsys, monkeypatch):
+    folder, programs = _batch(tmp_path)
+    (folder / "p03-bad.dmc").write_bytes(b"DP 0,0,0\nJP #A\n#A\nPR 1000,0,0\n")  # unresolved: the user's
+    out = tmp_path / "out"
+    assert main(["rewrite", str(folder), "-s", PREXYT, "-o", str(out)]) == EXIT_FAILED
+    assert capsys.readouterr().err.rstrip().endswith("6 programs rewritten, 0 unchanged, 1 failed")
+    from rewriter import rewrite as pipeline
+
+    def wrong(source, *args, **kwargs):
+        raise VerificationError(source.path, "planted")
+
+    monkeypatch.setattr(pipeline, "_verify", wrong)
+    assert main(["rewrite", str(programs[0]), "-s", PREXYT, "-o", str(tmp_path / "v.dmc")]) == 125
+    assert "internal error: the rewritten program failed verification: planted" in capsys.readouterr().err
+    assert not (tmp_path / "v.dmc").exists()
+
+
+def test_a_worker_that_dies_fails_its_program_and_the_batch_goes_on(tmp_path, capsys, monkeypatch):
+    import signal
+
+    from rewriter.commands import rewrite as command
+
+    real = command.rewrite_text
+
+    def dies(source, *args, **kwargs):
+        if "bad" in source.path:
+            os.kill(os.getpid(), signal.SIGKILL)  # as the out-of-memory killer would
+        return real(source, *args, **kwargs)
+
+    monkeypatch.setattr(command, "rewrite_text", dies)
+    folder, programs = _batch(tmp_path)
+    out = tmp_path / "out"
+    assert main(["rewrite", str(folder), "-s", PREXYT, "-o", str(out), "--jobs", "2"]) == 125
+    err = capsys.readouterr().err
+    assert f"{folder / 'p03-bad.dmc'}: internal error: the worker process rewriting it died" in err
+    assert err.count("died") == 1
+    assert err.rstrip().endswith("6 programs rewritten, 0 unchanged, 1 failed (1 internal error)")
+    assert sorted(p.name for p in out.iterdir()) == [p.name for p in programs]
+
+
+def test_internal_errors_of_parse_and_simulate_name_the_file(tmp_path, capsys, monkeypatch):
+    from rewriter.commands import parse as parse_command
+
+    def broken(*args, **kwargs):
+        raise RecursionError("planted")
+
+    monkeypatch.setattr(parse_command, "parse_program", broken)
+    assert main(["parse", str(PICK)]) == 125
+    assert f"{PICK}: internal error: RecursionError: planted" in capsys.readouterr().err

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
-from rewriter.errors import InputError, RewriterError
+from rewriter.errors import InputError, InternalError, RewriterError
 from rewriter.ir import Dialect
 from rewriter.parse import dialect_for_path
 from rewriter.signature import Signature
@@ -94,3 +96,19 @@ def dialect_of(path: str, requested: str | None) -> Dialect:
     if path == "-":
         raise InputError("-: reading standard input needs --dialect galil|gcode")
     return dialect_for_path(path)
+
+
+@contextlib.contextmanager
+def internal_errors_name(path: str) -> Iterator[None]:
+    """Turn an exception that is not a :class:`RewriterError` into an :class:`InternalError` naming ``path``.
+
+    Such an exception is a bug of the rewriter (exit code 125); the message
+    says which program met it, so the user can report it with the file.
+    """
+    try:
+        yield
+    except RewriterError:
+        raise
+    except Exception as error:  # noqa: BLE001 - the bug is reported, with its file
+        raise InternalError(f"{path}: internal error: {type(error).__name__}: {error} "
+                            "(please report this; nothing was written)") from error

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from rewriter.commands._common import add_dialect_argument, dialect_of
+from rewriter.commands._common import add_dialect_argument, dialect_of, internal_errors_name
 from rewriter.files import read_program
 from rewriter.ir import NumberLiteral, Program, Target
 from rewriter.parse import parse_program
@@ -28,7 +28,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     dialect = dialect_of(args.program, args.dialect)
     data = sys.stdin.buffer.read() if args.program == "-" else read_program(Path(args.program))
-    program = parse_program(SourceText.from_bytes(data, args.program), dialect)
+    with internal_errors_name(args.program):
+        program = parse_program(SourceText.from_bytes(data, args.program), dialect)
     print(json.dumps(program_as_json(program), indent=1) if args.json else program_as_text(program))
     return 0
 

@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from rewriter.commands._common import (
     add_path_arguments,
     add_signature_arguments,
     dialect_of,
+    internal_errors_name,
     load_signature_cached,
     max_deviation,
     signature_path,
@@ -21,7 +23,16 @@ from rewriter.commands._common import (
 from rewriter.errors import InputError, RewriterError, UsageError
 from rewriter.files import default_output, discover, read_program, write_atomically
 from rewriter.ir import Dialect
-from rewriter.report import FileOutcome, Status, Summary, target_report, unified_diff
+from rewriter.report import (
+    EXIT_FAILED,
+    EXIT_INTERNAL,
+    FileOutcome,
+    Status,
+    Summary,
+    failed,
+    target_report,
+    unified_diff,
+)
 from rewriter.rewrite import GALIL_LINE_LENGTH, RewriteOptions, rewrite_text
 from rewriter.signature import Signature
 from rewriter.source import SourceText
@@ -86,11 +97,16 @@ def run(args: argparse.Namespace) -> int:
         _print_outcome(args, outcome, done, len(jobs))
         if outcome.report is not None:
             reports.append({"path": outcome.path, "status": outcome.status.value, **outcome.report})
+    code = summary.return_code
     if args.report:
-        write_atomically(Path(args.report), json.dumps(
-            {"signature": signature, "programs": reports}, indent=2).encode())
+        try:
+            write_atomically(Path(args.report), json.dumps(
+                {"signature": signature, "programs": reports}, indent=2).encode())
+        except RewriterError as error:  # the programs' outputs are written: say so, then fail
+            print(f"error: {error}", file=sys.stderr)
+            code = max(code, EXIT_FAILED)
     print(summary.line(), file=sys.stderr)
-    return summary.return_code
+    return code
 
 
 def _jobs(args: argparse.Namespace, signature: str, options: RewriteOptions) -> list[Job]:
@@ -149,15 +165,71 @@ def _file_identity(path: str) -> tuple[int, int] | None:
     return status.st_dev, status.st_ino
 
 
-def _execute(jobs: list[Job], workers: int):
+def _execute(jobs: list[Job], workers: int) -> Iterator[FileOutcome]:
+    """Every job's outcome, in the jobs' order; never raises for a program (LibCST's runner)."""
     if workers <= 1 or len(jobs) <= 1:
         yield from map(process, jobs)
         return
-    # Imported here: only batches pay for it.
+    yield from _in_parallel(jobs, workers)
+
+
+def _in_parallel(jobs: list[Job], workers: int) -> Iterator[FileOutcome]:
+    """The jobs in a pool of processes; a worker that dies fails its own program and no other.
+
+    When a worker dies (a signal, the out-of-memory killer), the pool fails
+    every job it had not finished, without saying whose worker died. Those
+    jobs are then run one at a time in a pool of one worker, where a death
+    can only be the running job's: it is reported for that program, and the
+    rest goes back to a full pool.
+    """
+    from concurrent.futures import ProcessPoolExecutor  # imported here: only batches pay for it
+    from concurrent.futures.process import BrokenProcessPool
+
+    outcomes: dict[int, FileOutcome] = {}
+    pending = list(range(len(jobs)))
+    emitted = 0
+    while pending:
+        broken: list[int] = []
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = [(i, pool.submit(process, jobs[i])) for i in pending]
+            for i, future in futures:
+                try:
+                    outcomes[i] = future.result()
+                except BrokenProcessPool:
+                    broken.append(i)
+                except Exception as error:  # noqa: BLE001 - e.g. an outcome that cannot be sent back
+                    outcomes[i] = failed(jobs[i].path, error)
+                while emitted in outcomes:
+                    yield outcomes.pop(emitted)
+                    emitted += 1
+        pending = _isolate(jobs, broken, outcomes, BrokenProcessPool)
+        while emitted in outcomes:
+            yield outcomes.pop(emitted)
+            emitted += 1
+
+
+def _isolate(jobs: list[Job], broken: list[int], outcomes: dict[int, FileOutcome],
+             broken_pool: type[Exception]) -> list[int]:
+    """Run the jobs a broken pool left, one at a time, until one kills its worker.
+
+    Returns the jobs after that one (for a full pool again), or [] when all ran.
+    """
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        yield from pool.map(process, jobs)
+    for position, i in enumerate(broken):
+        with ProcessPoolExecutor(max_workers=1) as single:
+            try:
+                outcomes[i] = single.submit(process, jobs[i]).result()
+                continue
+            except broken_pool:
+                outcomes[i] = FileOutcome(jobs[i].path, Status.FAILED, exit_code=EXIT_INTERNAL, message=(
+                    f"{jobs[i].path}: internal error: the worker process rewriting it died "
+                    "(killed, or out of memory); nothing was written for this program"))
+            except Exception as error:  # noqa: BLE001
+                outcomes[i] = failed(jobs[i].path, error)
+                continue
+        return broken[position + 1:]
+    return []
 
 
 def process(job: Job) -> FileOutcome:
@@ -166,7 +238,16 @@ def process(job: Job) -> FileOutcome:
     A G-code program goes through the streaming columnar lane when it can
     (same output, memory independent of its length); the lane declines
     anything it does not reproduce, and the whole-file pipeline takes it.
+    Any other exception is a bug of the rewriter: an internal error of this
+    program (exit code 125), which never stops the batch.
     """
+    try:
+        return _process(job)
+    except Exception as error:  # noqa: BLE001 - the batch goes on; the outcome names the file
+        return failed(job.path, error)
+
+
+def _process(job: Job) -> FileOutcome:
     try:
         signature = load_signature_cached(job.signature)
         streamed = _streamed(job, signature)
@@ -177,7 +258,7 @@ def process(job: Job) -> FileOutcome:
         if job.output is not None and (result.changed or job.output != job.path):
             write_atomically(Path(job.output), result.text.encode("latin-1"))
     except RewriterError as error:
-        return FileOutcome(job.path, Status.FAILED, message=str(error), exit_code=error.exit_code)
+        return failed(job.path, error)
     report = None
     if job.report and result.binding is not None:
         report = target_report(signature, tuple(signature.kinematics.pose_names), result.targets)
@@ -230,7 +311,8 @@ def _run_stdio(args: argparse.Namespace, signature: str, options: RewriteOptions
     """Standard input to standard output: the rewriter as a LinuxCNC [FILTER] program."""
     data = sys.stdin.buffer.read()
     source = SourceText.from_bytes(data, "<stdin>")
-    result = rewrite_text(source, dialect_of("-", args.dialect), load_signature_cached(signature), options)
+    with internal_errors_name("<stdin>"):
+        result = rewrite_text(source, dialect_of("-", args.dialect), load_signature_cached(signature), options)
     for warning in result.warnings:
         print(warning, file=sys.stderr)
     if args.check:

@@ -10,6 +10,7 @@ from rewriter.commands._common import (
     add_path_arguments,
     add_signature_arguments,
     dialect_of,
+    internal_errors_name,
     load_signature_cached,
     max_deviation,
     signature_path,
@@ -40,10 +41,12 @@ def run(args: argparse.Namespace) -> int:
     # Even for an identity signature, simulate wants the per-target table.
     options = RewriteOptions(unresolved=args.unresolved, identity_shortcut=False, report=True,
                              max_deviation=max_deviation(args, signature), arcs=args.arcs)
-    result = rewrite_text(source, dialect_of(args.program, args.dialect), signature, options)
-    pose_names = tuple(signature.kinematics.pose_names)
-    print(simulation_table(args.program, signature, pose_names, target_report(signature, pose_names,
-                                                                              result.targets)))
+    with internal_errors_name(args.program):
+        result = rewrite_text(source, dialect_of(args.program, args.dialect), signature, options)
+        pose_names = tuple(signature.kinematics.pose_names)
+        table = simulation_table(args.program, signature, pose_names,
+                                 target_report(signature, pose_names, result.targets))
+    print(table)
     for warning in result.warnings:
         print(warning)
     return 0
