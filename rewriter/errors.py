@@ -24,6 +24,10 @@ class RewriterError(Exception):
     exit_code: int = 123
 
 
+#: Characters of a line shown under an error; a longer line is shown around the column.
+_CARET_WIDTH = 160
+
+
 @dataclass(frozen=True)
 class Location:
     """A place in a program file: 1-based line and column, and that line's text."""
@@ -41,8 +45,14 @@ class Location:
         if not self.line_text:
             return ""
         text = self.line_text.rstrip("\r\n")
+        column = self.column
+        if len(text) > _CARET_WIDTH:  # a long line: the part around the column, marked as cut
+            first = max(0, min(column - 1 - _CARET_WIDTH // 2, len(text) - _CARET_WIDTH))
+            text = ("..." if first else "") + text[first:first + _CARET_WIDTH] + (
+                "..." if first + _CARET_WIDTH < len(text) else "")
+            column = column - first + (3 if first else 0)
         # Tabs stay tabs so the caret lines up in a terminal.
-        pad = "".join("\t" if ch == "\t" else " " for ch in text[: self.column - 1])
+        pad = "".join("\t" if ch == "\t" else " " for ch in text[: column - 1])
         return f"    {text}\n    {pad}^"
 
 
@@ -95,6 +105,12 @@ class CompensationError(LocatedError):
     """
 
     kind = "compensation error"
+
+
+class ValueOutOfRange(LocatedError):
+    """A number in a program that no correction can be computed for (see :mod:`rewriter.limits`)."""
+
+    kind = "value out of range"
 
 
 class AlreadyCompensated(LocatedError):

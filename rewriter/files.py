@@ -18,7 +18,7 @@ from rewriter.errors import InputError, OutputError
 from rewriter.parse import DIALECT_EXTENSIONS
 
 
-#: The ending of the temporary file a write goes through (``.NAME.XXXXXXXX.tmp`` beside the output).
+#: The ending of the temporary file a write goes through (``.NAME.rewriter-PID-XXXXXXXX.tmp`` beside the output).
 TEMPORARY_SUFFIX = ".tmp"
 
 
@@ -56,7 +56,8 @@ class AtomicFile:
         folder = self.path.parent if str(self.path.parent) else Path(".")
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            handle, self.temporary = tempfile.mkstemp(dir=folder, prefix=f".{self.path.name}.",
+            remove_stale_temporaries(self.path)
+            handle, self.temporary = tempfile.mkstemp(dir=folder, prefix=_temporary_prefix(self.path, os.getpid()),
                                                       suffix=TEMPORARY_SUFFIX)
         except OSError as error:
             raise _cannot_write(path, error) from None
@@ -98,6 +99,47 @@ class AtomicFile:
             _remove(self.temporary)
             raise
         _remove(self.temporary)
+
+
+def _temporary_prefix(path: Path, pid: int) -> str:
+    """``.NAME.rewriter-PID-``: hidden, beside its output, and naming the process that writes it."""
+    return f".{path.name}.rewriter-{pid}-"
+
+
+def remove_stale_temporaries(path: Path) -> list[Path]:
+    """Remove the temporary files a killed run left beside ``path``; returns what was removed.
+
+    A temporary file names its writer's process id, so one whose process is
+    gone can only be the remains of a run that was killed (a clean failure
+    removes its own). Files of processes still running are left alone.
+    """
+    folder = path.parent if str(path.parent) else Path(".")
+    head = f".{path.name}.rewriter-"
+    removed = []
+    try:
+        names = [n for n in os.listdir(folder) if n.startswith(head) and n.endswith(TEMPORARY_SUFFIX)]
+    except OSError:
+        return removed
+    for name in names:
+        pid = name[len(head):].split("-", 1)[0]
+        if pid.isdigit() and not _running(int(pid)):
+            stale = folder / name
+            _remove(str(stale))
+            removed.append(stale)
+    return removed
+
+
+def _running(pid: int) -> bool:
+    """Whether a process with this id exists (one of another user's counts as running)."""
+    if pid == os.getpid() or os.name == "nt":  # Windows' os.kill would end the process: never guess there
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # PermissionError: it exists; anything else: do not guess
+    return True
 
 
 def _remove(temporary: str) -> None:

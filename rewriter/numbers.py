@@ -14,7 +14,7 @@ import functools
 import math
 import re
 from dataclasses import dataclass
-from decimal import ROUND_HALF_EVEN, Decimal
+from decimal import MAX_EMAX, MIN_EMIN, ROUND_HALF_EVEN, Context, Decimal
 
 #: Galil numbers are 32.16 fixed point; positions are integer counts in this range
 #: (DMC-4103 command reference, "Operators" and PA).
@@ -86,7 +86,17 @@ def quantize(value: float, decimals: int) -> Decimal:
     if decimals == 0 and abs(value) < _EXACT_ROUNDING:
         whole = round(value)
         return Decimal(whole) if whole or math.copysign(1.0, value) > 0 else _NEGATIVE_ZERO
-    return Decimal(repr(value)).quantize(_quantum(decimals), rounding=ROUND_HALF_EVEN)
+    exact = Decimal(repr(value))
+    # A local context as precise as the result needs: the default's 28 digits would trap
+    # (InvalidOperation) on a literal with many decimals or a count beyond 10**28.
+    digits = max(exact.adjusted(), 0) + decimals + 2
+    return exact.quantize(_quantum(decimals), rounding=ROUND_HALF_EVEN, context=_context(max(digits, 28)))
+
+
+@functools.lru_cache(maxsize=64)
+def _context(precision: int) -> Context:
+    """A decimal context of ``precision`` digits that rounds half-even and traps nothing it cannot hold."""
+    return Context(prec=precision, rounding=ROUND_HALF_EVEN, Emax=MAX_EMAX, Emin=MIN_EMIN)
 
 
 @functools.cache

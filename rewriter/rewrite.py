@@ -25,6 +25,7 @@ from rewriter.errors import (
 )
 from rewriter.interior import Commanded, Interior, PathMaps, arc_of, commanded_deviations, plan_interiors
 from rewriter.ir import Diagnostic, Dialect, MotionKind, Program, Target
+from rewriter.limits import check_magnitudes
 from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
 from rewriter.path import MAX_DEPTH, radius_mismatches
@@ -98,6 +99,7 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     warnings = [_diagnostic_text(source, d) for d in program.diagnostics]
     if signature.is_identity and options.identity_shortcut and not options.undo:
         return RewriteResult(source, dialect, source.text, (), (), tuple(warnings), program.diagnostics)
+    check_magnitudes(program)  # before any arithmetic: inf and 1e300 would only come back as NaN
     binding = binding_for(signature, dialect)
     track = track_program(program, binding)
     errors, notes = _issue_errors(program, track.issues, options)

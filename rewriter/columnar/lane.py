@@ -47,6 +47,7 @@ from rewriter.correction import Correction, correct
 from rewriter.errors import VerificationError
 from rewriter.interior import ArcBatch, PathMaps, keep_arcs
 from rewriter.ir import ModalState
+from rewriter.limits import MAX_MAGNITUDE
 from rewriter.path import (
     BLOCK_ROWS,
     arc_sweeps,
@@ -516,6 +517,7 @@ def arc_rows(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str],
     by_radius = np.flatnonzero(radius_token >= 0)
     if len(by_radius):
         radius = _floats(tokens, first[by_radius] + radius_token[by_radius])
+        _within_magnitude(radius, first_line + at.lines[rows[by_radius]])
         centres[by_radius], ok = centres_from_radius(start[by_radius], end[by_radius], radius, clockwise[by_radius])
         for k in np.flatnonzero(~ok)[:1].tolist():
             i = by_radius[k]
@@ -530,11 +532,20 @@ def arc_rows(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str],
             token = tables.arc_centre[arc[by_centre], m]
             given = token >= 0
             offsets[given, m] = _floats(tokens, first[by_centre[given]] + token[given])
+        _within_magnitude(offsets, first_line + at.lines[rows[by_centre]])
         absolute = tables.arc_absolute[arc[by_centre]]
         centres[by_centre] = np.where(absolute[:, None], offsets, start[by_centre] + offsets)
         _check_radii(start[by_centre], end[by_centre], centres[by_centre], tables.units[arc[by_centre]],
                      first_line + at.lines[rows[by_centre]])
     return ArcRows(rows, planes, centres, clockwise)
+
+
+def _within_magnitude(values: np.ndarray, lines: np.ndarray) -> None:
+    """Arc words beyond :data:`rewriter.limits.MAX_MAGNITUDE` are the whole-file path's to report, located."""
+    inside = np.abs(values) <= MAX_MAGNITUDE
+    if not np.all(inside):
+        bad = np.flatnonzero(~inside.reshape(len(lines), -1).all(axis=1))[0]
+        raise Declined("an arc word beyond the rewriter's magnitude limit", int(lines[bad]))
 
 
 def _check_radii(start: np.ndarray, end: np.ndarray, centre: np.ndarray, units: np.ndarray, lines: np.ndarray) -> None:
@@ -586,6 +597,9 @@ class Lane:
         at = self.tracker.positions(read, tables, read.parts[1::2], first)
         if not len(at.lines):
             return Pending(text, read, at, None, before)
+        beyond = np.flatnonzero(~np.all(np.abs(at.nominal) <= MAX_MAGNITUDE, axis=1))
+        if len(beyond):  # the whole-file path reports it, located (rewriter.limits)
+            raise Declined("a number beyond the rewriter's magnitude limit", first + int(at.lines[beyond[0]]))
         tids = read.transitions[at.lines]
         rows = Rows(at.lines + first, at.nominal, at.starts, tables.line[tids] & at.has_start,
                     tables.units[tids].tolist(), arc_rows(at, tables, tids, read.parts[1::2], first))

@@ -36,6 +36,7 @@ from rewriter.ir import (
 )
 from rewriter.parse._gcode_block import Block, BlockKind, LineSyntaxError, lark_block
 from rewriter.parse.gcode import _Extractor
+from rewriter.limits import MAX_LINE_LENGTH
 from rewriter.source import Span
 from rewriter.track import CENTRE_AXIS, PLANE_AXES
 
@@ -188,16 +189,23 @@ class ShapeBook:
         line = shape.line
         extractor = _Extractor(line, use_plans=False)
         extractor.modal = modal
+        if len(line) > MAX_LINE_LENGTH:
+            return self._new(modal, "a line longer than the rewriter's limit", noted=True)
         try:
             block = lark_block(line, Span(0, len(line)))
         except LineSyntaxError as error:
             return self._new(modal, f"a line the grammar cannot read ({error.message})", noted=True)
+        except RecursionError:  # nesting beyond rewriter.limits: the whole-file path reports it, located
+            return self._new(modal, "brackets nested too deep", noted=True)
         split = _split_number(line, block)
         if split:
             # Declined before anything else, in every modal state: the line's tokens are not the
             # grammar's numbers, so neither the input nor a read-back of the output could trust them.
             return self._new(modal, split)
-        extractor.block(1, block)
+        try:
+            extractor.block(1, block)
+        except RecursionError:
+            return self._new(modal, "brackets nested too deep", noted=True)
         after = extractor.modal
         if extractor.diagnostics:
             return self._new(after, extractor.diagnostics[0].message, noted=True)

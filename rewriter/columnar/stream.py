@@ -35,6 +35,7 @@ from rewriter.columnar.shapes import Declined
 from rewriter.errors import InputError, VerificationError
 from rewriter.files import AtomicFile
 from rewriter.ir import Dialect
+from rewriter.limits import first_long_line
 from rewriter.marker import MARKER_PHRASE, insertion_point, marker_text
 from rewriter.signature import Signature
 from rewriter.source import SourceText
@@ -75,6 +76,8 @@ def scan(path: Path) -> Scan:
     crlf = lf = cr = 0
     parens = semicolons = False
     for text in chunks(path):
+        if first_long_line(text) is not None:  # chunks hold whole lines
+            raise Declined("a line longer than the rewriter's limit")
         pairs = text.count("\r\n")
         crlf, lf, cr = crlf + pairs, lf + text.count("\n") - pairs, cr + text.count("\r") - pairs
         parens = parens or "(" in text

@@ -41,7 +41,12 @@ def parse_program(source: SourceText, dialect: Dialect) -> Program:
 
     Never raises for text the controller might accept: lines the grammar
     cannot read are kept as ``UNPARSED`` events with a warning diagnostic.
+    A line beyond :mod:`rewriter.limits` (which no controller accepts) is a
+    :class:`~rewriter.errors.ProgramSyntaxError`.
     """
+    from rewriter.limits import check_limits  # lines too long or too deep: a located error, not a hang
+
+    check_limits(source, dialect)
     if dialect is Dialect.GALIL:
         from rewriter.parse.galil import parse_galil
 

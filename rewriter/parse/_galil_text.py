@@ -46,27 +46,30 @@ def split_statements(line: str) -> list[Span]:
     start = 0
     index = 0
     in_string = False
+    blank = True  # the piece so far is blank: kept as we go, so a long line costs linear time
     while index < len(line):
         char = line[index]
         if in_string:
             in_string = char != '"'
         elif char == '"':
             in_string = True
-        elif char == "'" or line.startswith("//", index) or _starts_rest_of_line(line, start, index):
+        elif char == "'" or line.startswith("//", index) or (blank and _starts_rest_of_line(line, start, index)):
             index = len(line)
             break
         elif char == ";":
             pieces.append(Span(start, index))
             start = index + 1
+            blank = True
+            index += 1
+            continue
+        blank = blank and char.isspace()
         index += 1
     pieces.append(Span(start, len(line)))
     return [span for span in pieces if line[span.start : span.end].strip()]
 
 
 def _starts_rest_of_line(line: str, piece_start: int, index: int) -> bool:
-    """True when a ``NO`` (or a line-initial ``REM``) statement begins at ``index``."""
-    if line[piece_start:index].strip():
-        return False
+    """True when a ``NO`` (or a line-initial ``REM``) statement begins at ``index`` of a blank-so-far piece."""
     if line.startswith("NO", index):
         return True
     return piece_start == 0 and line.startswith("REM", index)
