@@ -253,3 +253,117 @@ def test_internal_errors_of_parse_and_simulate_name_the_file(tmp_path, capsys, m
     monkeypatch.setattr(parse_command, "parse_program", broken)
     assert main(["parse", str(PICK)]) == 125
     assert f"{PICK}: internal error: RecursionError: planted" in capsys.readouterr().err
+
+
+# --- no exception escapes for any input (items 1 and 4) -----------------------------------------
+
+def _rewrite_code(tmp_path: Path, name: str, text: str, signature: str = PREXYT) -> tuple[int, Path]:
+    program = tmp_path / name
+    program.write_text(text)
+    out = tmp_path / f"out-{name}"
+    return main(["rewrite", str(program), "-s", signature, "-o", str(out), "-q"]), out
+
+
+@pytest.mark.parametrize("name, text", [
+    ("many-decimals.ngc", "G0 X200 Y100 C0\nG1 X200.00000000000000000000000001 Y100\n"),
+    ("many-decimals.dmc", "DP 0,0,0\nPA 55118.123456789012345678901234567,157480,157480\n"),
+])
+def test_numbers_with_any_number_of_digits_are_rewritten_exactly(tmp_path, name, text):
+    dialect = Dialect.GALIL if name.endswith(".dmc") else Dialect.GCODE
+    code, out = _rewrite_code(tmp_path, name, text)
+    assert code == 0
+    assert out.read_text() == whole_file(text, dialect=dialect)
+    literal = out.read_text().splitlines()[-1].split()[1].split(",")[0]
+    assert len(literal.split(".")[1]) == len(text.splitlines()[-1].split()[1].split(",")[0].split(".")[1])
+
+
+@pytest.mark.parametrize("name, text, where", [
+    ("huge.dmc", "DP 0,0,0\nPA 99999999999999999999999999999,0,0\n", ":2:4: value out of range: PA A"),
+    ("huge.ngc", "G0 X200 Y100 C0\nG1 X200 Y100 C1" + "0" * 308 + "\n", ":2:15: value out of range: G1 C"),
+    ("infinite.ngc", "G0 X200 Y100 C0\nG1 X" + "9" * 400 + " Y100\n", ":2:5: value out of range: G1 X"),
+])
+def test_absurd_magnitudes_are_a_located_error(tmp_path, capsys, name, text, where):
+    code, out = _rewrite_code(tmp_path, name, text)
+    assert code == EXIT_FAILED and not out.exists()
+    err = capsys.readouterr().err
+    assert f"{name}{where}" in err and "beyond +-1e+10" in err
+    nominal = str(ROOT / "signatures" / "prexyt-nominal.toml")
+    assert _rewrite_code(tmp_path, name, text, nominal)[0] == 0  # an identity signature is never an error
+
+
+@pytest.mark.parametrize("name, line, column", [
+    ("deep.dmc", "PA " + "(" * 3000 + "1" + ")" * 3000 + ",0,0", 68),
+    ("deep.ngc", "G1 X" + "[" * 3000 + "1" + "]" * 3000 + " Y100", 69),
+])
+def test_nesting_beyond_the_limit_is_a_located_error(tmp_path, capsys, name, line, column):
+    head = "DP 0,0,0\n" if name.endswith(".dmc") else "G0 X200 Y100 C0\n"
+    code, out = _rewrite_code(tmp_path, name, head + line + "\n")
+    assert code == EXIT_FAILED and not out.exists()
+    assert f"{name}:2:{column}: syntax error: brackets nest more than 64 levels" in capsys.readouterr().err
+    assert main(["parse", str(tmp_path / name)]) == EXIT_FAILED
+
+
+def test_nesting_within_the_limit_and_brackets_in_comments_are_read(tmp_path):
+    program = tmp_path / "ok.ngc"
+    program.write_text("G0 X200 Y100 C0\n(" + "[" * 200 + ")\nG1 X" + "[" * 64 + "200" + "]" * 64 + " Y100\n")
+    assert main(["parse", str(program)]) == 0
+
+
+@pytest.mark.parametrize("name", ["long.dmc", "long.ngc"])
+def test_a_line_of_a_megabyte_is_refused_quickly_and_located(tmp_path, capsys, name):
+    import time
+
+    if name.endswith(".dmc"):
+        text = "DP 0,0,0\nPA 1000,2000,3000;" + ";".join(['MG "x"'] * 150_000) + "\n"
+    else:
+        text = "G0 X200 Y100 C0\nG1 " + " ".join(["X200 Y100"] * 100_000) + "\n"
+    began = time.perf_counter()
+    code, out = _rewrite_code(tmp_path, name, text)
+    assert time.perf_counter() - began < 2.0  # the issue measured 54 s for half of this
+    assert code == EXIT_FAILED and not out.exists()
+    err = capsys.readouterr().err
+    assert f"{name}:2:16385: syntax error: the line is {len(text.splitlines()[1])} characters long" in err
+    assert max(map(len, err.splitlines())) < 400  # the caret shows the place, not the megabyte
+
+
+def test_a_line_just_within_the_limit_is_linear(tmp_path):
+    import time
+
+    from rewriter.parse._galil_text import split_statements
+
+    for size in (4_000, 64_000, 1_000_000):  # the statement splitter alone: linear now
+        line = 'PA 1;' + ";".join(['MG "x"'] * (size // 7))
+        began = time.perf_counter()
+        assert len(split_statements(line)) == size // 7 + 1
+        assert time.perf_counter() - began < 1.0
+    program = "DP 0,0,0\nPA 55118,157480,157480;" + ";".join(["WT 1"] * 3200) + "\n"
+    assert len(program.splitlines()[1]) < 16384
+    began = time.perf_counter()
+    code, _ = _rewrite_code(tmp_path, "within.dmc", program)
+    assert code in (0, EXIT_FAILED) and time.perf_counter() - began < 3.0
+
+
+# --- physical plausibility of signatures (item 3) -----------------------------------------------
+
+@pytest.mark.parametrize("name, key", [
+    ("lead-denormal", "actuator[0].lead"), ("lead-tiny", "actuator[0].lead"),
+    ("counts-per-rev-tiny", "actuator[0].counts_per_rev"), ("lead-error-one", "actuator[0].lead_error"),
+    ("empty-travel", "actuator[0].travel"), ("travel-huge", "actuator[0].travel[1]"),
+    ("identified-s-far", "identified.s"), ("identified-d3-huge", "nominal.d3"),
+    ("drive-table-huge", "actuator[1].error_table.error"), ("gcode-missing-theta", "gcode.theta"),
+])
+@pytest.mark.parametrize("command", ["check", "rewrite", "simulate"])
+def test_an_absurd_signature_is_refused_by_every_command_naming_the_key(tmp_path, capsys, name, key, command):
+    signature = str(BAD / f"{name}.toml")
+    program = ROOT / "examples" / "prexyt_pick.ngc"
+    argv = {"check": ["signature", "check", signature],
+            "rewrite": ["rewrite", str(program), "-s", signature, "-o", str(tmp_path / "out.ngc")],
+            "simulate": ["simulate", str(program), "-s", signature]}[command]
+    assert main(argv) == EXIT_BAD_SIGNATURE
+    assert f"{name}.toml: {key}:" in capsys.readouterr().err
+    assert not (tmp_path / "out.ngc").exists()
+
+
+def test_the_bounds_leave_every_shipped_and_test_signature_valid():
+    for path in [*(ROOT / "signatures").glob("*.toml"), *(ROOT / "tests" / "data" / "signatures").glob("*.toml")]:
+        load_signature(path)

@@ -181,6 +181,7 @@ class _Reader:
         nominal_values = self.parameters(nominal_raw, model, "nominal", None)
         identified_raw = self.table(document.get("identified", {}), "identified")
         identified_values = self.parameters(identified_raw, model, "identified", nominal_values)
+        self.plausible_parameters(model, nominal_values, identified_values)
         nominal = model.parameters(nominal_values)
         identified = model.parameters(identified_values)
         actuators = tuple(self.actuator(a, i, model) for i, a in enumerate(raw_actuators))
@@ -286,6 +287,46 @@ class _Reader:
         if spec.name in ("xy", "xz", "yz", "alpha", "leg1_angle") and not abs(value) < math.pi / 4:
             raise self.fail(key, "an angle error this large (>= 45°) is not a calibration result")
 
+    def plausible_parameters(self, model: KinematicModel, nominal: Mapping[str, Any],
+                             identified: Mapping[str, Any]) -> None:
+        """Bounds no real machine leaves (README, "Signature files"): sizes, and how far calibration moved them."""
+        for spec in model.parameter_keys:
+            for section, values in (("nominal", nominal), ("identified", identified)):
+                key = f"{section}.{spec.name}"
+                value = values[spec.name]
+                if spec.kind in ("length", "lengths"):
+                    for i, v in enumerate(value if spec.kind == "lengths" else (value,)):
+                        where = f"{key}[{i}]" if spec.kind == "lengths" else key
+                        self.within(v, MAX_LENGTH, where, "a length")
+                        if section == "identified":
+                            base = nominal[spec.name][i] if spec.kind == "lengths" else nominal[spec.name]
+                            self.close_to_nominal(v, base, max(abs(base), LENGTH_SLACK), where, self.length_scale)
+                elif spec.kind == "angle" and section == "identified":
+                    self.close_to_nominal(value, nominal[spec.name], MAX_ANGLE_CHANGE, key, self.angle_scale)
+                elif spec.kind.startswith("table") and value is not None:
+                    self.plausible_table(value, key, spec.kind == "table_by_angle")
+
+    def within(self, value: float, bound: float, key: str, what: str, scale: float | None = None) -> None:
+        """``|value| <= bound`` (SI), or an error in the file's unit (``scale``: SI per unit, lengths by default)."""
+        scale = self.length_scale if scale is None else scale
+        if not abs(value) <= bound:
+            raise self.fail(key, f"{what} of {value / scale:g} is beyond any machine (at most {bound / scale:g})")
+
+    def close_to_nominal(self, value: float, base: float, slack: float, key: str, scale: float) -> None:
+        """Calibration corrects a model; it does not replace it: the identified value stays near the nominal."""
+        if not abs(value - base) <= slack:
+            raise self.fail(key, f"is {value / scale:g}, too far from the nominal {base / scale:g} for a "
+                                 f"calibration result (at most {slack / scale:g} away)")
+
+    def plausible_table(self, table: Table, key: str, by_angle: bool) -> None:
+        bound = MAX_ANGLE if by_angle else MAX_LENGTH
+        if not float(max(abs(table.at[0]), abs(table.at[-1]))) <= bound:
+            raise self.fail(f"{key}.at", f"reaches beyond any machine's range (at most {bound:g} SI)")
+        peak = float(max(abs(table.error)))
+        if not peak <= MAX_TABLE_ERROR:
+            raise self.fail(f"{key}.error", f"an error of {peak / self.length_scale:g} {_unit_name(self)} is not a "
+                                            f"calibration result (at most {MAX_TABLE_ERROR / self.length_scale:g})")
+
     def actuator(self, raw: dict[str, Any], index: int, model: KinematicModel) -> Actuator:
         key = f"actuator[{index}]"
         self.known_keys(raw, _ACTUATOR_KEYS, key)
@@ -304,15 +345,26 @@ class _Reader:
         lead = self.number(self.required(raw, "lead", key), f"{key}.lead")
         if not lead > 0:
             raise self.fail(f"{key}.lead", "must be positive")
+        if not MIN_LEAD <= lead * scale <= MAX_LEAD:
+            raise self.fail(f"{key}.lead", f"{lead:g} per motor revolution is not a real drive's (between "
+                                           f"{MIN_LEAD / scale:g} and {MAX_LEAD / scale:g})")
         counts = self.required(raw, "counts_per_rev", key)
         if isinstance(counts, bool) or not isinstance(counts, int) or counts <= 0:
             raise self.fail(f"{key}.counts_per_rev", f"must be a positive integer, not {counts!r}")
+        if not counts <= MAX_COUNTS_PER_REV or not MIN_COUNT <= lead * scale / counts <= MAX_COUNT:
+            raise self.fail(f"{key}.counts_per_rev", f"{counts} counts a revolution make a count of "
+                                                     f"{lead / counts:g}, not a real encoder's (between "
+                                                     f"{MIN_COUNT / scale:g} and {MAX_COUNT / scale:g}, at most "
+                                                     f"{MAX_COUNTS_PER_REV} counts)")
         lead_error = self.number(raw.get("lead_error", 0.0), f"{key}.lead_error")
-        if not abs(lead_error) < 0.5:
-            raise self.fail(f"{key}.lead_error", "must be a relative error well below 1 (e.g. -0.690e-3)")
+        if not abs(lead_error) <= MAX_LEAD_ERROR:
+            raise self.fail(f"{key}.lead_error", f"must be a relative error within +-{MAX_LEAD_ERROR:g} "
+                                                 "(e.g. -0.690e-3: 0.069% short)")
         travel = self.numbers(self.required(raw, "travel", key), f"{key}.travel", 2)
         if not travel[0] < travel[1]:
             raise self.fail(f"{key}.travel", f"must be [low, high] with low < high, not {travel}")
+        for i, end in enumerate(travel):
+            self.within(end * scale, MAX_LENGTH, f"{key}.travel[{i}]", "a travel end", scale)
         tables = {
             name: self.drive_table(raw[name], f"{key}.{name}", scale, 1.0 + lead_error) if name in raw else None
             for name in ("error_table", "error_table_reverse")
@@ -332,6 +384,7 @@ class _Reader:
         if not table.is_invertible_with(gain, 1.0):
             message = "the real drive must move forward when the motor does (error slope > -(1 + lead_error))"
             raise self.fail(key, message)
+        self.plausible_table(table, key, scale != self.length_scale)
         return table
 
     def unique_axes(self, actuators: Sequence[Actuator]) -> None:
@@ -358,9 +411,27 @@ class _Reader:
             if word in words.values():
                 raise self.fail(f"gcode.{name}", f"word {word!r} is mapped twice")
             words[name] = word
-        if not words:
-            raise self.fail("gcode", f"maps no word (give one of {', '.join(names)})")
+        missing = [name for name in names if name not in words]
+        if missing:
+            # Compensating can move every coordinate (a parallel table couples them all), and a word
+            # the program cannot carry would be a coordinate the rewriter cannot write.
+            raise self.fail(f"gcode.{missing[0]}", f"missing: the {space} words of model {model.name!r} must "
+                                                   f"all be mapped ({', '.join(names)})")
         return GcodeMapping(words=MappingProxyType(words), space=space)  # type: ignore[arg-type]
+
+
+# Physical plausibility (README, "Signature files"): bounds in SI that no real machine leaves. Each is
+# orders of magnitude beyond the machines the papers and the shipped signatures describe, so it only
+# refuses values that are typos or garbage (lead 1e-300, x_r = -1e300), which would crash or mislead.
+MAX_LENGTH = 100.0  # m: a length, travel end or table position (lengths); no machine is 100 m long
+MAX_ANGLE = 100.0  # rad: a table position by angle (16 turns)
+LENGTH_SLACK = 0.1  # m: an identified length differs from its nominal by at most max(|nominal|, this)
+MAX_ANGLE_CHANGE = math.pi / 4  # rad: an identified angle differs from its nominal by at most this
+MAX_TABLE_ERROR = 0.01  # m: a tabulated error (calibrations tabulate um to tenths of mm)
+MIN_LEAD, MAX_LEAD = 1e-7, 10.0  # per motor revolution: 0.1 um (a piezo screw) to 10 m (or rad)
+MAX_COUNTS_PER_REV = 2**32
+MIN_COUNT, MAX_COUNT = 1e-12, 1e-3  # one encoder count: 1 pm to 1 mm (or 1 mrad)
+MAX_LEAD_ERROR = 0.1  # a screw 10% off its nominal lead is a wrong lead, not a calibration result
 
 
 #: Characters a serial cannot hold (see ``_Reader.marker_text``): Galil's statement separator and
@@ -374,6 +445,10 @@ def _breaks_a_line(char: str) -> bool:
     """Control characters (C0, DEL, C1) and the Unicode line and paragraph separators."""
     code = ord(char)
     return code < 0x20 or 0x7F <= code <= 0x9F or code in (0x2028, 0x2029)
+
+
+def _unit_name(reader: _Reader) -> str:
+    return next((name for name, scale in LENGTH_UNITS.items() if scale == reader.length_scale), "m")
 
 
 def _type_name(value: Any) -> str:
