@@ -367,3 +367,85 @@ def test_an_absurd_signature_is_refused_by_every_command_naming_the_key(tmp_path
 def test_the_bounds_leave_every_shipped_and_test_signature_valid():
     for path in [*(ROOT / "signatures").glob("*.toml"), *(ROOT / "tests" / "data" / "signatures").glob("*.toml")]:
         load_signature(path)
+
+
+# --- faults (item 5) ------------------------------------------------------------------------------
+
+def _children(pid: int) -> list[int]:
+    """Process ids whose parent is ``pid`` (from /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return False
+    return fields[0] != "Z"  # a zombie has ended; it only waits for its new parent to reap it
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists() or os.cpu_count() == 1,
+                    reason="needs /proc and two cores (the lane's worker process)")
+def test_the_lane_worker_dies_with_its_parent_and_the_next_run_removes_the_temporary(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    program = tmp_path / "big.ngc"
+    rows = "".join(f"G1 X{200 + (i % 500) * 0.1:.1f} Y{100 + (i % 300) * 0.1:.1f} C{(i % 20) * 0.1:.1f}\n"
+                   for i in range(120_000))
+    program.write_text("G21 G90\nG0 X200 Y100 C0\n" + rows)
+    out = tmp_path / "out.ngc"
+    out.write_text("the previous output\n")
+    command = [sys.executable, "-m", "rewriter", "rewrite", str(program), "-s", PREXYT, "-o", str(out),
+               "--max-deviation", "none"]
+    parent = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 30
+    workers: list[int] = []
+    while not workers and parent.poll() is None and time.monotonic() < deadline:
+        workers = _children(parent.pid)
+        time.sleep(0.02)
+    if not workers:
+        parent.wait()
+        pytest.skip("the run ended before its worker could be seen")
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 5
+    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in workers), "the worker outlived its parent"
+    assert out.read_text() == "the previous output\n"  # a killed run leaves the old output whole
+    assert subprocess.run(command, capture_output=True, check=False).returncode == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.ngc", "out.ngc"]  # the stale one is gone
+
+
+def test_two_programs_that_would_share_an_output_are_refused(tmp_path, capsys):
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "p.ngc").write_text("G0 X200 Y100 C0\n")
+    out = tmp_path / "out"
+    code = main(["rewrite", str(tmp_path / "a" / "p.ngc"), str(tmp_path / "b" / "p.ngc"), "-s", PREXYT, "-o", str(out)])
+    assert code == EXIT_USAGE and "would both be written to" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_failed_run_never_touches_an_existing_output(tmp_path):
+    program = tmp_path / "p.ngc"
+    out = tmp_path / "out.ngc"
+    out.write_bytes(b"the previous output\n")
+    for text in ["G0 X200 Y100 C0\nG1 X700 Y100\n",  # out of travel: a failure in the lane's last chunk
+                 "G0 X200 Y100 C0\nG1 X[1+" + "[" * 100 + "\n",
+                 "G0 X200 Y100 C0\nG1 X1" + "0" * 40 + "\n"]:
+        program.write_text(text)
+        assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(out), "-q"]) == EXIT_FAILED
+        assert out.read_bytes() == b"the previous output\n"
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["out.ngc", "p.ngc"]

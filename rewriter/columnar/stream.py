@@ -13,7 +13,10 @@ habit) comes from a first, cheap pass over the bytes.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import shutil
+import threading
+import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
@@ -166,7 +169,7 @@ class Stages:
             # Where there is no fork (Windows), everything runs in this process.
             context = multiprocessing.get_context("fork")
             self.pool = ProcessPoolExecutor(1, mp_context=context, initializer=_start_worker,
-                                            initargs=(kinematics, checker))
+                                            initargs=(kinematics, checker, os.getpid()))
 
     def kinematics(self, rows: Rows) -> Future:
         if self.pool is not None:
@@ -202,8 +205,25 @@ def _done(function: Callable[..., object], *args: object) -> Future:
 _WORKER: dict[str, object] = {}
 
 
-def _start_worker(kinematics: Kinematics, checker: Checker) -> None:
+#: How often the worker checks that the process that started it is still there (seconds).
+PARENT_POLL = 0.2
+
+
+def _start_worker(kinematics: Kinematics, checker: Checker, parent: int) -> None:
     _WORKER["kinematics"], _WORKER["checker"] = kinematics, checker
+    threading.Thread(target=_watch_parent, args=(parent,), name="watch-parent", daemon=True).start()
+
+
+def _watch_parent(parent: int) -> None:
+    """End this worker when the rewriter that started it is gone (killed, say).
+
+    A forked worker holds both ends of its task pipe, so it would never see
+    the pipe close and would wait for tasks forever. When the parent dies the
+    worker is re-parented, and its parent id changes: that is the signal.
+    """
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL)
+    os._exit(1)
 
 
 def _worker_kinematics(rows: Rows) -> Corrected:

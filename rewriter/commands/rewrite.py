@@ -133,7 +133,21 @@ def _jobs(args: argparse.Namespace, signature: str, options: RewriteOptions) -> 
                         lane_worker=args.jobs <= 1 and (os.cpu_count() or 1) > 1))
     if args.output:
         _refuse_outputs_over_inputs(jobs)
+    _refuse_shared_outputs(jobs)
     return jobs
+
+
+def _refuse_shared_outputs(jobs: list[Job]) -> None:
+    """Two programs that would write one output (``a/p.ngc b/p.ngc -o dir``): the second would replace the first."""
+    seen: dict[str, str] = {}
+    for job in jobs:
+        if job.output is None:
+            continue
+        key = os.path.normcase(os.path.realpath(job.output))
+        if key in seen:
+            raise UsageError(f"{seen[key]} and {job.path} would both be written to {job.output}; "
+                             "rewrite them separately, or give -o a folder for a tree they share")
+        seen[key] = job.path
 
 
 def _refuse_outputs_over_inputs(jobs: list[Job]) -> None:
