@@ -161,7 +161,14 @@ class Planner:
             slot = point.given.get(index)
             base = self._base(point, index)
             if slot is None:
-                quantised = quantize(value, decimals_for(self.binding, index, point.units))
+                places = decimals_for(self.binding, index, point.units)
+                quantised = quantize(value, places)
+                if point.relative and quantised != base:
+                    # The added word says the step at this resolution; a base written with more
+                    # decimals (X-80.00000000000000000000000001) would otherwise leave a step that
+                    # spells as 0 while the plan counted it.
+                    step = quantize(float(quantised - base), places)
+                    quantised = base + step
                 if quantised != base:
                     missing.append((index, quantised - base if point.relative else quantised))
                     commanded.append(quantised)

@@ -16,7 +16,7 @@ import math
 import re
 import re._constants as sre_c  # the parsed form of a pattern: what a regex can match, structurally
 import re._parser as sre_parse
-from decimal import ROUND_HALF_EVEN, Decimal
+from decimal import ROUND_HALF_EVEN, Context, Decimal
 from pathlib import Path
 
 import numpy as np
@@ -240,7 +240,9 @@ def test_an_unwritable_cache_folder_only_costs_time(tmp_path: Path, monkeypatch:
 
 
 def _reference_quantize(value: float, decimals: int) -> Decimal:
-    return Decimal(repr(float(value))).quantize(Decimal(1).scaleb(-decimals), rounding=ROUND_HALF_EVEN)
+    # As precise as any float needs (issue 14: no InvalidOperation beyond the default 28 digits).
+    return Decimal(repr(float(value))).quantize(Decimal(1).scaleb(-decimals), rounding=ROUND_HALF_EVEN,
+                                                context=Context(prec=400))
 
 
 _HALVES = st.integers(-(2**53), 2**53).flatmap(
@@ -256,7 +258,7 @@ def test_integer_quantize_is_the_decimal_rounding_of_the_repr(value: float) -> N
 
 
 def _outcome(function: object, value: float, decimals: int) -> str:
-    """``str`` of the result, or the exception's type (beyond 28 digits both refuse)."""
+    """``str`` of the result, or the exception's type."""
     try:
         return str(function(value, decimals))  # type: ignore[operator]
     except ArithmeticError as error:

@@ -90,6 +90,8 @@ RETURN_CODES = frozenset({"M2", "M30", "M99"})
 
 def code_name(letter: str, value: float) -> str:
     """``G`` 1.0 -> ``G1``, 38.2 -> ``G38.2``: codes are read to one decimal (LinuxCNC)."""
+    if not abs(value) < 1e9:  # G1e400 and the like: no code at all (an unknown one), not an OverflowError
+        return f"{letter}{value:g}"
     tenths = round(value * 10)
     whole, fraction = divmod(tenths, 10)
     return f"{letter}{whole}" if fraction == 0 else f"{letter}{whole}.{fraction}"
