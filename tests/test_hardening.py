@@ -449,3 +449,18 @@ def test_a_failed_run_never_touches_an_existing_output(tmp_path):
         assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(out), "-q"]) == EXIT_FAILED
         assert out.read_bytes() == b"the previous output\n"
         assert sorted(p.name for p in tmp_path.iterdir()) == ["out.ngc", "p.ngc"]
+
+
+def test_an_internal_error_on_standard_input_names_it_and_exits_125(monkeypatch, capsys):
+    import io
+    import sys
+
+    from rewriter.commands import rewrite as command
+
+    def broken(*args, **kwargs):
+        raise IndexError("planted")
+
+    monkeypatch.setattr(command, "rewrite_text", broken)
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"G0 X200 Y100 C0\n")))
+    assert main(["rewrite", "-", "--dialect", "gcode", "-s", PREXYT]) == 125
+    assert "<stdin>: internal error: IndexError: planted" in capsys.readouterr().err
