@@ -464,3 +464,19 @@ def test_an_internal_error_on_standard_input_names_it_and_exits_125(monkeypatch,
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"G0 X200 Y100 C0\n")))
     assert main(["rewrite", "-", "--dialect", "gcode", "-s", PREXYT]) == 125
     assert "<stdin>: internal error: IndexError: planted" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("jobs", ["1", "4"])
+def test_the_issue_batch_one_bad_number_among_good_programs(tmp_path, capsys, jobs):
+    """Issue 14's batch: good programs and one with a 29-digit number; every good one is written."""
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for i in range(20):
+        (folder / f"p{i:02d}.dmc").write_bytes(PICK.read_bytes())
+    (folder / "p10-digits.dmc").write_text("DP 0,0,0\nPA 99999999999999999999999999999,0,0\n")
+    out = tmp_path / "out"
+    assert main(["rewrite", str(folder), "-s", PREXYT, "-o", str(out), "--jobs", jobs, "-q"]) == EXIT_FAILED
+    err = capsys.readouterr().err
+    assert f"{folder / 'p10-digits.dmc'}:2:4: value out of range" in err
+    assert err.rstrip().endswith("20 programs rewritten, 0 unchanged, 1 failed")
+    assert len(list(out.iterdir())) == 20
