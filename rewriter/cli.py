@@ -25,14 +25,15 @@ import sys
 from collections.abc import Sequence
 
 from rewriter import __version__
-from rewriter.errors import RewriterError
-
-EXIT_OK = 0
-EXIT_CHECK_FINDINGS = 1
-EXIT_USAGE = 2
-EXIT_BAD_SIGNATURE = 3
-EXIT_FAILED = 123
-EXIT_INTERNAL = 125
+from rewriter.errors import (  # noqa: F401 - re-exported: tests and callers take them from here
+    EXIT_BAD_SIGNATURE,
+    EXIT_CHECK_FINDINGS,
+    EXIT_FAILED,
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_USAGE,
+    RewriterError,
+)
 
 _COMMANDS = ("parse", "rewrite", "simulate", "signature")
 

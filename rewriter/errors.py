@@ -16,12 +16,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# The exit codes (README, "Exit codes"), defined once: the command line, the errors and the
+# batch summary (rewriter.report.Summary) all take them from here.
+EXIT_OK = 0
+EXIT_CHECK_FINDINGS = 1
+EXIT_USAGE = 2
+EXIT_BAD_SIGNATURE = 3
+EXIT_FAILED = 123
+EXIT_INTERNAL = 125
+
 
 class RewriterError(Exception):
     """Base class of every error the command line reports without a traceback."""
 
     #: The exit code ``rewriter`` uses when this error fails a program.
-    exit_code: int = 123
+    exit_code: int = EXIT_FAILED
 
 
 #: Characters of a line shown under an error; a longer line is shown around the column.
@@ -130,7 +139,7 @@ class MultipleErrors(RewriterError):
 class SignatureError(RewriterError):
     """A signature file that cannot be used, naming the file and the key."""
 
-    exit_code = 3
+    exit_code = EXIT_BAD_SIGNATURE
 
     def __init__(self, path: str, key: str, message: str) -> None:
         self.path = path
@@ -143,7 +152,7 @@ class SignatureError(RewriterError):
 class InputError(RewriterError):
     """A file that cannot be read, an unknown dialect, a bad path."""
 
-    exit_code = 123
+    exit_code = EXIT_FAILED
 
 
 class OutputError(RewriterError):
@@ -153,23 +162,19 @@ class OutputError(RewriterError):
     output are left as they were, so it is an ordinary failure (123).
     """
 
-    exit_code = 123
+    exit_code = EXIT_FAILED
 
 
 class UsageError(RewriterError):
     """Arguments that contradict each other or the files they name (exit code 2, as argparse's)."""
 
-    exit_code = 2
-
-
-#: The exit code of a bug in the rewriter (the README's "internal error").
-INTERNAL_EXIT_CODE = 125
+    exit_code = EXIT_USAGE
 
 
 class VerificationError(RewriterError):
     """The output failed the rewriter's own check: a bug in the rewriter, not in the program."""
 
-    exit_code = INTERNAL_EXIT_CODE
+    exit_code = EXIT_INTERNAL  # a bug of the rewriter (README: internal error)
 
     def __init__(self, path: str, message: str) -> None:
         super().__init__(
@@ -185,4 +190,4 @@ class VerificationError(RewriterError):
 class InternalError(RewriterError):
     """An invariant of the rewriter broke."""
 
-    exit_code = INTERNAL_EXIT_CODE
+    exit_code = EXIT_INTERNAL  # a bug of the rewriter (README: internal error)

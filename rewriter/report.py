@@ -14,7 +14,7 @@ from enum import Enum
 import numpy as np
 
 from rewriter.binding import angular_poses
-from rewriter.errors import INTERNAL_EXIT_CODE, RewriterError
+from rewriter.errors import EXIT_CHECK_FINDINGS, EXIT_FAILED, EXIT_INTERNAL, RewriterError
 from rewriter.rewrite import TargetReport
 from rewriter.signature import Signature
 
@@ -39,12 +39,6 @@ class FileOutcome:
     report: dict | None = None
 
 
-#: Exit codes of a batch (README, "Exit codes"); this module is their one owner for ``rewrite``.
-EXIT_CHANGED_ON_CHECK = 1
-EXIT_FAILED = 123
-EXIT_INTERNAL = INTERNAL_EXIT_CODE
-
-
 @dataclass
 class Summary:
     """Counts of outcomes, and the command's exit code (black's ``Report``)."""
@@ -67,7 +61,7 @@ class Summary:
         if self.counts[Status.FAILED]:
             return EXIT_FAILED
         if self.check and self.counts[Status.CHANGED]:
-            return EXIT_CHANGED_ON_CHECK
+            return EXIT_CHECK_FINDINGS
         return 0
 
     def line(self) -> str:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rewriter.columnar import Declined, rewrite_file
-from rewriter.errors import INTERNAL_EXIT_CODE, RewriterError
+from rewriter.errors import EXIT_INTERNAL, RewriterError
 from rewriter.ir import Dialect
 from rewriter.rewrite import RewriteOptions, rewrite_text
 from rewriter.signature import Signature, load_signature
@@ -133,7 +133,7 @@ def rewrite_verdict(text: str, seed: Seed, signature: Signature) -> Verdict:
     try:
         rewrite_text(SourceText(text, str(seed.path)), seed.dialect, signature, RewriteOptions())
     except RewriterError as error:
-        if error.exit_code == INTERNAL_EXIT_CODE:
+        if error.exit_code == EXIT_INTERNAL:
             return Verdict("internal", str(error)[:300])
         return Verdict("failed")
     except Exception as error:  # noqa: BLE001 - this is what the fuzz suite looks for
@@ -146,7 +146,7 @@ def identity_verdict(text: str, seed: Seed, nominal: Signature) -> Verdict:
     try:
         result = rewrite_text(SourceText(text, str(seed.path)), seed.dialect, nominal, RewriteOptions())
     except RewriterError as error:
-        if error.exit_code == INTERNAL_EXIT_CODE or "limit" not in str(error):
+        if error.exit_code == EXIT_INTERNAL or "limit" not in str(error):
             return Verdict("identity failed", str(error)[:300])
         return Verdict("failed")
     except Exception as error:  # noqa: BLE001
@@ -169,7 +169,7 @@ def lane_verdict(text: str, seed: Seed, signature: Signature, folder: Path) -> V
     except Declined:
         return Verdict("ok") if not out.exists() else Verdict("declined but wrote")
     except RewriterError as error:
-        if error.exit_code == INTERNAL_EXIT_CODE:
+        if error.exit_code == EXIT_INTERNAL:
             return Verdict("internal", str(error)[:300])
         return Verdict("failed")
     except Exception as error:  # noqa: BLE001

@@ -331,11 +331,17 @@ def test_a_line_just_within_the_limit_is_linear(tmp_path):
 
     from rewriter.parse._galil_text import split_statements
 
-    for size in (4_000, 64_000, 1_000_000):  # the statement splitter alone: linear now
-        line = 'PA 1;' + ";".join(['MG "x"'] * (size // 7))
-        began = time.perf_counter()
-        assert len(split_statements(line)) == size // 7 + 1
-        assert time.perf_counter() - began < 1.0
+    def seconds(size: int) -> float:  # the best of three: this machine is shared
+        line = "PA " + ",".join(["1"] * (size // 2))  # one long statement: its blank prefix was re-stripped
+        best = float("inf")
+        for _ in range(3):
+            began = time.perf_counter()
+            assert len(split_statements(line)) == 1
+            best = min(best, time.perf_counter() - began)
+        return best
+
+    # The statement splitter alone: 16 times the line, about 16 times the time (it was 256 times).
+    assert seconds(256_000) < 48 * seconds(16_000)
     program = "DP 0,0,0\nPA 55118,157480,157480;" + ";".join(["WT 1"] * 3200) + "\n"
     assert len(program.splitlines()[1]) < 16384
     began = time.perf_counter()

@@ -20,12 +20,10 @@ from rewriter.commands._common import (
     max_deviation,
     signature_path,
 )
-from rewriter.errors import InputError, RewriterError, UsageError
+from rewriter.errors import EXIT_FAILED, EXIT_INTERNAL, InputError, RewriterError, UsageError
 from rewriter.files import default_output, discover, read_program, write_atomically
 from rewriter.ir import Dialect
 from rewriter.report import (
-    EXIT_FAILED,
-    EXIT_INTERNAL,
     FileOutcome,
     Status,
     Summary,
