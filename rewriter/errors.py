@@ -16,12 +16,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# The exit codes (README, "Exit codes"), defined once: the command line, the errors and the
+# batch summary (rewriter.report.Summary) all take them from here.
+EXIT_OK = 0
+EXIT_CHECK_FINDINGS = 1
+EXIT_USAGE = 2
+EXIT_BAD_SIGNATURE = 3
+EXIT_NOT_IDENTIFIABLE = 4  # rewriter identify: the measurements cannot determine what was asked
+EXIT_FAILED = 123
+EXIT_INTERNAL = 125
+
 
 class RewriterError(Exception):
     """Base class of every error the command line reports without a traceback."""
 
     #: The exit code ``rewriter`` uses when this error fails a program.
-    exit_code: int = 123
+    exit_code: int = EXIT_FAILED
+
+
+#: Characters of a line shown under an error; a longer line is shown around the column.
+_CARET_WIDTH = 160
 
 
 @dataclass(frozen=True)
@@ -41,8 +55,14 @@ class Location:
         if not self.line_text:
             return ""
         text = self.line_text.rstrip("\r\n")
+        column = self.column
+        if len(text) > _CARET_WIDTH:  # a long line: the part around the column, marked as cut
+            first = max(0, min(column - 1 - _CARET_WIDTH // 2, len(text) - _CARET_WIDTH))
+            text = ("..." if first else "") + text[first:first + _CARET_WIDTH] + (
+                "..." if first + _CARET_WIDTH < len(text) else "")
+            column = column - first + (3 if first else 0)
         # Tabs stay tabs so the caret lines up in a terminal.
-        pad = "".join("\t" if ch == "\t" else " " for ch in text[: self.column - 1])
+        pad = "".join("\t" if ch == "\t" else " " for ch in text[: column - 1])
         return f"    {text}\n    {pad}^"
 
 
@@ -97,6 +117,12 @@ class CompensationError(LocatedError):
     kind = "compensation error"
 
 
+class ValueOutOfRange(LocatedError):
+    """A number in a program that no correction can be computed for (see :mod:`rewriter.limits`)."""
+
+    kind = "value out of range"
+
+
 class AlreadyCompensated(LocatedError):
     """The program carries a provenance marker: rewriting it again would compensate twice."""
 
@@ -114,7 +140,7 @@ class MultipleErrors(RewriterError):
 class SignatureError(RewriterError):
     """A signature file that cannot be used, naming the file and the key."""
 
-    exit_code = 3
+    exit_code = EXIT_BAD_SIGNATURE
 
     def __init__(self, path: str, key: str, message: str) -> None:
         self.path = path
@@ -127,11 +153,29 @@ class SignatureError(RewriterError):
 class InputError(RewriterError):
     """A file that cannot be read, an unknown dialect, a bad path."""
 
-    exit_code = 123
+    exit_code = EXIT_FAILED
+
+
+class OutputError(RewriterError):
+    """An output that cannot be written (a folder that is a file, a full disk, no permission).
+
+    The program failed, but nothing was lost: the input and any existing
+    output are left as they were, so it is an ordinary failure (123).
+    """
+
+    exit_code = EXIT_FAILED
+
+
+class UsageError(RewriterError):
+    """Arguments that contradict each other or the files they name (exit code 2, as argparse's)."""
+
+    exit_code = EXIT_USAGE
 
 
 class VerificationError(RewriterError):
     """The output failed the rewriter's own check: a bug in the rewriter, not in the program."""
+
+    exit_code = EXIT_INTERNAL  # a bug of the rewriter (README: internal error)
 
     def __init__(self, path: str, message: str) -> None:
         super().__init__(
@@ -146,3 +190,5 @@ class VerificationError(RewriterError):
 
 class InternalError(RewriterError):
     """An invariant of the rewriter broke."""
+
+    exit_code = EXIT_INTERNAL  # a bug of the rewriter (README: internal error)

@@ -14,8 +14,12 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from rewriter.errors import InputError
+from rewriter.errors import InputError, OutputError
 from rewriter.parse import DIALECT_EXTENSIONS
+
+
+#: The ending of the temporary file a write goes through (``.NAME.rewriter-PID-XXXXXXXX.tmp`` beside the output).
+TEMPORARY_SUFFIX = ".tmp"
 
 
 def read_program(path: Path) -> bytes:
@@ -45,15 +49,26 @@ class AtomicFile:
     """
 
     def __init__(self, path: Path) -> None:
-        self.path = path
-        folder = path.parent if str(path.parent) else Path(".")
-        folder.mkdir(parents=True, exist_ok=True)
-        handle, self.temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+        self.shown = path  # the name the user gave, for messages
+        # A symbolic link is written through, as ``sed -i --follow-symlinks`` does: the file it
+        # points to gets the new program and the link stays a link.
+        self.path = Path(os.path.realpath(path)) if path.is_symlink() else path
+        folder = self.path.parent if str(self.path.parent) else Path(".")
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            remove_stale_temporaries(self.path)
+            handle, self.temporary = tempfile.mkstemp(dir=folder, prefix=_temporary_prefix(self.path, os.getpid()),
+                                                      suffix=TEMPORARY_SUFFIX)
+        except OSError as error:
+            raise _cannot_write(path, error) from None
         self.handle = os.fdopen(handle, "wb")
         self.keep = True
 
     def write(self, data: bytes) -> None:
-        self.handle.write(data)
+        try:
+            self.handle.write(data)
+        except OSError as error:
+            raise _cannot_write(self.shown, error) from None
 
     def restart(self) -> None:
         """Forget what was written so far."""
@@ -77,10 +92,66 @@ class AtomicFile:
                 os.chmod(self.temporary, _mode_for(self.path))
                 os.replace(self.temporary, self.path)
                 return
+        except OSError as failure:
+            _remove(self.temporary)
+            raise _cannot_write(self.shown, failure) from None
         except BaseException:
-            Path(self.temporary).unlink(missing_ok=True)
+            _remove(self.temporary)
             raise
-        Path(self.temporary).unlink(missing_ok=True)
+        _remove(self.temporary)
+
+
+def _temporary_prefix(path: Path, pid: int) -> str:
+    """``.NAME.rewriter-PID-``: hidden, beside its output, and naming the process that writes it."""
+    return f".{path.name}.rewriter-{pid}-"
+
+
+def remove_stale_temporaries(path: Path) -> list[Path]:
+    """Remove the temporary files a killed run left beside ``path``; returns what was removed.
+
+    A temporary file names its writer's process id, so one whose process is
+    gone can only be the remains of a run that was killed (a clean failure
+    removes its own). Files of processes still running are left alone.
+    """
+    folder = path.parent if str(path.parent) else Path(".")
+    head = f".{path.name}.rewriter-"
+    removed = []
+    try:
+        names = [n for n in os.listdir(folder) if n.startswith(head) and n.endswith(TEMPORARY_SUFFIX)]
+    except OSError:
+        return removed
+    for name in names:
+        pid = name[len(head):].split("-", 1)[0]
+        if pid.isdigit() and not _running(int(pid)):
+            stale = folder / name
+            _remove(str(stale))
+            removed.append(stale)
+    return removed
+
+
+def _running(pid: int) -> bool:
+    """Whether a process with this id exists (one of another user's counts as running)."""
+    if pid == os.getpid() or os.name == "nt":  # Windows' os.kill would end the process: never guess there
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # PermissionError: it exists; anything else: do not guess
+    return True
+
+
+def _remove(temporary: str) -> None:
+    try:
+        Path(temporary).unlink(missing_ok=True)
+    except OSError:
+        pass  # the folder went away or became read-only: nothing more can be done here
+
+
+def _cannot_write(path: Path, error: OSError) -> OutputError:
+    return OutputError(f"{path}: cannot write the output: {error.strerror or error} "
+                       "(nothing was written; the input and any existing output are as they were)")
 
 
 def _mode_for(path: Path) -> int:

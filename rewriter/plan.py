@@ -269,7 +269,14 @@ class Planner:
                 commanded.append(Decimal(repr(float(point.nominal[index]))))
                 continue
             if slot is None:
-                quantised = self._on_grid(value, decimals_for(self.binding, index, point.units), frame[index])
+                places = decimals_for(self.binding, index, point.units)
+                quantised = self._on_grid(value, places, frame[index])
+                if point.relative and quantised != base:
+                    # The added word says the step at this resolution; a base written with more
+                    # decimals (X-80.00000000000000000000000001) would otherwise leave a step that
+                    # spells as 0 while the plan counted it.
+                    step = quantize(float(quantised - base), places)
+                    quantised = base + step
                 if quantised != base:
                     missing.append((index, quantised - base if point.relative else quantised - frame[index]))
                     commanded.append(quantised)

@@ -26,8 +26,10 @@ from rewriter.errors import (
 )
 from rewriter.interior import Commanded, Interior, PathMaps, arc_of, commanded_deviations, plan_interiors
 from rewriter.ir import Diagnostic, Dialect, MotionKind, Program, Target
+from rewriter.limits import check_magnitudes
 from rewriter.marker import add_marker, find_marker, remove_marker
 from rewriter.parse import parse_program
+from rewriter.parse._gcode_eval import EvaluationError
 from rewriter.path import MAX_DEPTH, radius_mismatches
 from rewriter.plan import PlannedTarget, decimals_for, plan_edits
 from rewriter.signature import Signature
@@ -98,11 +100,21 @@ class RewriteResult:
 def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
                  options: RewriteOptions = RewriteOptions()) -> RewriteResult:
     """Rewrite one program's text for a signature; raises a located error on failure."""
-    program = parse_program(source, dialect)
+    identity = signature.is_identity and options.identity_shortcut and not options.undo
+    try:
+        program = parse_program(source, dialect)
+    except EvaluationError as error:
+        if not identity:
+            raise
+        # An identity signature changes nothing and is never an error: the program goes back as it is.
+        return RewriteResult(source, dialect, source.text, (),
+                             warnings=(f"{error.location}: warning: {error.message} (left as it is: the "
+                                       "signature is an identity)",))
     marker_edits = _marker_edits(program, signature, options)
     warnings = [_diagnostic_text(source, d) for d in program.diagnostics]
-    if signature.is_identity and options.identity_shortcut and not options.undo:
+    if identity:
         return RewriteResult(source, dialect, source.text, (), (), tuple(warnings), program.diagnostics)
+    check_magnitudes(program)  # before any arithmetic: inf and 1e300 would only come back as NaN
     binding = binding_for(signature, dialect)
     track_options = _track_options(signature, binding, options)
     track = track_program(program, binding, track_options)
@@ -118,6 +130,9 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     warnings += _start_warnings(program, binding, track.points, as_written)
     if batch is not None and not options.undo:
         errors += _limit_errors(program, signature, batch)
+        if errors and not np.isfinite(batch.correction.values).all():
+            # A target out of reach has no corrected value to spell: report what is known now.
+            raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
     planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
                                       undo=options.undo, as_written=as_written)
     edits, repeat_errors = _one_edit_per_place(program, planned)
@@ -171,7 +186,10 @@ def _one_edit_per_place(program: Program, planned: list[PlannedTarget]) -> tuple
         first = runs.setdefault(key, plan)
         if first is plan:
             edits += plan.edits
-        elif _edit_texts(first) != _edit_texts(plan) and all(e.location.line != plan.target.line for e in conflicts):
+            continue
+        # A split adds lines after the statement, which then run with every run: only one edit per run.
+        differ = _edit_texts(first) != _edit_texts(plan) or plan.lines_added or first.lines_added
+        if differ and all(e.location.line != plan.target.line for e in conflicts):
             conflicts.append(CompensationError(
                 program.source.location(plan.target.span.start),
                 f"{plan.target.command}: the line runs more than once, and its runs need different corrections",
@@ -403,15 +421,17 @@ def _limit_error(program: Program, signature: Signature, target: Target, ok: boo
         return CompensationError(
             location, f"{target.command}: the inverse kinematics did not converge for this target",
             "check that it is reachable")
-    scale = signature.length_scale
-    for actuator, joint in zip(signature.actuators, joints):
+    kinds = signature.kinematics.joint_kinds
+    for actuator, joint, kind in zip(signature.actuators, joints, kinds):
         low, high = actuator.travel
         if not low - 1e-12 <= joint <= high + 1e-12:
+            angle = kind == "revolute"  # a revolute joint's travel is in the angle unit
+            scale = signature.angle_scale if angle else signature.length_scale
+            unit = signature.angle_unit if angle else signature.length_unit
             return CompensationError(
                 location,
                 f"{target.command}: joint {actuator.joint} (axis {actuator.axis}) would go to "
-                f"{joint / scale:.6g} {signature.length_unit}, outside its travel "
-                f"[{low / scale:g}, {high / scale:g}] {signature.length_unit}",
+                f"{joint / scale:.6g} {unit}, outside its travel [{low / scale:g}, {high / scale:g}] {unit}",
                 "the target is outside the identified robot's workspace")
     return None
 

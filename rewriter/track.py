@@ -617,6 +617,9 @@ class Tracker:
         radius = words.get("R")
         p0, p1 = start[list(plane)], end[list(plane)]
         try:
+            if radius is None and not centre_slots:
+                raise ValueError(f"an arc in the {target.modal.plane} plane needs its centre words or R; "
+                                 "a controller refuses it without")
             if radius is not None:
                 centre = centre_from_radius(p0, p1, radius.value.value, clockwise)
             else:

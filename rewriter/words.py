@@ -16,7 +16,7 @@ from rewriter.source import SourceText, Span
 
 # A G-code comment: ( ... ) or ; to the end of the line.
 _COMMENT = re.compile(r"\([^)]*\)?|;.*")
-_ARC_CODE = re.compile(r"(?i)(?<![A-Za-z0-9#<_.])g\s*0*[23](?![\d.])")
+_ARC_CODE = re.compile(r"(?i)(?<![A-Za-z0-9#<_.])g\s*(0*[23](?:\.\d*)?)(?![\d.])")
 # Codes that set the modal motion mode (RS-274/NGC group 1).
 _MOTION_CODE = re.compile(r"(?i)(?<![A-Za-z0-9#<_.])g\s*0*(?:[0-3]|33|38\.\d|5(?:\.\d)?|7[36]|8\d)(?![\d])")
 
@@ -27,10 +27,15 @@ def _without_comments(text: str) -> str:
 
 
 def arc_code_span(source: SourceText, target: Target) -> Span | None:
-    """The span of a G2/G3 word on the target's line, or None on a modal line."""
+    """The span of a G2/G3 word on the target's line, or None on a modal line.
+
+    The whole number counts: LinuxCNC reads a code to one decimal, so ``G2.000001`` is G2 too.
+    """
     line = source.line_span(target.line)
-    match = _ARC_CODE.search(_without_comments(source.text[line.start : line.end]))
-    return None if match is None else Span(line.start + match.start(), line.start + match.end())
+    for match in _ARC_CODE.finditer(_without_comments(source.text[line.start : line.end])):
+        if round(float(match.group(1)) * 10) in (20, 30):
+            return Span(line.start + match.start(), line.start + match.end())
+    return None
 
 
 def has_motion_code(source: SourceText, start: int, end: int) -> bool:

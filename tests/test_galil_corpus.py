@@ -144,11 +144,11 @@ def test_the_scan_itself_finds_literals() -> None:
 
 
 def _identity_gantry(tmp_path: Path) -> Path:
-    """The example gantry with identified = nominal, no lead errors and unbounded travel."""
+    """The example gantry with identified = nominal, no lead errors and the widest travel a signature takes."""
     text = (Path(__file__).resolve().parents[1] / "signatures" / "cartesian-example.toml").read_text()
     text = re.sub(r"(?ms)^\[identified\].*?(?=^\[\[actuator\]\])", "[identified]\n\n", text)
     text = re.sub(r"(?m)^lead_error = .*$", "lead_error = 0.0", text)
-    text = re.sub(r"(?m)^travel = .*$", "travel = [-1e9, 1e9]", text)
+    text = re.sub(r"(?m)^travel = .*$", "travel = [-100000.0, 100000.0]", text)  # 100 m: the plausibility bound
     path = tmp_path / "identity.toml"
     path.write_text(text)
     return path

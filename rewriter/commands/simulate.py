@@ -11,6 +11,7 @@ from rewriter.commands._common import (
     add_path_arguments,
     add_signature_arguments,
     dialect_of,
+    internal_errors_name,
     load_signature_cached,
     max_deviation,
     signature_path,
@@ -70,15 +71,16 @@ def run(args: argparse.Namespace) -> int:
     # Even for an identity signature, simulate wants the per-target table.
     options = RewriteOptions(unresolved=args.unresolved, identity_shortcut=False, report=True,
                              max_deviation=max_deviation(args, signature), arcs=args.arcs, start=args.start)
-    result = rewrite_text(source, dialect_of(args.program, args.dialect), signature, options)
-    pose_names = tuple(signature.kinematics.pose_names)
-    report = target_report(signature, pose_names, result.targets)
-    if wants_rich(sys.stdout, args.quiet):
-        header, rows, footer = _table_parts(signature, pose_names, report)
-        print_table(_title(args.program, signature, report), header, rows, footer,
-                    right=[True, False] + [True] * (len(header) - 2))
-    else:
-        print(simulation_table(args.program, signature, pose_names, report))
+    with internal_errors_name(args.program):
+        result = rewrite_text(source, dialect_of(args.program, args.dialect), signature, options)
+        pose_names = tuple(signature.kinematics.pose_names)
+        report = target_report(signature, pose_names, result.targets)
+        if wants_rich(sys.stdout, args.quiet):
+            header, rows, footer = _table_parts(signature, pose_names, report)
+            print_table(_title(args.program, signature, report), header, rows, footer,
+                        right=[True, False] + [True] * (len(header) - 2))
+        else:
+            print(simulation_table(args.program, signature, pose_names, report))
     for warning in result.warnings:
         print(warning)
     if args.plot is not None:
