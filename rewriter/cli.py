@@ -36,7 +36,7 @@ EXIT_NOT_IDENTIFIABLE = 4
 EXIT_FAILED = 123
 EXIT_INTERNAL = 125
 
-_COMMANDS = ("parse", "rewrite", "simulate", "signature", "identify", "accuracy")
+_COMMANDS = ("parse", "rewrite", "simulate", "signature", "identify", "accuracy", "sensitivity")
 
 
 def build_parser() -> argparse.ArgumentParser:
