@@ -19,6 +19,7 @@ from rewriter.kinematics._base import (
 )
 from rewriter.kinematics._cartesian import CartesianModel, CartesianParameters
 from rewriter.kinematics._newton import DEFAULT_DAMPING, DEFAULT_MAX_ITER, DEFAULT_TOL, damped_newton
+from rewriter.kinematics._planar import PrrrpModel, RrModel, RrrrrModel
 from rewriter.kinematics._prexyt import PrexytModel, PrexytParameters
 from rewriter.kinematics._table import Table
 from rewriter.kinematics._xytheta import XythetaModel, XythetaParameters
@@ -36,6 +37,9 @@ __all__ = [
     "ParamKey",
     "PrexytModel",
     "PrexytParameters",
+    "PrrrpModel",
+    "RrModel",
+    "RrrrrModel",
     "Table",
     "VectorParameters",
     "XythetaModel",
@@ -51,6 +55,10 @@ _MODELS: dict[str, dict[int, KinematicModel]] = {
     "xytheta-serial": {3: XythetaModel()},
     # A gantry has 2 or 3 axes; the signature's actuator count says which.
     "cartesian": {3: CartesianModel(3), 2: CartesianModel(2)},
+    # The planar 2-DOF robots of Briot and Bonev (2007).
+    "rr": {2: RrModel()},
+    "rrrrr": {2: RrrrrModel()},
+    "prrrp": {2: PrrrpModel()},
 }
 
 #: The model names a signature's ``robot.model`` may take.
