@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import itertools
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from independent import absolute_words
 
 from rewriter import cli
 from rewriter.kinematics import model_for
@@ -88,8 +90,6 @@ INDEPENDENT = {"rr": rr_tool, "rrrrr": five_bar_tool, "prrrp": prrrp_tool}
 
 
 def geometry(path: Path, which: str = "identified") -> dict:
-    import tomllib
-
     data = tomllib.loads(path.read_text())
     merged = {"origin": [0.0, 0.0], "theta1_offset": 0.0, "theta2_offset": 0.0, **data["nominal"]}
     return merged | data.get(which, {}) if which == "identified" else merged
@@ -97,8 +97,6 @@ def geometry(path: Path, which: str = "identified") -> dict:
 
 def random_joints(path: Path, seed: int, k: int) -> np.ndarray:
     """Seeded joints inside the travels (in the file's units)."""
-    import tomllib
-
     travel = np.array([a["travel"] for a in tomllib.loads(path.read_text())["actuator"]])
     rng = np.random.default_rng(seed)
     return travel[:, 0] + (travel[:, 1] - travel[:, 0]) * rng.random((k, 2))
@@ -286,6 +284,77 @@ def test_singularity_descriptions_say_how_close(tmp_path: Path) -> None:
     assert "2° from stretched or folded" in rr.singularity(params, np.radians([10.0, 2.0]))
     prrrp = model_for("prrrp")
     params = prrrp.parameters({"a": 3.0, "A1P": 2.1, "A2P": 2.1, "origin": (0, 0)})
-    assert "A1P and A2P are 90° from collinear" in prrrp.singularity(params, np.array([0.0, 0.0])) or \
-        "from collinear" in prrrp.singularity(params, np.array([0.0, 0.0]))
+    # Carriages level: P is sqrt(2.1² - 1.5²) ahead, each link 1.5 m across; the links meet at 2·atan(1.5/1.47).
+    between = np.degrees(2 * np.arctan2(1.5, np.sqrt(2.1**2 - 1.5**2)))
+    assert f"A1P and A2P are {180 - between:.3g}° from collinear" in prrrp.singularity(params, np.zeros(2))
     assert "cannot meet" in prrrp.singularity(params, np.array([0.0, 3.0]))
+
+
+# -- the example programs land, judged independently ---------------------------------------------
+
+
+def rr_joints(g: dict, pose: np.ndarray) -> np.ndarray:
+    """The RR inverse by the law of cosines (elbow with AP counterclockwise from OA), in degrees."""
+    d = pose - np.array(g["origin"])
+    r2 = np.sum(d**2, axis=-1)
+    t2 = np.arccos((r2 - g["OA"] ** 2 - g["AP"] ** 2) / (2 * g["OA"] * g["AP"]))
+    t1 = np.angle(d[:, 0] + 1j * d[:, 1]) - np.angle(g["OA"] + g["AP"] * np.exp(1j * t2))
+    wrap = lambda a: (a + 180.0) % 360.0 - 180.0  # noqa: E731
+    return np.stack([wrap(np.degrees(t1) - g["theta1_offset"]), np.degrees(t2) - g["theta2_offset"]], axis=-1)
+
+
+def five_bar_joints(g: dict, pose: np.ndarray) -> np.ndarray:
+    """Each elbow where its circles meet, outward: B1 left of A1 -> P, B2 right of A2 -> P; degrees."""
+    o = np.array(g["origin"])
+    a1, a2 = o + [-g["A1A2"] / 2, 0], o + [g["A1A2"] / 2, 0]
+    b1 = meet(np.tile(a1, (len(pose), 1)), g["A1B1"], pose, g["B1P"],
+              lambda ps, a, b: max(ps, key=lambda p: left_of(a, b, p)))
+    b2 = meet(np.tile(a2, (len(pose), 1)), g["A2B2"], pose, g["B2P"],
+              lambda ps, a, b: min(ps, key=lambda p: left_of(a, b, p)))
+    wrap = lambda a: (a + 180.0) % 360.0 - 180.0  # noqa: E731
+    t1 = np.degrees(np.arctan2(b1[:, 1] - a1[1], b1[:, 0] - a1[0])) - g["theta1_offset"]
+    t2 = np.degrees(np.arctan2(b2[:, 1] - a2[1], b2[:, 0] - a2[0])) - g["theta2_offset"]
+    return np.stack([wrap(t1), wrap(t2)], axis=-1)
+
+
+def prrrp_joints(g: dict, pose: np.ndarray) -> np.ndarray:
+    """Each carriage a link's length behind P along its guide."""
+    x, y = pose[:, 0] - g["origin"][0], pose[:, 1] - g["origin"][1]
+    return np.stack([x - np.sqrt(g["A1P"] ** 2 - (y + g["a"] / 2) ** 2),
+                     x - np.sqrt(g["A2P"] ** 2 - (y - g["a"] / 2) ** 2)], axis=-1)
+
+
+INDEPENDENT_INVERSE = {"rr": rr_joints, "rrrrr": five_bar_joints, "prrrp": prrrp_joints}
+
+
+@pytest.mark.parametrize("name", PLANAR)
+def test_example_program_lands_within_the_last_printed_digit(tmp_path: Path, name: str, monkeypatch) -> None:
+    monkeypatch.setattr(cli, "_COMMANDS", ("rewrite",))
+    data = tomllib.loads(PLANAR[name].read_text())
+    example, out = ROOT / "examples" / f"{name}_square.ngc", tmp_path / f"{name}_square.ngc"
+    # End points only: the interiors are test_path_fidelity.py's subject.
+    assert cli.main(["rewrite", str(example), "-s", str(PLANAR[name]), "-o", str(out), "-q",
+                     "--max-deviation", "none"]) == 0
+    nominal, identified = geometry(PLANAR[name], "nominal"), geometry(PLANAR[name], "identified")
+    scale = 1 + np.array([a.get("lead_error", 0.0) for a in data["actuator"]])
+
+    def landed(words: np.ndarray) -> np.ndarray:
+        # The controller runs the nominal inverse; the real drives scale the joints; the real robot moves.
+        return INDEPENDENT[name](identified, INDEPENDENT_INVERSE[name](nominal, words) * scale)
+
+    intended, _ = absolute_words(example, "XY")
+    commanded, decimals = absolute_words(out, "XY")
+    assert decimals == 4
+    assert np.abs(landed(commanded) - intended).max() <= 10.0**-decimals
+    # As written, the illustrative calibration errors put the targets 0.1-0.4 mm off.
+    assert np.linalg.norm(landed(intended) - intended, axis=1).max() > 0.1
+
+
+def test_identify_plan_chooses_only_configurations_the_five_bar_can_take() -> None:
+    from rewriter.identify.plan import plan_poses
+
+    signature = load_signature(PLANAR["rrrrr"])
+    plan = plan_poses(signature, 12)
+    assert len(plan.joints) == 12
+    # Its travels also hold inward-elbow configurations, which have no pose; none may be chosen.
+    assert np.isfinite(signature.kinematics.forward(signature.nominal, plan.joints)).all()

@@ -74,7 +74,12 @@ def plan_poses(signature: Signature, count: int, frame_free: bool = False, seed:
     hi = np.array([a.travel[1] for a in signature.actuators])
     margin = 0.05 * (hi - lo)
     candidates = rng.uniform(lo + margin, hi - margin, (_CANDIDATES, len(lo)))
+    # A parallel robot's travels also hold configurations it cannot close on (or closes on another
+    # branch than its model's): they have no pose, so they cannot be measured poses.
+    candidates = candidates[np.all(np.isfinite(signature.kinematics.forward(signature.nominal, candidates)), axis=-1)]
     rows = _candidate_rows(signature, candidates, frame_free)
+    usable = np.all(np.isfinite(rows), axis=(1, 2))  # a difference step off the branch: no derivative
+    candidates, rows = candidates[usable], rows[usable]
     norms = np.linalg.norm(rows.reshape(-1, rows.shape[-1]), axis=0)
     rows = rows / np.where(norms > 0, norms, 1.0)
     chosen = _greedy(rows, count)
