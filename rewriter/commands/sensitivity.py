@@ -29,7 +29,7 @@ from rewriter.drive import travel_violations
 from rewriter.errors import RewriterError
 from rewriter.files import write_atomically
 from rewriter.kinematics import JointKind
-from rewriter.kinematics.sensitivity import ZoneErrors, describe_singularity, zone_errors
+from rewriter.kinematics.sensitivity import SINGULAR_GAP_RATIO, ZoneErrors, describe_singularity, zone_errors
 from rewriter.signature import Signature
 
 #: Grid points per axis when --grid is not given.
@@ -226,7 +226,7 @@ def _values_text(names: tuple[str, ...], kinds: tuple[JointKind, ...], values: N
     parts = []
     for name, kind, value in zip(names, kinds, values, strict=True):
         unit, scale = _unit(signature, kind)
-        parts.append(f"{name}={value / scale:.6g} {unit}")
+        parts.append(f"{name}={np.round(value / scale, 9) + 0.0:.6g} {unit}")
     return ", ".join(parts)
 
 
@@ -257,9 +257,9 @@ def check_singular(signature: Signature, params: Any, grid: Grid, zone: ZoneErro
     pose = _pose_text(signature, grid.poses[worst]) if np.all(np.isfinite(grid.poses[worst])) else "no pose"
     if np.isfinite(badness[worst]):
         how = (f"the corners depart from the linear map by {badness[worst]:.0%} of the error "
-               f"(more than {int(100 * 0.1)}%)")
+               f"(more than {SINGULAR_GAP_RATIO:.0%})")
     else:
-        how = "a corner of the zone has no pose (the legs cannot close there, or it is on another branch)"
+        how = "a corner of the zone has no pose (out of reach, or on another branch than the model's)"
     raise SensitivityError(
         f"{signature.path}: configuration {_joints_text(signature, q)} ({pose}): its uncertainty zone reaches a "
         f"singularity: {how}; {describe_singularity(signature.kinematics, params, q)}. "
