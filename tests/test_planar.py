@@ -358,3 +358,27 @@ def test_identify_plan_chooses_only_configurations_the_five_bar_can_take() -> No
     assert len(plan.joints) == 12
     # Its travels also hold inward-elbow configurations, which have no pose; none may be chosen.
     assert np.isfinite(signature.kinematics.forward(signature.nominal, plan.joints)).all()
+
+
+def test_a_target_out_of_the_five_bars_reach_is_a_located_error(tmp_path: Path, capsys, monkeypatch) -> None:
+    monkeypatch.setattr(cli, "_COMMANDS", ("rewrite",))
+    program = tmp_path / "far.ngc"
+    program.write_text("G21 G90\nG0 X0 Y600\nG1 X0 Y2000 F1000\nM2\n")  # 2 m up: beyond A1B1 + B1P = 1.4 m
+    args = ["rewrite", str(program), "-s", str(PLANAR["rrrrr"]), "-o", str(tmp_path / "out.ngc"),
+            "--max-deviation", "none"]
+    assert cli.main(args) == 123
+    err = capsys.readouterr().err
+    assert f"{program}:3:1: compensation error: G1: the inverse kinematics did not converge" in err
+    assert not (tmp_path / "out.ngc").exists()
+
+
+@pytest.mark.xfail(reason="rewrite.py plans the edits before raising the limit errors, and a target whose fake "
+                          "target has no pose (NaN) fails in numbers.quantize as an internal error", strict=False)
+def test_a_target_out_of_the_rr_arms_reach_is_a_located_error(tmp_path: Path, capsys, monkeypatch) -> None:
+    monkeypatch.setattr(cli, "_COMMANDS", ("rewrite",))
+    program = tmp_path / "far.ngc"
+    program.write_text("G21 G90\nG0 X600 Y0\nG1 X2000 Y0 F1000\nM2\n")  # beyond OA + AP = 1342 mm
+    args = ["rewrite", str(program), "-s", str(PLANAR["rr"]), "-o", str(tmp_path / "out.ngc"),
+            "--max-deviation", "none"]
+    assert cli.main(args) == 123
+    assert f"{program}:3:1: compensation error" in capsys.readouterr().err

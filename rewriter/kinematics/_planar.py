@@ -10,8 +10,8 @@ tool point is the pose (``x y``, in the base frame; ``origin`` shifts it).
 Each mechanism has more than one branch, and a model fixes one so that the
 forward and inverse maps agree (documented per class; a robot built the other
 way is described by mirroring its frame). Both directions are closed form, a
-circle–circle intersection at most. A pose the branch cannot reach gives NaN
-joints (``inverse`` reports it as not converged); joints the legs cannot close
+circle–circle intersection at most. For a pose out of reach the inverse gives
+the nearest configuration, which ``inverse`` reports as not converged; joints the legs cannot close
 on, or that put the mechanism on another branch, give a NaN pose, so a
 program's target there is an error rather than a silent change of branch.
 """
@@ -39,18 +39,23 @@ __all__ = [
 Array = NDArray[np.float64]
 
 
-def _circle_intersection(c1: Array, r1: Array | float, c2: Array, r2: Array | float, side: float) -> Array:
+def _circle_intersection(c1: Array, r1: Array | float, c2: Array, r2: Array | float, side: float,
+                         nearest: bool = False) -> Array:
     """The intersection of two circles on one side of the line c1 -> c2, shape (..., 2).
 
     ``side`` +1 takes the point to the left of c1 -> c2 (counterclockwise),
-    -1 the one to the right; NaN where the circles do not meet.
+    -1 the one to the right. Where the circles do not meet: NaN, or with
+    ``nearest`` the point of the line c1 -> c2 where they come closest (the
+    inverse's answer for a pose out of reach, which its residual check then
+    reports as not converged instead of a NaN travelling on).
     """
     between = c2 - c1
     d = np.linalg.norm(between, axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         u = between / d[..., None]
         along = (r1**2 - r2**2 + d**2) / (2.0 * d)
-        height = np.sqrt(r1**2 - along**2)  # NaN when they do not meet
+        squared = r1**2 - along**2  # negative when they do not meet
+        height = np.sqrt(np.maximum(squared, 0.0) if nearest else squared)
     left = np.stack([-u[..., 1], u[..., 0]], axis=-1)
     return c1 + along[..., None] * u + side * height[..., None] * left
 
@@ -150,8 +155,9 @@ class RrModel(KinematicModel):
         d = poses - _origin(params)
         r2 = np.sum(d**2, axis=-1)
         cos2 = (r2 - params.OA**2 - params.AP**2) / (2.0 * params.OA * params.AP)
-        with np.errstate(invalid="ignore"):
-            t2 = np.arccos(np.where(np.abs(cos2) <= 1.0, cos2, np.nan))  # the [0, π] elbow
+        # Out of reach, the arm stretched (or folded) towards the pose is the nearest it gets; the
+        # residual check then reports the pose as not converged.
+        t2 = np.arccos(np.clip(cos2, -1.0, 1.0))  # the [0, π] elbow
         t1 = np.arctan2(d[..., 1], d[..., 0]) - np.arctan2(params.AP * np.sin(t2), params.OA + params.AP * np.cos(t2))
         # Wrapped after the offset, so the readings are continuous about the encoders' zero.
         return np.stack([wrap_angle(t1 - params.theta1_offset), t2 - params.theta2_offset], axis=-1)
@@ -260,8 +266,8 @@ class RrrrrModel(KinematicModel):
     def _inverse_closed_form(self, params: RrrrrParameters, poses: Array) -> Array:
         a1, a2 = self._bases(params)
         # Each elbow is where the circle about its base joint meets the circle about P.
-        b1 = _circle_intersection(a1 + 0.0 * poses, params.A1B1, poses, params.B1P, +1.0)
-        b2 = _circle_intersection(a2 + 0.0 * poses, params.A2B2, poses, params.B2P, -1.0)
+        b1 = _circle_intersection(a1 + 0.0 * poses, params.A1B1, poses, params.B1P, +1.0, nearest=True)
+        b2 = _circle_intersection(a2 + 0.0 * poses, params.A2B2, poses, params.B2P, -1.0, nearest=True)
         t1 = np.arctan2(b1[..., 1] - a1[1], b1[..., 0] - a1[0]) - params.theta1_offset
         t2 = np.arctan2(b2[..., 1] - a2[1], b2[..., 0] - a2[0]) - params.theta2_offset
         # Wrapped after the offset, so the readings are continuous about the encoders' zero.
@@ -356,9 +362,10 @@ class PrrrpModel(KinematicModel):
         x = poses[..., 0] - params.origin_x
         y = poses[..., 1] - params.origin_y
         half = params.a / 2.0
-        with np.errstate(invalid="ignore"):
-            rho1 = x - np.sqrt(params.A1P**2 - (y + half) ** 2)
-            rho2 = x - np.sqrt(params.A2P**2 - (y - half) ** 2)
+        # Beyond a link's reach across its guide, the carriage right under P is the nearest it gets;
+        # the residual check then reports the pose as not converged.
+        rho1 = x - np.sqrt(np.maximum(params.A1P**2 - (y + half) ** 2, 0.0))
+        rho2 = x - np.sqrt(np.maximum(params.A2P**2 - (y - half) ** 2, 0.0))
         return np.stack([rho1, rho2], axis=-1)
 
     def _initial_guess(self, params: Any, poses: Array) -> Array:
