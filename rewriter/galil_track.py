@@ -362,9 +362,7 @@ class GalilTracker(Tracker):
             if not (item.command in ("PA", "PR") and item.kind is MotionKind.INDEPENDENT):
                 self.on_target(item)  # settings wait for their BG
         elif item.kind is EventKind.UNPARSED and item.line in unparsed_motion:
-            self._issue(IssueKind.UNRESOLVED, item.line, item.column, item.command,
-                        "a motion line the parser could not read; fix the line so it can be checked")
-            self._forget(f"the unparsed motion line {item.line}:{item.column}")
+            self.on_unparsed_motion(item)
         else:
             self.on_event(item)
         if step is not None:

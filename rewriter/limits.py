@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import re
 
-import math
 
 from rewriter.errors import ProgramSyntaxError, ValueOutOfRange
 from rewriter.ir import Dialect, NumberLiteral, Program

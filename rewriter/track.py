@@ -224,12 +224,16 @@ class Tracker:
             if isinstance(item, Target):
                 self.on_target(item)
             elif item.kind is EventKind.UNPARSED and item.line in unparsed_motion:
-                self._issue(IssueKind.UNRESOLVED, item.line, item.column, item.command,
-                            "a motion line the parser could not read; fix the line so it can be checked")
-                self._forget(f"the unparsed motion line {item.line}:{item.column}")
+                self.on_unparsed_motion(item)
             else:
                 self.on_event(item)
         return Track(self.points, self.issues)
+
+    def on_unparsed_motion(self, item: Event) -> None:
+        """A motion line the parser could not read: an issue, and the robot may be anywhere after it."""
+        self._issue(IssueKind.UNRESOLVED, item.line, item.column, item.command,
+                    "a motion line the parser could not read; fix the line so it can be checked")
+        self._forget(f"the unparsed motion line {item.line}:{item.column}")
 
     # --- targets -----------------------------------------------------------
 
