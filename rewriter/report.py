@@ -39,6 +39,10 @@ class FileOutcome:
     report: dict | None = None
 
 
+#: What every warning about a target the rewrite leaves as written says (rewriter.rewrite), before its reason.
+LEFT_AS_WRITTEN = "left as written:"
+
+
 @dataclass
 class Summary:
     """Counts of outcomes, and the command's exit code (black's ``Report``)."""
@@ -46,9 +50,12 @@ class Summary:
     check: bool = False
     counts: dict[Status, int] = field(default_factory=lambda: {s: 0 for s in Status})
     internal: int = 0  # failed programs whose failure is a bug of the rewriter (exit code 125)
+    left_as_written: int = 0  # targets the rewritten programs leave as written, each with its warning
 
     def add(self, outcome: FileOutcome) -> None:
         self.counts[outcome.status] += 1
+        if outcome.status is not Status.FAILED:
+            self.left_as_written += sum(": warning: " in w and LEFT_AS_WRITTEN in w for w in outcome.warnings)
         if outcome.status is Status.FAILED and outcome.exit_code == EXIT_INTERNAL:
             self.internal += 1
 
@@ -70,8 +77,10 @@ class Summary:
         verb = "would be rewritten" if self.check else "rewritten"
         noun = "program" if changed == 1 else "programs"
         internal = f" ({self.internal} internal error{'s' if self.internal != 1 else ''})" if self.internal else ""
+        left = self.left_as_written
+        kept = f"; {left} target{'s' if left != 1 else ''} left as written (see the warnings)" if left else ""
         return (f"{changed} {noun} {verb}, {self.counts[Status.UNCHANGED]} unchanged, "
-                f"{self.counts[Status.FAILED]} failed{internal}")
+                f"{self.counts[Status.FAILED]} failed{internal}{kept}")
 
 
 def failed(path: str, error: BaseException) -> FileOutcome:

@@ -216,3 +216,11 @@ def test_a_relative_move_left_as_written_keeps_the_axes_it_moves_known(tmp_path,
     landed_first = gantry_landing(gantry_data(), [20.0, 20.0, z_first])
     assert abs(landed_first[2] - 5.0) < 1.5e-4
     assert np.abs(landed[-1] - [20.0, 20.0, 3.0]).max() < 1.5e-4
+
+
+def test_the_summary_counts_the_targets_left_as_written(tmp_path, capsys):
+    text = "G21 G90\nG0 Y100\nG0 X150 Y100 C0\n"
+    code, _ = rewrite(tmp_path, text, PREXYT)
+    assert code == 0
+    assert capsys.readouterr().err.splitlines()[-1] == (
+        "1 program rewritten, 0 unchanged, 0 failed; 1 target left as written (see the warnings)")
