@@ -26,6 +26,7 @@ on them, and otherwise leaves it as written with a warning
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -375,10 +376,8 @@ class Tracker:
         elif mode == "G98" and level is not None:
             self.nominal[depth], self.source[depth] = level, source  # the level before the block
         else:
-            self.nominal[depth] = None
-            self.unknown_why[depth] = (f"after the {target.command} at {target.line}:{target.column}, whose "
-                                       "retract level depends on G98/G99, which the program has not set")
-            self.unstated[depth] = True
+            self._unstate(f"the {target.command} at {target.line}:{target.column}, whose retract level depends "
+                          "on G98/G99, which the program has not set", [depth])
 
     def _start_window(self, target: Target, slots: dict[int, Slot]) -> frozenset[int] | None:
         """The unstated coordinates, when they alone make the target's position unknown; else None."""
@@ -649,10 +648,7 @@ class Tracker:
         where = f"the {target.command} at {target.line}:{target.column}"
         self._issue(IssueKind.START, target.line, target.column, target.command,
                     f"{why}; its axes are unknown until the program states them again")
-        for index in (i for i in slots if i >= 0):
-            self.nominal[index] = None
-            self.unknown_why[index] = f"after {where}"
-            self.unstated[index] = True
+        self._unstate(where, [i for i in slots if i >= 0])
         if any(i < 0 for i in slots):
             self._forget(where)
 
@@ -722,12 +718,16 @@ class Tracker:
         self.points.append(Point(nominal, tuple(self.source), target, dict(given), units=target.modal.units,
                                  before=tuple(self.source), rebase=True, free=unknown))
 
-    def _unstate(self, why: str) -> None:
-        for index, letter in enumerate(self.binding.letters):
-            if letter is not None and self.nominal[index] is not None:
-                self.nominal[index] = None
-                self.unknown_why[index] = f"after {why}"
-                self.unstated[index] = True
+    def _unstate(self, why: str, indices: Iterable[int] | None = None) -> None:
+        """Nothing could know where these robot coordinates are now, as at the start.
+
+        By default the robot coordinates that were known: one still unstated keeps its reason.
+        """
+        known = (i for i, letter in enumerate(self.binding.letters) if letter is not None and self.nominal[i] is not None)
+        for index in known if indices is None else indices:
+            self.nominal[index] = None
+            self.unknown_why[index] = f"after {why}"
+            self.unstated[index] = True
 
     def _on_define(self, target: Target, slots: dict[int, Slot]) -> None:
         """Galil DP sets the counter; G-code G92/G52/G10 move the program's frame."""
@@ -803,11 +803,8 @@ class Tracker:
         known = {i: table[i] / scale[i] for i in axes if i in table}
         if known:
             self._add_defined(set(known), known)
-        for index in axes - set(known):
-            self.nominal[index] = None
-            self.unknown_why[index] = (f"after {command} at {line}:{column}; the signature's "
-                                       f"[gcode.{table_name}] table does not give where it leaves this axis")
-            self.unstated[index] = True
+        self._unstate(f"{command} at {line}:{column}; the signature's [gcode.{table_name}] table does not give "
+                      "where it leaves this axis", axes - set(known))
 
     def _mask(self, event: Event) -> set[int]:
         """Robot coordinates named by a Galil axis mask (none named: all axes)."""
