@@ -152,6 +152,8 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
         raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
     # Sorted and checked for overlaps once; sorting an already sorted list again is linear.
     edits = effective_edits(edits)
+    if dialect is Dialect.GCODE and edits:
+        edits = effective_edits(edits + _checksum_edits(source, edits))
     if edits or options.undo:
         edits = effective_edits(edits + marker_edits)
     text = apply_edits(source.text, edits)
@@ -450,6 +452,39 @@ def _unreached_errors(program: Program, signature: Signature, points: list[Point
             f"{tolerance / signature.length_scale:g} {signature.length_unit} off its path",
             "use a larger --max-deviation, or split the move in the program"))
     return errors
+
+
+#: A Marlin checksum at the end of a line (before an optional ; comment), as grammars/gcode.lark reads it.
+_CHECKSUM = re.compile(r"\*[ \t]*(\d+)(?=[ \t]*(?:;[^\r\n]*)?$)")
+
+
+def _checksum_edits(source: SourceText, edits: list[Edit]) -> list[Edit]:
+    """New Marlin ``*`` checksums for the edited lines that carry one.
+
+    Marlin's checksum is the XOR of every byte of the line before the ``*``
+    (Marlin's ``GCodeQueue``, RepRap's G-code wiki): a line whose numbers
+    changed would be refused by the printer with its old one. ``edits`` are
+    sorted and checked.
+    """
+    by_line: dict[int, list[Edit]] = {}
+    for edit in edits:
+        by_line.setdefault(source.line_col(edit.span.start)[0], []).append(edit)
+    checksums = []
+    for line, line_edits in by_line.items():
+        span = source.line_span(line)
+        match = _CHECKSUM.search(source.text[span.start:span.end])
+        if match is None:
+            continue
+        rewritten = re.split(r"\r\n|\r|\n", _rewritten_line(source, span, line_edits))[0]
+        star = _CHECKSUM.search(rewritten)
+        if star is None:
+            continue
+        value = 0
+        for byte in rewritten[:star.start()].encode("latin-1"):
+            value ^= byte
+        digits = Span(span.start + match.start(1), span.start + match.end(1))
+        checksums.append(Edit(digits, match.group(1), str(value)))
+    return checksums
 
 
 def _line_length_errors(source: SourceText, edits: list[Edit], limit: int) -> list[LocatedError]:

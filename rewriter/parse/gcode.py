@@ -284,7 +284,7 @@ class _Extractor:
             self.warn(
                 block.first,
                 "checksum",
-                "this line carries a Marlin checksum, which must be recomputed after an edit",
+                "this line carries a Marlin checksum, which is recomputed when the line is edited",
                 Severity.NOTE,
             )
         if (
