@@ -199,17 +199,9 @@ class Planner:
         commanded = tuple(Decimal(repr(float(point.nominal[i]))) if i in point.free else self._base(point, i)
                           for i in range(len(point.nominal)))
         for index, slot in point.given.items():
-            literal = slot.value
             moved = commanded[index] - Decimal(repr(float(point.nominal[index])))
-            if isinstance(literal, Computed):  # keeps its expression, like a computed target
-                places = decimals_for(self.binding, index, point.units)
-                edit, _ = corrected_expression(literal, Decimal(repr(float(literal.value))) + moved, places)
-                edits += [edit] if edit is not None else []
-                continue
-            places = self._places(literal.text, index, point.units)
-            value = Decimal(literal.text.replace(" ", "")) + moved
-            text = format_like(float(value), literal.text, **self._style(places))
-            edits.append(Edit(literal.span, literal.text, text))
+            edits += self._written(slot, _written_value(slot) + moved, self._places(_template(slot), index,
+                                                                                    point.units))[0]
         return PlannedTarget(point, (commanded,), tuple(edits))
 
     def _retracted(self, point: Point, values: np.ndarray) -> PlannedTarget:
@@ -218,17 +210,11 @@ class Planner:
         edits = []
         frame = self._frame(point)
         for index, slot in point.given.items():  # the R word, on the depth axis
-            literal = slot.value
             places = self._places(_template(slot), index, point.units)
             level = self._on_grid(values[index], places, frame[index])
-            if isinstance(literal, Computed):
-                edit, executed = corrected_expression(literal, level - frame[index], places)
-                edits += [edit] if edit is not None else []
-                commanded[index] = frame[index] + executed
-                continue
-            text = format_like(float(level - frame[index]), literal.text, **self._style(places))
-            edits.append(Edit(literal.span, literal.text, text))
-            commanded[index] = frame[index] + Decimal(text.replace(" ", ""))
+            slot_edits, executed = self._written(slot, level - frame[index], places)
+            edits += slot_edits
+            commanded[index] = frame[index] + executed
         depth = point.retract
         if depth not in point.given:  # R from the block before: right only if this hole needs the same
             places = decimals_for(self.binding, depth, point.units)
@@ -238,6 +224,16 @@ class Planner:
                     f"{point.target.command}: the R level carried from the block before needs another "
                     "correction at this hole", "write the R word on this block too"))
         return PlannedTarget(point, (tuple(commanded),), tuple(edits))
+
+    def _written(self, slot: Slot, value: Decimal, places: int) -> tuple[list[Edit], Decimal]:
+        """A slot's new number and what its text then says: a literal respelled in its own style, or an
+        expression that keeps its parameters and gains the correction (see corrected_expression)."""
+        literal = slot.value
+        if isinstance(literal, Computed):
+            edit, executed = corrected_expression(literal, value, places)
+            return ([edit] if edit is not None else []), executed
+        text = format_like(float(value), literal.text, **self._style(places))
+        return [Edit(literal.span, literal.text, text)], Decimal(text.replace(" ", ""))
 
     def _left_as_written(self, point: Point) -> PlannedTarget:
         """A statement that keeps its numbers: it commands what it says, other coordinates stay."""
@@ -283,25 +279,15 @@ class Planner:
                 else:
                     commanded.append(base)
                 continue
-            literal = slot.value
-            if isinstance(literal, Computed):
-                # An expression keeps its parameters and gains the correction (see corrected_expression).
-                places = decimals_for(self.binding, index, point.units)
-                quantised = self._on_grid(value, places, frame[index])
-                written = quantised - base if point.relative else quantised - frame[index]
-                edit, executed = corrected_expression(literal, written, places)
-                edits += [edit] if edit is not None else []
-                commanded.append((base if point.relative else frame[index]) + executed)
-                continue
-            assert isinstance(literal, NumberLiteral)
-            places = self._places(literal.text, index, point.units)
+            places = self._places(_template(slot), index, point.units)
             quantised = self._on_grid(value, places, frame[index])
             written = quantised - base if point.relative else quantised - frame[index]
-            self._check_range(point.target, slot.word or slot.axis, literal.span.start, written)
-            text = format_like(float(written), literal.text, **self._style(places))
-            edits.append(Edit(literal.span, literal.text, text))
+            if isinstance(slot.value, NumberLiteral):
+                self._check_range(point.target, slot.word or slot.axis, slot.value.span.start, written)
+            slot_edits, executed = self._written(slot, written, places)
+            edits += slot_edits
             # What the controller will really execute is what the text says.
-            commanded.append((base if point.relative else frame[index]) + Decimal(text.replace(" ", "")))
+            commanded.append((base if point.relative else frame[index]) + executed)
         if missing:
             edits.extend(self._insert_words(point, missing))
         return edits, tuple(commanded)
@@ -588,6 +574,13 @@ def _without_correction(value: Computed, delta: Decimal) -> str | None:
         return None
     inner = value.text[1 : match.start()]
     return inner if _WRAPPED.fullmatch(inner) else f"[{inner}]"
+
+
+def _written_value(slot: Slot) -> Decimal:
+    """What a slot's number says as written: its text for a literal, its value for an expression."""
+    if isinstance(slot.value, Computed):
+        return Decimal(repr(float(slot.value.value)))
+    return Decimal(slot.value.text.replace(" ", ""))
 
 
 def _template(slot: Slot | None) -> str:
