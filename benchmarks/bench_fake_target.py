@@ -3,7 +3,7 @@
 For each shipped signature with a distinct model (``prexyt-ets``,
 ``xytheta-femto``, ``cartesian-example``) it draws joints uniformly inside the
 actuators' travel (a revolute joint within ±30°), takes the nominal model's
-poses for them as the intended poses, times :func:`rewriter.compensate.fake_targets`
+poses for them as the intended poses, times :func:`rewriter.robot.compensate.fake_targets`
 on the whole batch, and prints the time and the largest landing error of the
 identified robot for the compensated counts (``landing_poses_from_counts``)
 and for the fake Cartesian targets (``landing_poses_from_commanded_poses``),
@@ -25,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rewriter.compensate import fake_targets, landing_poses_from_commanded_poses, landing_poses_from_counts
-from rewriter.kinematics import JointKind
-from rewriter.signature import Signature, load_signature
+from rewriter.robot.compensate import fake_targets, landing_poses_from_commanded_poses, landing_poses_from_counts
+from rewriter.robot.kinematics import JointKind
+from rewriter.robot.signature import Signature, load_signature
 
 SIGNATURES = Path(__file__).resolve().parents[1] / "signatures"
 NAMES = ("prexyt-ets", "xytheta-femto", "cartesian-example")

@@ -187,7 +187,7 @@ def _lane_rows(prof: dict[str, Any]) -> list[str]:
     if worker:
         rows, busy = _lane_groups(worker["stages"], run)
         out += [(f"Beside it, {worker['processes']} forked worker process (kinematics and read-back check, "
-                 f"`rewriter.columnar.stream.Stages`): busy {busy:.2f} s in these stages, {100 * busy / run:.0f}% "
+                 f"`rewriter.pipeline.columnar.stream.Stages`): busy {busy:.2f} s in these stages, {100 * busy / run:.0f}% "
                  "of `cli.main`'s wall time (overlapping the main process's):"), "",
                 "| worker stage | time [s] | share of `cli.main` |", "|---|---:|---:|"]
         out += [r for r in rows if not r.endswith("| 0.00 | 0.0% |")] + [""]
@@ -250,7 +250,7 @@ def _equivalence_section(data: dict[str, Any]) -> list[str]:
     if not rows:
         return []
     out = ["## 6. Same output as the whole-file pipeline", "",
-           ("`rewriter.rewrite.rewrite_text` alone in a child process (the CLI's options, no columnar lane) on the "
+           ("`rewriter.pipeline.rewrite.rewrite_text` alone in a child process (the CLI's options, no columnar lane) on the "
             "mid-size files, its output compared with `cmp` to the CLI run of section 1."), "",
            "| file | CLI run | CLI path | CLI time [s] | whole-file time [s] | whole-file peak RSS [MiB] | output |",
            "|---|---|---|---:|---:|---:|---|"]

@@ -324,9 +324,9 @@ WHOLE_FILE = """\
 import sys
 from pathlib import Path
 from rewriter.ir import Dialect
-from rewriter.rewrite import RewriteOptions, rewrite_text
-from rewriter.signature import load_signature
-from rewriter.source import SourceText
+from rewriter.pipeline.rewrite import RewriteOptions, rewrite_text
+from rewriter.robot.signature import load_signature
+from rewriter.text.source import SourceText
 src, sig, out = sys.argv[1:4]
 options = RewriteOptions(max_deviation=None) if sys.argv[4:] == ["none"] else RewriteOptions()
 result = rewrite_text(SourceText.from_bytes(Path(src).read_bytes(), src), Dialect.GCODE, load_signature(sig), options)

@@ -4,11 +4,11 @@ It wraps (never edits) the functions that the two rewriting paths chain, by name
 the modules or classes that call them, then runs ``rewriter.cli.main`` with the given
 arguments:
 
-- the whole-file pipeline (``rewriter.rewrite.rewrite_text``): module-level functions,
-  looked up at call time in ``rewriter.rewrite`` and ``rewriter.commands.rewrite``;
-- the streaming columnar lane (``rewriter.columnar``): ``scan`` in its stream module,
+- the whole-file pipeline (``rewriter.pipeline.rewrite.rewrite_text``): module-level functions,
+  looked up at call time in ``rewriter.pipeline.rewrite`` and ``rewriter.cli.rewrite``;
+- the streaming columnar lane (``rewriter.pipeline.columnar``): ``scan`` in its stream module,
   the methods of ``Reader``, ``Tracker``, ``Lane``, ``Kinematics`` and ``Checker``
-  (the wrapper is set on the class), and ``correct`` as ``rewriter.columnar.lane``
+  (the wrapper is set on the class), and ``correct`` as ``rewriter.pipeline.columnar.lane``
   imported it (booked as ``lane.correct``). Both shapes of the lane are listed: one
   ``Lane.rewrite`` per chunk (``_compensate``, ``_verify``), and the pipelined one
   (``Lane.read``, ``Kinematics.run``, ``Lane.spell``, ``Checker.check``).
@@ -26,7 +26,7 @@ enclose several stages (``rewrite_file``, ``Lane.rewrite``, ``Lane.read``,
 whether it returned or raised (``Declined``: the whole-file pipeline then ran).
 
 When the lane runs its kinematics and read-back check in a forked worker process
-(``rewriter.columnar.stream.Stages``), the worker inherits the wrappers; its
+(``rewriter.pipeline.columnar.stream.Stages``), the worker inherits the wrappers; its
 initializer is wrapped too, so the worker starts from empty totals and writes them
 when it exits, and they appear under ``worker`` in the JSON (time that overlaps the
 main process's).
@@ -52,8 +52,8 @@ _T0 = time.perf_counter()
 
 #: (module, function names) to time; the order is the pipeline's.
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("rewriter.commands.rewrite", ("load_signature_cached", "read_program", "write_atomically")),
-    ("rewriter.rewrite", ("parse_program", "_marker_edits", "binding_for", "track_program", "_issue_errors",
+    ("rewriter.cli.rewrite", ("load_signature_cached", "read_program", "write_atomically")),
+    ("rewriter.pipeline.rewrite", ("parse_program", "_marker_edits", "binding_for", "track_program", "_issue_errors",
                           "plan_interiors", "_correct_all", "correct", "_limit_errors", "plan_edits",
                           "_line_length_errors", "apply_edits", "_verify", "_reports")),
 )
@@ -61,34 +61,34 @@ STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
 #: The columnar lane's stages: (module, attribute path, booked name). An attribute path
 #: ``Class.method`` is wrapped on the class; a bare name in the module's namespace.
 LANE_STAGES: tuple[tuple[str, str, str], ...] = (
-    ("rewriter.columnar.stream", "scan", "scan"),
-    ("rewriter.columnar.lane", "Reader.read", "Reader.read"),
-    ("rewriter.columnar.lane", "Tracker.positions", "Tracker.positions"),
-    ("rewriter.columnar.lane", "Lane._compensate", "Lane._compensate"),
-    ("rewriter.columnar.lane", "Kinematics._correct", "Kinematics._correct"),
-    ("rewriter.columnar.lane", "correct", "lane.correct"),
-    ("rewriter.columnar.lane", "Lane._check_limits", "Lane._check_limits"),
-    ("rewriter.columnar.lane", "Kinematics._check_limits", "Kinematics._check_limits"),
-    ("rewriter.columnar.lane", "Lane._check_interiors", "Lane._check_interiors"),
-    ("rewriter.columnar.lane", "Kinematics._check_interiors", "Kinematics._check_interiors"),
-    ("rewriter.columnar.lane", "Lane._spell", "Lane._spell"),
-    ("rewriter.columnar.lane", "Lane._verify", "Lane._verify"),
-    ("rewriter.columnar.lane", "Checker.check", "Checker.check"),
+    ("rewriter.pipeline.columnar.stream", "scan", "scan"),
+    ("rewriter.pipeline.columnar.lane", "Reader.read", "Reader.read"),
+    ("rewriter.pipeline.columnar.lane", "Tracker.positions", "Tracker.positions"),
+    ("rewriter.pipeline.columnar.lane", "Lane._compensate", "Lane._compensate"),
+    ("rewriter.pipeline.columnar.lane", "Kinematics._correct", "Kinematics._correct"),
+    ("rewriter.pipeline.columnar.lane", "correct", "lane.correct"),
+    ("rewriter.pipeline.columnar.lane", "Lane._check_limits", "Lane._check_limits"),
+    ("rewriter.pipeline.columnar.lane", "Kinematics._check_limits", "Kinematics._check_limits"),
+    ("rewriter.pipeline.columnar.lane", "Lane._check_interiors", "Lane._check_interiors"),
+    ("rewriter.pipeline.columnar.lane", "Kinematics._check_interiors", "Kinematics._check_interiors"),
+    ("rewriter.pipeline.columnar.lane", "Lane._spell", "Lane._spell"),
+    ("rewriter.pipeline.columnar.lane", "Lane._verify", "Lane._verify"),
+    ("rewriter.pipeline.columnar.lane", "Checker.check", "Checker.check"),
 )
 
 #: Enclosing calls timed apart from the stages. ``rewrite_file`` is wrapped where the CLI
-#: imports it from (``rewriter.columnar``, at call time) and in its own module.
+#: imports it from (``rewriter.pipeline.columnar``, at call time) and in its own module.
 LANE_SPANS: tuple[tuple[str, str, str], ...] = (
-    ("rewriter.columnar", "rewrite_file", "rewrite_file"),
-    ("rewriter.columnar.stream", "rewrite_file", "rewrite_file"),
-    ("rewriter.columnar.lane", "Lane.rewrite", "Lane.rewrite"),
-    ("rewriter.columnar.lane", "Lane.read", "Lane.read"),
-    ("rewriter.columnar.lane", "Kinematics.run", "Kinematics.run"),
-    ("rewriter.columnar.lane", "Lane.spell", "Lane.spell"),
+    ("rewriter.pipeline.columnar", "rewrite_file", "rewrite_file"),
+    ("rewriter.pipeline.columnar.stream", "rewrite_file", "rewrite_file"),
+    ("rewriter.pipeline.columnar.lane", "Lane.rewrite", "Lane.rewrite"),
+    ("rewriter.pipeline.columnar.lane", "Lane.read", "Lane.read"),
+    ("rewriter.pipeline.columnar.lane", "Kinematics.run", "Kinematics.run"),
+    ("rewriter.pipeline.columnar.lane", "Lane.spell", "Lane.spell"),
 )
 
 #: The lane's worker initializer (module, name): wrapped so that a forked worker reports its own totals.
-WORKER_START = ("rewriter.columnar.stream", "_start_worker")
+WORKER_START = ("rewriter.pipeline.columnar.stream", "_start_worker")
 
 _totals: dict[str, float] = {}
 _calls: dict[str, int] = {}

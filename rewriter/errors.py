@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 # The exit codes (README, "Exit codes"), defined once: the command line, the errors and the
-# batch summary (rewriter.report.Summary) all take them from here.
+# batch summary (rewriter.pipeline.report.Summary) all take them from here.
 EXIT_OK = 0
 EXIT_CHECK_FINDINGS = 1
 EXIT_USAGE = 2
@@ -118,7 +118,7 @@ class CompensationError(LocatedError):
 
 
 class ValueOutOfRange(LocatedError):
-    """A number in a program that no correction can be computed for (see :mod:`rewriter.limits`)."""
+    """A number in a program that no correction can be computed for (see :mod:`rewriter.text.limits`)."""
 
     kind = "value out of range"
 

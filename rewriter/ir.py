@@ -1,9 +1,9 @@
 """The dialect-neutral program model: motion targets with their literal spans.
 
 A :class:`Program` is what the parsers give the rest of the pipeline; no
-code downstream of ``rewriter.parse`` looks at a lark tree. It is a flat
+code downstream of ``rewriter.dialects`` looks at a lark tree. It is a flat
 sequence, in file order (in execution order for a G-code program whose
-O-words the evaluator follows, see :mod:`rewriter.parse._gcode_flow`), of :class:`Target` (a statement that carries
+O-words the evaluator follows, see :mod:`rewriter.dialects.gcode.flow`), of :class:`Target` (a statement that carries
 positions) and :class:`Event` (a statement that changes what later
 positions mean or where control goes: labels, jumps, homing, unit and frame
 changes, unparsed lines). Numbers are literals first and values second
@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Union
 
-from rewriter.source import SourceText, Span
+from rewriter.text.source import SourceText, Span
 
 
 class Dialect(str, Enum):
@@ -55,7 +55,7 @@ class Computed:
 
     ``text`` is the word's value as written (``[2019*#3+#5]``, ``#1004``,
     ``-#<depth>``) and ``span`` its bytes. A rewrite keeps the expression
-    and adds the correction to it (:mod:`rewriter.plan`), so the program
+    and adds the correction to it (:mod:`rewriter.pipeline.plan`), so the program
     stays parametric. ``appendable`` is true when the text is one bracketed
     expression whose top level binds as tightly as ``+`` or tighter, so
     ``+d`` can go before its closing bracket; otherwise it is wrapped.

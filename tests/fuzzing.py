@@ -15,12 +15,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from rewriter.columnar import Declined, rewrite_file
+from rewriter.pipeline.columnar import Declined, rewrite_file
 from rewriter.errors import EXIT_INTERNAL, RewriterError
 from rewriter.ir import Dialect
-from rewriter.rewrite import RewriteOptions, rewrite_text
-from rewriter.signature import Signature, load_signature
-from rewriter.source import SourceText
+from rewriter.pipeline.rewrite import RewriteOptions, rewrite_text
+from rewriter.robot.signature import Signature, load_signature
+from rewriter.text.source import SourceText
 
 ROOT = Path(__file__).resolve().parents[1]
 SIGNATURES = ROOT / "signatures"
@@ -215,7 +215,7 @@ def mutate_signature(text: str, rng: random.Random, edits: int) -> str:
 def signature_verdict(text: str, folder: Path, programs: list[Seed]) -> Verdict:
     """A mutated signature is refused (SignatureError) or, once accepted, crashes no rewrite."""
     from rewriter.errors import SignatureError
-    from rewriter.signature import parse_signature
+    from rewriter.robot.signature import parse_signature
 
     try:
         signature = parse_signature(text, str(folder / "mutant.toml"))

@@ -1,7 +1,7 @@
 """Independent judges for the rewriter's output, shared by the end-to-end tests.
 
-Nothing here uses ``rewriter.kinematics``, ``rewriter.compensate``,
-``rewriter.track`` or ``rewriter.path``: the machines are written out from
+Nothing here uses ``rewriter.robot.kinematics``, ``rewriter.robot.compensate``,
+``rewriter.pipeline.track`` or ``rewriter.robot.path``: the machines are written out from
 their definitions (the papers' equations, the gantry's stated convention),
 and the output files are followed from the parser's word list with the
 RS-274/NGC and DMC rules written again here. The signatures are read with
@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from rewriter.ir import Dialect, MotionKind, NumberLiteral, Reference
-from rewriter.parse import parse_program
-from rewriter.source import SourceText
+from rewriter.dialects import parse_program
+from rewriter.text.source import SourceText
 
 ROOT = Path(__file__).resolve().parents[1]
 SIGNATURES = ROOT / "signatures"

@@ -192,7 +192,7 @@ def _lane_keys(calls: dict) -> dict[str, str]:
 
 
 def test_stages_times_every_chunk_of_the_lane(tmp_path: Path) -> None:
-    from rewriter.columnar.stream import chunks
+    from rewriter.pipeline.columnar.stream import chunks
 
     program = generate.write_gcode(tmp_path / "p.ngc", 25_000, 3, "prexyt", False)  # ~0.9 MB: no worker
     n_chunks = len(list(chunks(program)))
@@ -219,7 +219,7 @@ def test_stages_times_every_chunk_of_the_lane(tmp_path: Path) -> None:
 def test_a_worker_process_reports_its_own_stages(tmp_path: Path) -> None:
     import os as _os
 
-    from rewriter.columnar.stream import CHUNK_BYTES, chunks
+    from rewriter.pipeline.columnar.stream import CHUNK_BYTES, chunks
 
     if (_os.cpu_count() or 1) < 2:
         pytest.skip("the lane uses a worker process only with two cores or more")

@@ -1,6 +1,6 @@
 """The columnar lane against the whole-file pipeline: same bytes out, or it declines.
 
-The lane (:mod:`rewriter.columnar`) is a second implementation of a subset
+The lane (:mod:`rewriter.pipeline.columnar`) is a second implementation of a subset
 of the rewrite. Every test here runs both on the same program and requires
 byte-identical output whenever the lane takes the program; where the
 whole-file path fails, the lane must decline (an error is never swallowed).
@@ -22,15 +22,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rewriter.columnar import Declined, rewrite_file
-from rewriter.columnar import lane as lane_module
-from rewriter.columnar.spelling import SCALE_DECIMALS, spell
+from rewriter.pipeline.options import ArcMode
+from rewriter.pipeline.columnar import Declined, rewrite_file
+from rewriter.pipeline.columnar import lane as lane_module
+from rewriter.pipeline.columnar.spelling import SCALE_DECIMALS, spell
 from rewriter.errors import RewriterError, VerificationError
 from rewriter.ir import Dialect
-from rewriter.numbers import format_like
-from rewriter.rewrite import RewriteOptions, rewrite_text
-from rewriter.signature import load_signature
-from rewriter.source import SourceText
+from rewriter.text.numbers import format_like
+from rewriter.pipeline.rewrite import RewriteOptions, rewrite_text
+from rewriter.robot.signature import load_signature
+from rewriter.text.source import SourceText
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT.parent / "shared" / "corpus" / "gcode"
@@ -205,7 +206,7 @@ def test_a_marked_program_is_declined_so_the_whole_file_path_refuses_it(tmp_path
 def test_identity_signature_returns_the_program_untouched(tmp_path):
     path = generate.write_gcode(tmp_path / "p.ngc", 2000, 8, "prexyt", arcs=True)  # arcs: read, not rewritten
     out = tmp_path / "same.ngc"
-    assert rewrite_file(path, out, NOMINAL, 5e-6, chunk_bytes=1000) is False
+    assert rewrite_file(path, out, NOMINAL, 5e-6, chunk_bytes=1000).changed is False
     assert out.read_bytes() == path.read_bytes() == whole_file(path, NOMINAL)
 
 
@@ -233,7 +234,7 @@ def test_the_worker_process_gives_the_same_bytes(tmp_path, profile, signature):
     path = generate.write_gcode(tmp_path / "p.ngc", 4000, 21, profile, arcs=False)
     expected = whole_file(path, signature)
     out = tmp_path / "out.ngc"
-    assert rewrite_file(path, out, signature, 5e-6, chunk_bytes=4096, parallel=True)
+    assert rewrite_file(path, out, signature, 5e-6, chunk_bytes=4096, parallel=True).changed
     assert out.read_bytes() == expected
 
 
@@ -343,7 +344,7 @@ def test_programs_with_arcs_agree_byte_for_byte(tmp_path, profile, signature, ch
 def test_arcs_through_the_worker_process(tmp_path):
     path = generate.write_gcode(tmp_path / "p.ngc", 4000, 13, "prexyt", arcs=True)
     out = tmp_path / "out.ngc"
-    assert rewrite_file(path, out, PREXYT, 5e-6, chunk_bytes=4096, parallel=True)
+    assert rewrite_file(path, out, PREXYT, 5e-6, chunk_bytes=4096, parallel=True).changed
     assert out.read_bytes() == whole_file(path, PREXYT)
 
 
@@ -414,8 +415,8 @@ def test_a_change_of_units_keeps_the_machine_where_it_is(tmp_path):
 
 
 def test_keeping_no_arcs_keeps_none():
-    from rewriter.binding import binding_for
-    from rewriter.interior import ArcBatch, PathMaps, keep_arcs
+    from rewriter.pipeline.binding import binding_for
+    from rewriter.pipeline.interior import ArcBatch, PathMaps, keep_arcs
 
     none = ArcBatch(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2)),
                     np.zeros(0, dtype=bool), np.zeros(0))
@@ -427,7 +428,7 @@ def test_an_arc_both_paths_linearize_is_declined(tmp_path):
     """--arcs linearize turns every arc into chords: the whole-file path's job."""
     path = generate.write_gcode(tmp_path / "p.ngc", 500, 14, "gantry", arcs=True)
     with pytest.raises(Declined, match="linearize"):
-        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6, arcs="linearize")
+        rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6, arcs=ArcMode.LINEARIZE)
 
 
 def test_the_read_back_catches_an_arc_whose_centre_was_not_rewritten(tmp_path, monkeypatch):

@@ -8,15 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rewriter.compensate import (
+from rewriter.robot.compensate import (
     fake_targets,
     intended_poses_from_counts,
     landing_poses_from_commanded_poses,
     landing_poses_from_counts,
 )
-from rewriter.drive import counts_from_joints
-from rewriter.kinematics import JointKind
-from rewriter.signature import Signature, load_signature
+from rewriter.robot.drive import counts_from_joints
+from rewriter.robot.kinematics import JointKind
+from rewriter.robot.signature import Signature, load_signature
 
 ROOT = Path(__file__).resolve().parents[1]
 SIGNATURES = sorted((ROOT / "signatures").glob("*.toml"))

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from rewriter.correction import _directions
+from rewriter.pipeline.correction import _directions
 
 
 def directions_by_loop(joints: np.ndarray) -> np.ndarray:

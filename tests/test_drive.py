@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from rewriter.drive import Actuator, counts_from_joints, joints_from_counts, travel_violations
-from rewriter.kinematics import Table
+from rewriter.robot.drive import Actuator, counts_from_joints, joints_from_counts, travel_violations
+from rewriter.robot.kinematics import Table
 
 mm = 1e-3
 LEAD = 5.08 * mm

@@ -4,9 +4,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rewriter.emit import Edit, apply_edits
+from rewriter.text.edits import Edit, apply_edits
 from rewriter.errors import InternalError
-from rewriter.source import Span
+from rewriter.text.source import Span
 
 
 def test_edits_apply_back_to_front_and_keep_everything_else():

@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from rewriter.files import AtomicFile, write_atomically
+from rewriter.text.files import AtomicFile, write_atomically
 
 
 def test_a_new_file_gets_the_default_mode_and_an_existing_one_keeps_its_own(tmp_path):

@@ -18,8 +18,8 @@ from independent import ROOT, galil_bg_counts, prexyt_constants, prexyt_forward,
 
 from rewriter.cli import main
 from rewriter.ir import Dialect
-from rewriter.parse import parse_program
-from rewriter.source import SourceText
+from rewriter.dialects import parse_program
+from rewriter.text.source import SourceText
 
 PREXYT = str(ROOT / "signatures" / "prexyt-ets.toml")
 EXIT_FAILED = 123

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from rewriter.emit import Edit, apply_edits
+from rewriter.text.edits import Edit, apply_edits
 from rewriter.ir import NumberLiteral, Program
-from rewriter.parse.galil import parse_galil
-from rewriter.source import SourceText
+from rewriter.dialects.galil.read import parse_galil
+from rewriter.text.source import SourceText
 
 CORPUS = Path(__file__).resolve().parents[1].parent / "shared" / "corpus" / "galil"
 FILES = sorted(p for p in CORPUS.rglob("*") if p.is_file() and p.name != "SOURCES.md") if CORPUS.is_dir() else []
@@ -157,12 +157,13 @@ def _identity_gantry(tmp_path: Path) -> Path:
 def test_corpus_round_trips_byte_for_byte_under_an_identity_signature(tmp_path) -> None:
     # The whole pipeline (groups, tracking, planning, verification), not the identity shortcut.
     from rewriter.ir import Dialect
-    from rewriter.rewrite import RewriteOptions, rewrite_text
-    from rewriter.signature import load_signature
+    from rewriter.pipeline.options import RewriteOptions, Unresolved
+    from rewriter.pipeline.rewrite import rewrite_text
+    from rewriter.robot.signature import load_signature
 
     signature = load_signature(_identity_gantry(tmp_path))
     assert signature.is_identity
-    options = RewriteOptions(unresolved="warn", identity_shortcut=False, max_deviation=None)
+    options = RewriteOptions(unresolved=Unresolved.WARN, identity_shortcut=False, max_deviation=None)
     for path in FILES:
         data = path.read_bytes()
         result = rewrite_text(SourceText.from_bytes(data, str(path)), Dialect.GALIL, signature, options)

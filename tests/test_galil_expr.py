@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from independent import galil_constant
 
-from rewriter.galil_expr import NotConstant, corrected_text, evaluate, whole_counts
+from rewriter.dialects.galil.expr import NotConstant, corrected_text, evaluate, whole_counts
 
 
 @pytest.mark.parametrize(("text", "value"), [

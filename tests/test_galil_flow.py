@@ -15,8 +15,8 @@ from independent import galil_bg_counts, prexyt_constants, prexyt_forward, prexy
 from test_galil_bg import APPROACH, EXIT_FAILED, PART, assert_lands, rewrite, same_outside_numbers, write
 
 from rewriter.ir import Dialect
-from rewriter.parse import parse_program
-from rewriter.source import SourceText
+from rewriter.dialects import parse_program
+from rewriter.text.source import SourceText
 
 START = f"DP 0,0,0\nPA {APPROACH};BG ABC;AM ABC\n"
 STEP = "PR 2000,-1500,3000;BG ABC;AM ABC\n"

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rewriter.emit import Edit, apply_edits
+from rewriter.text.edits import Edit, apply_edits
 from rewriter.ir import (
     Dialect,
     Event,
@@ -22,9 +22,9 @@ from rewriter.ir import (
     Unresolvable,
     UnresolvedValue,
 )
-from rewriter.parse import parse_program
-from rewriter.parse.galil import build_parser, parse_galil
-from rewriter.source import SourceText
+from rewriter.dialects import parse_program
+from rewriter.dialects.galil.read import build_parser, parse_galil
+from rewriter.text.source import SourceText
 
 ROUNDTRIP = Path(__file__).resolve().parent / "data" / "roundtrip"
 FIXTURES = sorted(ROUNDTRIP.glob("*.dmc"))

@@ -1,13 +1,13 @@
 """The fast paths of a Galil rewrite agree with the plain ones they replace.
 
-* Lines of one shape share a parse tree (``rewriter.parse.galil``): that
+* Lines of one shape share a parse tree (``rewriter.dialects.galil.read``): that
   rests on the grammar treating all ten digits alike, checked here on the
   grammar's own terminal patterns, and is held to a full lark parse of every
   line on the corpus, on the corpus with its digits changed, and on fuzzed
   programs.
-* A built parser is cached on disk (``rewriter.parse._grammar``).
+* A built parser is cached on disk (``rewriter.dialects.grammar``).
 * Integer quantisation, plain-integer styles, the line-length count and the
-  vectorised checks of ``rewriter.rewrite`` against the general code.
+  vectorised checks of ``rewriter.pipeline.rewrite`` against the general code.
 """
 
 from __future__ import annotations
@@ -24,12 +24,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rewriter.emit import Edit, apply_edits
-from rewriter.numbers import _style_of, quantize, style_of
-from rewriter.parse import _grammar, galil
-from rewriter.parse.galil import build_parser, parse_galil, shape_of
-from rewriter.rewrite import _line_lengths, _rows_beyond_limits, _rows_close
-from rewriter.source import SourceText, Span
+from rewriter.text.edits import Edit, apply_edits
+from rewriter.text.numbers import _style_of, quantize, style_of
+from rewriter.dialects import grammar as _grammar
+from rewriter.dialects.galil import read as galil
+from rewriter.dialects.galil.read import build_parser, parse_galil, shape_of
+from rewriter.pipeline.rewrite import _line_lengths, _rows_beyond_limits, _rows_close
+from rewriter.text.source import SourceText, Span
 
 CORPUS = Path(__file__).resolve().parents[1].parent / "shared" / "corpus" / "galil"
 FILES = sorted(p for p in CORPUS.rglob("*") if p.is_file() and p.name != "SOURCES.md") if CORPUS.is_dir() else []

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from rewriter.emit import Edit, apply_edits
+from rewriter.text.edits import Edit, apply_edits
 from rewriter.ir import Computed, EventKind, NumberLiteral, Program, Unresolvable
-from rewriter.parse._gcode_block import fast_block, lark_block
-from rewriter.parse.gcode import line_spans, parse_gcode
-from rewriter.source import SourceText
+from rewriter.dialects.gcode.block import fast_block, lark_block
+from rewriter.dialects.gcode.read import line_spans, parse_gcode
+from rewriter.text.source import SourceText
 
 GCODE_SUFFIXES = {".nc", ".ngc", ".gcode"}
 CORPUS = Path(__file__).resolve().parents[1].parent / "shared" / "corpus" / "gcode"

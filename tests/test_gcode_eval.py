@@ -13,10 +13,10 @@ import math
 import pytest
 
 from rewriter.ir import Computed, EventKind, Severity, Target, Unresolvable, UnresolvedValue
-from rewriter.parse._gcode_eval import EvaluationError
-from rewriter.parse._gcode_flow import MAX_ITERATIONS
-from rewriter.parse.gcode import parse_gcode
-from rewriter.source import SourceText
+from rewriter.dialects.gcode.evaluate import EvaluationError
+from rewriter.dialects.gcode.flow import MAX_ITERATIONS
+from rewriter.dialects.gcode.read import parse_gcode
+from rewriter.text.source import SourceText
 
 
 def parse(text: str):
@@ -283,7 +283,7 @@ def test_fanuc_subprograms_and_gotos_are_not_followed(line):
 
 
 def test_a_long_running_program_is_stopped_by_the_line_bound(monkeypatch):
-    from rewriter.parse import _gcode_flow
+    from rewriter.dialects.gcode import flow as _gcode_flow
 
     monkeypatch.setattr(_gcode_flow, "MAX_EXTRA_LINES", 50)
     with pytest.raises(EvaluationError, match="more than 50 lines"):

@@ -14,17 +14,18 @@ import numpy as np
 import pytest
 from independent import ROOT, prexyt_constants, prexyt_landing_of_poses
 
-from rewriter import plan as plan_module
+from rewriter.pipeline import plan as plan_module
 from rewriter.cli import main
-from rewriter.columnar import Declined, rewrite_file
-from rewriter.emit import Edit
+from rewriter.pipeline.columnar import Declined, rewrite_file
+from rewriter.text.edits import Edit
 from rewriter.errors import VerificationError
 from rewriter.ir import Computed, Dialect
-from rewriter.parse.gcode import parse_gcode
-from rewriter.plan import corrected_expression
-from rewriter.rewrite import RewriteOptions, rewrite_text
-from rewriter.signature import load_signature
-from rewriter.source import SourceText, Span
+from rewriter.dialects.gcode.read import parse_gcode
+from rewriter.pipeline.plan import corrected_expression
+from rewriter.pipeline.options import RewriteOptions, Unresolved
+from rewriter.pipeline.rewrite import rewrite_text
+from rewriter.robot.signature import load_signature
+from rewriter.text.source import SourceText, Span
 
 PREXYT = ROOT / "signatures" / "prexyt-ets.toml"
 GANTRY = load_signature(ROOT / "signatures" / "cartesian-example.toml")
@@ -156,7 +157,7 @@ def test_a_line_run_twice_is_not_edited(tmp_path):
     text = "G21 G90\nG0 X160 Y90 C0\no1 sub\nG1 X[#1] Y100 C0 F100\no1 endsub\no1 call [170]\no1 call [180]\nG1 X200 Y120 C1\n"
     source = SourceText(text, "twice.ngc")
     result = rewrite_text(source, Dialect.GCODE, load_signature(PREXYT),
-                          RewriteOptions(max_deviation=None, unresolved="warn"))
+                          RewriteOptions(max_deviation=None, unresolved=Unresolved.WARN))
     lines = result.text.splitlines()
     assert "G1 X[#1] Y100 C0 F100" in lines  # unchanged
     assert any("executed 2 times with different values" in w for w in result.warnings)

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rewriter.emit import Edit, apply_edits
+from rewriter.text.edits import Edit, apply_edits
 from rewriter.ir import (
     Computed,
     Dialect,
@@ -29,10 +29,10 @@ from rewriter.ir import (
     Unresolvable,
     UnresolvedValue,
 )
-from rewriter.parse import parse_program
-from rewriter.parse._gcode_block import fast_block, lark_block
-from rewriter.parse.gcode import build_parser, line_spans, parse_gcode
-from rewriter.source import SourceText, Span
+from rewriter.dialects import parse_program
+from rewriter.dialects.gcode.block import fast_block, lark_block
+from rewriter.dialects.gcode.read import build_parser, line_spans, parse_gcode
+from rewriter.text.source import SourceText, Span
 
 ABS, REL, MACHINE = Reference.ABSOLUTE, Reference.RELATIVE, Reference.MACHINE
 
@@ -227,7 +227,7 @@ def test_leading_zero_codes_are_normalised():
 
 
 def test_expressions_and_parameters_are_computed_with_their_spans():
-    # The offline evaluator (rewriter.parse._gcode_eval) knows what the program set.
+    # The offline evaluator (rewriter.dialects.gcode.evaluate) knows what the program set.
     text = "#1=2 #<x>=3\n#<_depth>=1.5\nG0 X[#1+2] Y#<x> Z-#<_depth> A COS[30] B#5061\n"
     (target,) = parse(text).targets
 

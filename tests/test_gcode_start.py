@@ -20,8 +20,8 @@ from independent import ROOT, gantry_landing, prexyt_constants, prexyt_landing_o
 
 from rewriter.cli import EXIT_FAILED, main
 from rewriter.ir import Dialect
-from rewriter.parse import parse_program
-from rewriter.source import SourceText
+from rewriter.dialects import parse_program
+from rewriter.text.source import SourceText
 
 PREXYT = ROOT / "signatures" / "prexyt-ets.toml"
 GANTRY = ROOT / "signatures" / "cartesian-example.toml"

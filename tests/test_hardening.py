@@ -17,16 +17,16 @@ import numpy as np
 import pytest
 
 from rewriter.cli import EXIT_BAD_SIGNATURE, EXIT_FAILED, EXIT_USAGE, main
-from rewriter.columnar.lane import Checker, Plan, ReadState
-from rewriter.columnar.spelling import SCALE_DECIMALS
+from rewriter.pipeline.columnar.lane import Checker, Plan, ReadState
+from rewriter.pipeline.columnar.spelling import SCALE_DECIMALS
 from rewriter.errors import VerificationError
 from rewriter.ir import Dialect, ModalState
-from rewriter.marker import find_marker
-from rewriter.parse import parse_program
-from rewriter.rewrite import RewriteOptions, rewrite_text
-from rewriter.binding import binding_for
-from rewriter.signature import load_signature
-from rewriter.source import SourceText
+from rewriter.pipeline.marker import find_marker
+from rewriter.dialects import parse_program
+from rewriter.pipeline.rewrite import RewriteOptions, rewrite_text
+from rewriter.pipeline.binding import binding_for
+from rewriter.robot.signature import load_signature
+from rewriter.text.source import SourceText
 
 ROOT = Path(__file__).resolve().parents[1]
 PREXYT = str(ROOT / "signatures" / "prexyt-ets.toml")
@@ -185,7 +185,7 @@ def _batch(tmp_path: Path, good: int = 6) -> tuple[Path, list[Path]]:
 
 @pytest.mark.parametrize("jobs", ["1", "3"])
 def test_an_internal_error_fails_its_program_only_and_the_batch_exits_125(tmp_path, capsys, monkeypatch, jobs):
-    from rewriter.commands import rewrite as command
+    from rewriter.cli import rewrite as command
 
     real = command.rewrite_text
 
@@ -211,7 +211,7 @@ def test_an_ordinary_failure_and_a_verification_failure_give_123_and_125(tmp_pat
     out = tmp_path / "out"
     assert main(["rewrite", str(folder), "-s", PREXYT, "-o", str(out)]) == EXIT_FAILED
     assert capsys.readouterr().err.rstrip().endswith("6 programs rewritten, 0 unchanged, 1 failed")
-    from rewriter import rewrite as pipeline
+    from rewriter.pipeline import rewrite as pipeline
 
     def wrong(source, *args, **kwargs):
         raise VerificationError(source.path, "planted")
@@ -225,7 +225,7 @@ def test_an_ordinary_failure_and_a_verification_failure_give_123_and_125(tmp_pat
 def test_a_worker_that_dies_fails_its_program_and_the_batch_goes_on(tmp_path, capsys, monkeypatch):
     import signal
 
-    from rewriter.commands import rewrite as command
+    from rewriter.cli import rewrite as command
 
     real = command.rewrite_text
 
@@ -246,7 +246,7 @@ def test_a_worker_that_dies_fails_its_program_and_the_batch_goes_on(tmp_path, ca
 
 
 def test_internal_errors_of_parse_and_simulate_name_the_file(tmp_path, capsys, monkeypatch):
-    from rewriter.commands import parse as parse_command
+    from rewriter.cli import parse as parse_command
 
     def broken(*args, **kwargs):
         raise RecursionError("planted")
@@ -330,7 +330,7 @@ def test_a_line_of_a_megabyte_is_refused_quickly_and_located(tmp_path, capsys, n
 def test_a_line_just_within_the_limit_is_linear(tmp_path):
     import time
 
-    from rewriter.parse._galil_text import split_statements
+    from rewriter.dialects.galil.text import split_statements
 
     def seconds(size: int) -> float:  # the best of three: this machine is shared
         line = "PA " + ",".join(["1"] * (size // 2))  # one long statement: its blank prefix was re-stripped
@@ -462,7 +462,7 @@ def test_an_internal_error_on_standard_input_names_it_and_exits_125(monkeypatch,
     import io
     import sys
 
-    from rewriter.commands import rewrite as command
+    from rewriter.cli import rewrite as command
 
     def broken(*args, **kwargs):
         raise IndexError("planted")

@@ -2,7 +2,7 @@
 
 The robots here are written out from the papers' definitions (the PreXYT of
 Bonev et al. §2.1 with the leg 1 orthogonality error and tool offset as the
-kinematics module documents them), never through ``rewriter.kinematics``;
+kinematics module documents them), never through ``rewriter.robot.kinematics``;
 their parameters stay in this file. Measurements get Gaussian noise like a
 FaroArm's (10 µm per axis, 0.008° in orientation).
 """
@@ -20,7 +20,7 @@ from independent import ROOT, absolute_words, prexyt_inverse
 
 from rewriter.cli import main
 from rewriter.identify import identify, measurement_columns, problem_from_table, read_table
-from rewriter.signature import load_signature
+from rewriter.robot.signature import load_signature
 
 NOMINAL = ROOT / "signatures" / "prexyt-nominal.toml"
 SIGMA_MM, SIGMA_DEG = 0.010, 0.008
@@ -289,7 +289,7 @@ covariance = [[0.0004, 1e-7], [1e-7, 1e-9]]
 
 
 def test_uncertainty_section_loads_in_si():
-    from rewriter.signature import parse_signature
+    from rewriter.robot.signature import parse_signature
 
     signature = parse_signature(NOMINAL.read_text() + UNCERTAINTY)
     assert signature.uncertainty.names == ("s", "rho1.lead_error")
@@ -310,7 +310,7 @@ def test_uncertainty_section_loads_in_si():
 ])
 def test_bad_uncertainty_sections_are_signature_errors(section, key, message):
     from rewriter.errors import SignatureError
-    from rewriter.signature import parse_signature
+    from rewriter.robot.signature import parse_signature
 
     with pytest.raises(SignatureError) as raised:
         parse_signature(NOMINAL.read_text() + section)
@@ -377,7 +377,7 @@ def test_cartesian_gantry_squareness_scale_and_origin(tmp_path):
 
 
 def test_landing_uncertainty_matches_monte_carlo_over_the_covariance(measured_session):
-    from rewriter import compensate
+    from rewriter.robot import compensate
     from rewriter.identify import ParameterSpace
     from rewriter.identify.uncertainty import landing_uncertainty, with_parameters
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rewriter.kinematics import (
+from rewriter.robot.kinematics import (
     CartesianParameters,
     JointKind,
     PrexytParameters,
@@ -16,7 +16,7 @@ from rewriter.kinematics import (
     XythetaParameters,
     model_for,
 )
-from rewriter.signature import Signature, load_signature
+from rewriter.robot.signature import Signature, load_signature
 
 ROOT = Path(__file__).resolve().parents[1]
 SIGNATURES = {p.stem: p for p in sorted((ROOT / "signatures").glob("*.toml"))}

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rewriter.numbers import format_like, style_of, value_of
+from rewriter.text.numbers import format_like, style_of, value_of
 
 
 @pytest.mark.parametrize(

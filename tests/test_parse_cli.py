@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from rewriter.cli import main
-from rewriter.parse import DIALECT_EXTENSIONS
+from rewriter.dialects import DIALECT_EXTENSIONS
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT.parent / "shared" / "corpus"

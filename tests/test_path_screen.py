@@ -1,4 +1,4 @@
-"""The screened deviation measure (:func:`rewriter.path.peaks`): cheaper, and no decision changes.
+"""The screened deviation measure (:func:`rewriter.robot.path.peaks`): cheaper, and no decision changes.
 
 A screened measure looks at every piece's 7 coarse samples first and at all
 23 only where the coarse peak is not far inside the tolerance. These tests
@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from rewriter.binding import binding_for
-from rewriter.interior import PathMaps
+from rewriter.pipeline.binding import binding_for
+from rewriter.pipeline.interior import PathMaps
 from rewriter.ir import Dialect
 from rewriter.cli import main
-from rewriter.path import Arc, Screen, interior_samples, peaks, subdivide
-from rewriter.signature import load_signature
+from rewriter.robot.path import Arc, Screen, interior_samples, peaks, subdivide
+from rewriter.robot.signature import load_signature
 
 ROOT = Path(__file__).resolve().parents[1]
 PREXYT = load_signature(ROOT / "signatures" / "prexyt-ets.toml")

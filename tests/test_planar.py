@@ -18,9 +18,9 @@ import pytest
 from independent import absolute_words
 
 from rewriter import cli
-from rewriter.kinematics import model_for
-from rewriter.kinematics.sensitivity import zone_errors
-from rewriter.signature import load_signature
+from rewriter.robot.kinematics import model_for
+from rewriter.robot.kinematics.sensitivity import zone_errors
+from rewriter.robot.signature import load_signature
 
 ROOT = Path(__file__).resolve().parents[1]
 SIGNATURES = ROOT / "signatures"

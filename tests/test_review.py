@@ -31,7 +31,7 @@ from review_pages import (
 from rewriter.cli import main
 from rewriter.ir import Dialect
 from rewriter.review.lexers import highlight
-from rewriter.source import LINE_BREAK
+from rewriter.text.source import LINE_BREAK
 
 pytest.importorskip("matplotlib", reason="the review extra is not installed: pip install -e '.[review]'")
 

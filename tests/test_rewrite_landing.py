@@ -5,7 +5,7 @@ These tests are about end points, so they ask for no splitting
 here is independent of the rewrite path: it reads the *output
 file* with the parser only, follows absolute/relative positions itself, and
 evaluates the PreXYT with the paper's own §2 equations written out below
-(not ``rewriter.kinematics``), with the drive of §3/§5: travel =
+(not ``rewriter.robot.kinematics``), with the drive of §3/§5: travel =
 counts / 8000 * 5.080 mm * (1 + lead error).
 """
 

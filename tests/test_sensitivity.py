@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from rewriter import cli
-from rewriter.kinematics.sensitivity import corner_signs, zone_errors
-from rewriter.signature import load_signature, parse_signature
+from rewriter.robot.kinematics.sensitivity import corner_signs, zone_errors
+from rewriter.robot.signature import load_signature, parse_signature
 
 ROOT = Path(__file__).resolve().parents[1]
 SIGNATURES = ROOT / "signatures"

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from rewriter.errors import SignatureError
-from rewriter.kinematics import Table
-from rewriter.signature import load_signature, parse_signature
+from rewriter.robot.kinematics import Table
+from rewriter.robot.signature import load_signature, parse_signature
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "signatures").glob("*.toml"))

@@ -1,4 +1,4 @@
-"""``rewriter signature show|check`` through ``rewriter.cli.main``: output, exit codes, messages."""
+"""``rewriter signature show|check`` through ``rewriter.cli``: output, exit codes, messages."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from rewriter import cli
-from rewriter.signature import load_signature
+from rewriter.robot.signature import load_signature
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "signatures").glob("*.toml"))

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rewriter.drive import joints_from_counts
-from rewriter.signature import load_signature
+from rewriter.robot.drive import joints_from_counts
+from rewriter.robot.signature import load_signature
 
 ROOT = Path(__file__).resolve().parents[2]
 ROWS = 40

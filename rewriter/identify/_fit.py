@@ -37,7 +37,7 @@ from scipy.optimize import least_squares
 from rewriter.errors import RewriterError
 from rewriter.identify._frame import InstrumentFrame
 from rewriter.identify._parameters import ParameterSpace, Unit
-from rewriter.kinematics import JointKind
+from rewriter.robot.kinematics import JointKind
 
 __all__ = ["IDENTIFIABLE_TOL", "Dependency", "Fit", "IdentificationError", "Problem", "identify"]
 

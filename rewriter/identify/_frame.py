@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from rewriter.kinematics import JointKind, KinematicModel
+from rewriter.robot.kinematics import JointKind, KinematicModel
 
 __all__ = ["InstrumentFrame"]
 

@@ -7,8 +7,8 @@ import numpy as np
 from rewriter.identify._fit import Problem
 from rewriter.identify._measurements import MEASURED_PREFIX, Table, read_table
 from rewriter.identify._parameters import ParameterSpace
-from rewriter.kinematics import JointKind
-from rewriter.signature import Signature
+from rewriter.robot.kinematics import JointKind
+from rewriter.robot.signature import Signature
 
 __all__ = ["measurement_columns", "problem_from_file"]
 

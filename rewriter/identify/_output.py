@@ -18,11 +18,11 @@ import numpy as np
 import tomlkit
 from numpy.typing import NDArray
 
-from rewriter.files import write_atomically
+from rewriter.text.files import write_atomically
 from rewriter.identify._fit import Fit, _frame_unit
 from rewriter.identify._parameters import Unit
-from rewriter.kinematics import JointKind
-from rewriter.signature import parse_signature
+from rewriter.robot.kinematics import JointKind
+from rewriter.robot.signature import parse_signature
 
 __all__ = ["correlations", "dump_report", "report", "residual_summary", "signature_text", "write_signature"]
 

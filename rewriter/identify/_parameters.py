@@ -14,9 +14,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from rewriter.drive import Actuator, joints_from_counts
-from rewriter.kinematics import VectorParameters
-from rewriter.signature import Signature
+from rewriter.robot.drive import Actuator, joints_from_counts
+from rewriter.robot.kinematics import VectorParameters
+from rewriter.robot.signature import Signature
 
 __all__ = ["ParameterSpace", "Unit"]
 

@@ -14,12 +14,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from rewriter.binding import GALIL_ALIASES
+from rewriter.pipeline.binding import GALIL_ALIASES
 from rewriter.errors import InputError
 from rewriter.identify._measurements import MEASURED_PREFIX
 from rewriter.identify._load import measurement_columns
-from rewriter.kinematics import JointKind
-from rewriter.signature import Signature
+from rewriter.robot.kinematics import JointKind
+from rewriter.robot.signature import Signature
 
 __all__ = ["csv_template", "galil_program", "gcode_program", "whole_counts"]
 

@@ -22,8 +22,8 @@ from numpy.typing import NDArray
 
 from rewriter.identify._measurements import MEASURED_PREFIX, MeasurementError, Table, read_table
 from rewriter.errors import Location
-from rewriter.kinematics import JointKind, wrap_angle
-from rewriter.signature import Signature
+from rewriter.robot.kinematics import JointKind, wrap_angle
+from rewriter.robot.signature import Signature
 
 __all__ = ["TARGET_PREFIX", "PoseAccuracy", "accuracy", "read_accuracy_file"]
 

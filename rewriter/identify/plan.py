@@ -25,8 +25,8 @@ from numpy.typing import NDArray
 from rewriter.identify._fit import Problem, _Residuals
 from rewriter.identify._frame import InstrumentFrame
 from rewriter.identify._parameters import ParameterSpace
-from rewriter.kinematics import JointKind
-from rewriter.signature import Signature
+from rewriter.robot.kinematics import JointKind
+from rewriter.robot.signature import Signature
 
 __all__ = ["Plan", "observability", "plan_poses"]
 

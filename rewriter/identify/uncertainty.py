@@ -19,14 +19,18 @@ covariance does not name are taken as exact.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rewriter import compensate
+from rewriter.robot import compensate
 from rewriter.identify._parameters import ParameterSpace
-from rewriter.kinematics import JointKind
-from rewriter.signature import Signature
+from rewriter.robot.kinematics import JointKind
+from rewriter.robot.signature import Signature
+
+if TYPE_CHECKING:
+    from rewriter.pipeline.report import ProgramReport
 
 __all__ = ["LandingUncertainty", "landing_uncertainty", "report_sigmas", "with_parameters"]
 
@@ -107,13 +111,13 @@ def _command_jacobian(signature: Signature, targets: NDArray[np.float64],
     return np.stack(columns, axis=-1)
 
 
-def report_sigmas(signature: Signature, pose_names: tuple[str, ...], report: dict) -> list[float] | None:
+def report_sigmas(signature: Signature, pose_names: tuple[str, ...], report: ProgramReport) -> list[float] | None:
     """Per target of a ``target_report``, the landing's position 1-sigma in the length unit (None without
     an ``[uncertainty]`` section)."""
-    if signature.uncertainty is None or not report["targets"]:
+    if signature.uncertainty is None or not report.targets:
         return None
     model = signature.kinematics
     scales = np.array([signature.angle_scale if k is JointKind.REVOLUTE else signature.length_scale
                        for k in model.pose_kinds])
-    poses = np.array([[t["intended_pose"][n] for n in pose_names] for t in report["targets"]]) * scales
+    poses = np.array([[t.intended_pose[n] for n in pose_names] for t in report.targets]) * scales
     return (landing_uncertainty(signature, poses).position_sigma() / signature.length_scale).tolist()

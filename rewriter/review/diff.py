@@ -1,6 +1,6 @@
 """The side-by-side diff of a program, built from the rewrite's edits rather than by comparing texts.
 
-The rewrite already says which bytes changed (each :class:`~rewriter.emit.Edit`),
+The rewrite already says which bytes changed (each :class:`~rewriter.text.edits.Edit`),
 so the diff needs no line matching over the whole file: the lines an edit
 touches form a *block*, and only the blocks the page shows are rebuilt. Each
 edit's replaced and new characters become the *marks* of the two sides.
@@ -18,8 +18,8 @@ import bisect
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from rewriter.emit import Edit
-from rewriter.source import LINE_BREAK, SourceText
+from rewriter.text.edits import Edit
+from rewriter.text.source import LINE_BREAK, SourceText
 
 #: Unchanged lines shown around a changed one.
 CONTEXT = 2

@@ -1,11 +1,11 @@
 """What a review page shows, computed from a rewrite's result without touching HTML or plots.
 
-Every number per target comes from :func:`rewriter.report.target_report`,
+Every number per target comes from :func:`rewriter.pipeline.report.target_report`,
 the function that writes ``rewrite --report``, so the page and the JSON
 report agree by construction; the pose-error *vectors* the path plot needs
 (the report keeps only their lengths) come from the same
-:class:`~rewriter.rewrite.TargetReport` values, scaled by the same
-:func:`~rewriter.report.pose_units`.
+:class:`~rewriter.pipeline.rewrite.TargetReport` values, scaled by the same
+:func:`~rewriter.pipeline.report.pose_units`.
 """
 
 from __future__ import annotations
@@ -17,14 +17,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rewriter.binding import angular_poses
-from rewriter.emit import Edit
+from rewriter.pipeline.binding import angular_poses
+from rewriter.text.edits import Edit
 from rewriter.errors import LocatedError, MultipleErrors, RewriterError
 from rewriter.ir import Dialect
-from rewriter.report import pose_units, target_report
-from rewriter.rewrite import RewriteResult
-from rewriter.signature import Signature
-from rewriter.source import LINE_BREAK, SourceText
+from rewriter.pipeline.report import ProgramReport, pose_units, target_report
+from rewriter.pipeline.rewrite import RewriteResult
+from rewriter.robot.signature import Signature
+from rewriter.text.source import LINE_BREAK, SourceText
 
 #: How many of the largest corrections the summary lists.
 LARGEST = 5
@@ -52,9 +52,9 @@ class Review:
     source: SourceText
     status: str  # "rewritten" | "unchanged" | "failed"
     result: RewriteResult | None = None
-    report: dict | None = None  # target_report(...): what --report writes for this program
+    report: ProgramReport | None = None  # target_report(...): what --report writes for this program
     problems: list[Problem] = field(default_factory=list)
-    #: For each edit of the result, the index of its target in report["targets"], or None (the marker).
+    #: For each edit of the result, the index of its target in report.targets, or None (the marker).
     edit_targets: list[int | None] = field(default_factory=list)
     marker_edits: set[int] = field(default_factory=set)
 
@@ -92,7 +92,7 @@ def review_of(source: SourceText, dialect: Dialect, signature: Signature,
                     result, report, _warning_problems(source.path, result.warnings))
     review.marker_edits = {i for i, e in enumerate(result.edits) if _is_marker(e, signature)}
     review.edit_targets = list(result.edit_owners) if result.edit_owners else _edit_targets(
-        source, result.edits, report["targets"], review.marker_edits)
+        source, result.edits, report.targets, review.marker_edits)
     return review
 
 
@@ -108,7 +108,7 @@ def _edit_targets(source: SourceText, edits: tuple[Edit, ...], targets: list[dic
     of the next line, so it is placed just before that line to count as the
     previous target's.
     """
-    keys = [(t["line"], t["column"]) for t in targets]
+    keys = [(t.line, t.column) for t in targets]
     owners: list[int | None] = []
     for index, edit in enumerate(edits):
         if index in markers:
@@ -205,8 +205,8 @@ class Counts:
 
 
 def counts(review: Review) -> Counts:
-    targets = review.report["targets"] if review.report else []
-    compensated = sum(1 for t in targets if t["original"] != t["emitted"])
+    targets = review.report.targets if review.report else []
+    compensated = sum(1 for t in targets if t.original != t.emitted)
     reasons: dict[str, int] = {}
     for problem in review.warnings:
         if problem.kind in ("unresolved target", "not compensated"):
@@ -216,20 +216,20 @@ def counts(review: Review) -> Counts:
     if review.result is not None:
         marker_lines = sum(len(LINE_BREAK.findall(review.result.edits[i].new_text)) for i in review.marker_edits)
     return Counts(len(targets), compensated, len(targets) - compensated, sum(reasons.values()), reasons,
-                  review.report["lines_added"] if review.report else 0, marker_lines)
+                  review.report.lines_added if review.report else 0, marker_lines)
 
 
 def largest_corrections(review: Review, count: int = LARGEST) -> list[int]:
     """Indices of the targets the rewrite moves most: the largest landing errors as written."""
-    targets = review.report["targets"] if review.report else []
-    order = sorted(range(len(targets)), key=lambda i: -targets[i]["error_before"])
+    targets = review.report.targets if review.report else []
+    order = sorted(range(len(targets)), key=lambda i: -targets[i].error_before)
     return order[:count]
 
 
 def largest_remaining(review: Review, count: int = 3) -> list[int]:
     """Indices of the targets whose rewritten path strays furthest (or land furthest, for rapids)."""
-    targets = review.report["targets"] if review.report else []
+    targets = review.report.targets if review.report else []
 
     def left(t: dict) -> float:
-        return max(t["error_after"], t["path_deviation_after"] or 0.0)
+        return max(t.error_after, t.path_deviation_after or 0.0)
     return sorted(range(len(targets)), key=lambda i: -left(targets[i]))[:count]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import html
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 from rewriter import __version__
 from rewriter.review import plots
@@ -49,8 +49,8 @@ def _priority_lines(review: Review) -> list[int]:
     """Lines the diff must show: errors, warnings, then the largest corrections and what is left."""
     lines = [p.line for p in review.errors if p.line] + [p.line for p in review.warnings if p.line]
     if review.report:
-        targets = review.report["targets"]
-        lines += [targets[i]["line"] for i in largest_corrections(review) + largest_remaining(review)]
+        targets = review.report.targets
+        lines += [targets[i].line for i in largest_corrections(review) + largest_remaining(review)]
     return list(dict.fromkeys(lines))
 
 
@@ -95,15 +95,15 @@ def _problem_item(problem: Problem) -> str:
 
 def _summary(review: Review, count: Counts) -> str:
     report = review.report
-    unit = report["error_unit"]
-    before, after = report["error_before"], report["error_after"]
+    unit = report.error_unit
+    before, after = report.error_before, report.error_after
     reasons = "".join(f"<li>{n} × {html.escape(r)}</li>" for r, n in count.reasons.items())
     left = (f"{count.left_as_written} left as written (--unresolved warn)<ul>{reasons}</ul>"
             if count.left_as_written else "none left as written")
     marker = f" (+{count.marker_lines} provenance marker line)" if count.marker_lines else ""
-    has_path = any(t["interior"] != "none" for t in report["targets"])
-    path_before = report["path_deviation_before"] if has_path else None
-    path_after = report["path_deviation_after"] if has_path else None
+    has_path = any(t.interior != "none" for t in report.targets)
+    path_before = report.path_deviation_before if has_path else None
+    path_after = report.path_deviation_after if has_path else None
     path_note = "" if has_path else "<p class=hint>No move has a defined path (rapids, independent axes): end points only.</p>"
     return f"""<section id=summary><h2>Summary</h2>
 <table class=counts>
@@ -114,8 +114,8 @@ def _summary(review: Review, count: Counts) -> str:
 <tr><th>lines added</th><td id=count-lines-added>{count.lines_added}{marker}</td></tr>
 </table>
 <table class=errors-table><tr><th>[{unit}]</th><th>worst</th><th>mean</th><th>RMS</th><th>path (worst)</th></tr>
-<tr><th>as written</th><td id=worst-before>{_num(before['max'])}</td><td>{_num(before['mean'])}</td><td id=rms-before>{_num(before['rms'])}</td><td id=path-before>{_num(path_before)}</td></tr>
-<tr><th>rewritten</th><td id=worst-after>{_num(after['max'])}</td><td>{_num(after['mean'])}</td><td id=rms-after>{_num(after['rms'])}</td><td id=path-after>{_num(path_after)}</td></tr>
+<tr><th>as written</th><td id=worst-before>{_num(before.max)}</td><td>{_num(before.mean)}</td><td id=rms-before>{_num(before.rms)}</td><td id=path-before>{_num(path_before)}</td></tr>
+<tr><th>rewritten</th><td id=worst-after>{_num(after.max)}</td><td>{_num(after.mean)}</td><td id=rms-after>{_num(after.rms)}</td><td id=path-after>{_num(path_after)}</td></tr>
 </table>{path_note}</section>"""
 
 
@@ -125,16 +125,16 @@ def _look_first(review: Review) -> str:
     if review.warnings:
         items.append(f"<li>{_plural(len(review.warnings), 'warning')} ({len(unresolved)} left as written): "
                      f'<a href="#problems">see above</a></li>')
-    targets = review.report["targets"]
-    unit = review.report["error_unit"]
-    largest = [i for i in largest_corrections(review) if targets[i]["error_before"] > 0]
+    targets = review.report.targets
+    unit = review.report.error_unit
+    largest = [i for i in largest_corrections(review) if targets[i].error_before > 0]
     if largest:
-        links = ", ".join(_target_link(targets[i], i, f"{_num(targets[i]['error_before'])} {unit}") for i in largest)
+        links = ", ".join(_target_link(targets[i], i, f"{_num(targets[i].error_before)} {unit}") for i in largest)
         items.append(f"<li>largest corrections (landing error as written): {links}</li>")
     remaining = largest_remaining(review)
     if remaining:
         def left(t: dict) -> float:
-            return max(t["error_after"], t["path_deviation_after"] or 0.0)
+            return max(t.error_after, t.path_deviation_after or 0.0)
         links = ", ".join(_target_link(targets[i], i, f"{_num(left(targets[i]))} {unit}") for i in remaining)
         items.append(f"<li>largest remaining after rewriting (landing or path): {links}</li>")
     if not items:
@@ -143,7 +143,7 @@ def _look_first(review: Review) -> str:
 
 
 def _target_link(target: dict, index: int, label: str) -> str:
-    return (f'<a href="#L{target["line"]}" class=tlink data-t="{index}">{target["line"]}:{target["column"]}'
+    return (f'<a href="#L{target.line}" class=tlink data-t="{index}">{target.line}:{target.column}'
             f"</a> ({label})")
 
 
@@ -151,7 +151,7 @@ def _plots(review: Review, options: PageOptions) -> str:
     shape = geometry(review)
     exaggerate = options.exaggerate if options.exaggerate is not None else plots.auto_exaggeration(shape)
     path_svg = plots.svg(plots.draw_path, shape, exaggerate, size=(5.0, 4.2))
-    error_svg = plots.svg(plots.draw_errors, shape, review.report["error_unit"], size=(5.0, 4.2))
+    error_svg = plots.svg(plots.draw_errors, shape, review.report.error_unit, size=(5.0, 4.2))
     return (f'<section id=plots><div class=plots><figure id=plot-path>{path_svg}</figure>'
             f"<figure id=plot-errors>{error_svg}</figure></div></section>")
 
@@ -221,11 +221,11 @@ def _data(review: Review, view: DiffView) -> dict:
     used = {review.edit_targets[m.edit] for row in view.rows for side in (row.old, row.new) if side
             for m in side.marks if m.edit < len(review.edit_targets)}
     used |= set(largest_corrections(review) + largest_remaining(review))
-    targets = review.report["targets"]
+    targets = review.report.targets
     letters = list(review.result.binding.letters) if review.result.binding is not None else []
     return {
-        "status": review.status, "units": review.report["units"], "error_unit": review.report["error_unit"],
-        "axes": letters, "targets": {str(i): targets[i] for i in sorted(u for u in used if u is not None)},
+        "status": review.status, "units": review.report.units, "error_unit": review.report.error_unit,
+        "axes": letters, "targets": {str(i): asdict(targets[i]) for i in sorted(u for u in used if u is not None)},
     }
 
 
@@ -271,12 +271,12 @@ def render_index(entries: list[tuple[Review, str]]) -> str:
             rows.append(f'<tr class=s-failed><td><a href="{html.escape(link)}">{html.escape(review.path)}</a></td>'
                         f"<td>failed</td><td colspan=4>{_plural(len(review.errors), 'error')}; {what}</td></tr>")
             continue
-        unit = report["error_unit"]
+        unit = report.error_unit
         rows.append(
             f'<tr class=s-{review.status}><td><a href="{html.escape(link)}">{html.escape(review.path)}</a></td>'
-            f"<td>{review.status}</td><td>{len(report['targets'])}</td>"
-            f"<td>{_num(report['error_before']['max'])} → {_num(report['error_after']['max'])} {unit}</td>"
-            f"<td>{report['lines_added']}</td><td>{len(review.warnings)}</td></tr>")
+            f"<td>{review.status}</td><td>{len(report.targets)}</td>"
+            f"<td>{_num(report.error_before.max)} → {_num(report.error_after.max)} {unit}</td>"
+            f"<td>{report.lines_added}</td><td>{len(review.warnings)}</td></tr>")
     body = f"""<header><h1>Review of {len(entries)} programs</h1>
 <p>{failed} failed, {len(entries) - failed} rewritten or unchanged; failures are listed first.</p></header>
 <section><table class=index><tr><th>program</th><th>status</th><th>targets</th><th>worst landing error,

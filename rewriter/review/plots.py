@@ -150,6 +150,6 @@ def save_plots(path: Path, geometry: Geometry, exaggerate: float, error_unit: st
         figure.savefig(buffer, format=fmt, dpi=110, metadata={"Date": None} if fmt == "svg" else None)
     finally:
         plt.close(figure)
-    from rewriter.files import write_atomically
+    from rewriter.text.files import write_atomically
 
     write_atomically(path, buffer.getvalue())

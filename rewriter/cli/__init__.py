@@ -1,0 +1,74 @@
+"""The ``rewriter`` command line: argument parsing, exit codes, nothing else.
+
+Each sub-command lives in ``rewriter.cli.<name>`` and exposes
+``register(subparsers)``, which adds its parser and sets ``func`` to a
+function ``(args) -> int``. Only this module turns a :class:`RewriterError`
+into a message on standard error; no traceback ever reaches the user.
+
+Exit codes (documented in the README):
+
+==== =====================================================================
+0    success, or nothing to do
+1    ``--check`` found programs that would change
+2    usage error (bad arguments)
+3    the signature file is invalid
+4    ``identify``: the measurements cannot determine the parameters, or the fit failed
+123  one or more programs failed (syntax, unresolved target, limits, I/O)
+125  internal error in the rewriter (a bug: please report it)
+==== =====================================================================
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from rewriter import __version__
+from rewriter.errors import (  # noqa: F401 - re-exported: tests and callers take them from here
+    EXIT_BAD_SIGNATURE,
+    EXIT_CHECK_FINDINGS,
+    EXIT_FAILED,
+    EXIT_INTERNAL,
+    EXIT_NOT_IDENTIFIABLE,
+    EXIT_OK,
+    EXIT_USAGE,
+    RewriterError,
+)
+
+_COMMANDS = ("parse", "rewrite", "simulate", "review", "signature", "identify", "accuracy", "sensitivity")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every sub-command registered."""
+    parser = argparse.ArgumentParser(
+        prog="rewriter",
+        description="Compensate robot and CNC programs for a calibrated robot's signature.",
+    )
+    parser.add_argument("--version", action="version", version=f"rewriter {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in _COMMANDS:
+        importlib.import_module(f"rewriter.cli.{name}").register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except RewriterError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as error:  # noqa: BLE001 - the last line of defence
+        print(
+            f"internal error: {type(error).__name__}: {error} (please report this)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL

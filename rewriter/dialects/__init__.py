@@ -1,0 +1,70 @@
+"""The program languages, one package each, behind one small protocol.
+
+A dialect package (``rewriter.dialects.<name>``) exposes:
+
+* ``EXTENSIONS``: the file extensions that name it (lower-cased, with the dot);
+* ``parse(source) -> Program``: the program text to the :mod:`rewriter.ir` model. It never raises for text the
+  controller might accept: lines the grammar cannot read are kept as ``UNPARSED`` events with a warning.
+
+The pipeline asks this registry for a dialect's package and imports it only then, so a G-code run never loads
+the Galil grammar. Dialect rules the pipeline's tracker and planner defer to (Galil's ``BG`` groups) are
+subclasses and hooks in the dialect's package (``galil/track.py``, ``galil/plan.py``).
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import PurePath
+from types import ModuleType
+
+from rewriter.errors import InputError
+from rewriter.ir import Dialect, Program
+from rewriter.text.source import SourceText
+
+__all__ = ["DIALECT_EXTENSIONS", "dialect_for_path", "dialect_package", "parse_program"]
+
+_PACKAGES: dict[Dialect, str] = {
+    Dialect.GALIL: "rewriter.dialects.galil",
+    Dialect.GCODE: "rewriter.dialects.gcode",
+}
+
+
+def dialect_package(dialect: Dialect) -> ModuleType:
+    """The package that implements ``dialect`` (an :class:`InputError` for one not supported yet)."""
+    try:
+        return importlib.import_module(_PACKAGES[dialect])
+    except KeyError:
+        raise InputError(f"the {dialect.value} dialect is not supported yet") from None
+
+
+#: File extensions and the dialect each one means (lower-cased, with the dot).
+DIALECT_EXTENSIONS: dict[str, Dialect] = {
+    extension: dialect for dialect in _PACKAGES for extension in dialect_package(dialect).EXTENSIONS
+}
+
+
+def dialect_for_path(path: str) -> Dialect:
+    """The dialect a file's extension names, or an :class:`InputError`."""
+    suffix = PurePath(path).suffix.lower()
+    try:
+        return DIALECT_EXTENSIONS[suffix]
+    except KeyError:
+        known = " ".join(sorted(DIALECT_EXTENSIONS))
+        names = "|".join(d.value for d in _PACKAGES)
+        raise InputError(
+            f"{path}: cannot tell the dialect from the extension {suffix or '(none)'!r}; "
+            f"use --dialect {names} (known extensions: {known})"
+        ) from None
+
+
+def parse_program(source: SourceText, dialect: Dialect) -> Program:
+    """Parse a program in the given dialect into a :class:`~rewriter.ir.Program`.
+
+    A line beyond :mod:`rewriter.text.limits` (which no controller accepts) is a
+    :class:`~rewriter.errors.ProgramSyntaxError`.
+    """
+    from rewriter.text.limits import check_limits  # lines too long or too deep: a located error, not a hang
+
+    package = dialect_package(dialect)  # first: an unsupported dialect is named before any limit
+    check_limits(source, dialect)
+    return package.parse(source)

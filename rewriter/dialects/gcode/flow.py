@@ -1,0 +1,378 @@
+"""Running a G-code program's parameters and O-words offline, in execution order.
+
+LinuxCNC's O-codes (``o-code.adoc``): ``sub``/``endsub``/``call`` with up to
+30 arguments in ``#1``..``#30`` (local to the call; the caller's values are
+restored on return), ``return``, ``if``/``elseif``/``else``/``endif``,
+``while``/``endwhile``, ``do``/``while``, ``repeat``/``endrepeat``, ``break``
+and ``continue``. :class:`Runner` executes the lines as the controller
+would and hands each executed line, its words evaluated, to the G-code
+interpreter, so the program's items come out in execution order; lines that
+do not run (an uncalled subroutine, an untaken branch) give no items and
+are left as written.
+
+Bounds (bad input is a located error, never a hang): subroutine calls nest
+at most :data:`MAX_CALL_DEPTH` deep (LinuxCNC's limit), and one program runs
+at most :data:`MAX_ITERATIONS` loop iterations in all, and at most
+:data:`MAX_EXTRA_LINES` lines more than it has. When the flow depends
+on a value only the machine has (``o100 if [#5061 GT 0]``), the runner stops
+with :class:`NotFollowed` and the caller reads the program in file order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+from lark import Token, Tree
+
+from rewriter.errors import Location
+from rewriter.ir import Computed, UnresolvedValue
+from rewriter.dialects.gcode import modal as gm
+from rewriter.dialects.gcode.block import Block, BlockKind, LineSyntaxError, Word
+from rewriter.dialects.gcode.evaluate import (
+    LOCAL_PARAMETERS,
+    EvaluationError,
+    Expression,
+    Frame,
+    Number,
+    Parameters,
+    Unknown,
+    parameter_name,
+    word_value,
+)
+from rewriter.text.source import Span
+
+#: Subroutine calls nest at most this deep (o-code.adoc: "The maximum subroutine nesting level is 10").
+MAX_CALL_DEPTH = 10
+#: Loop iterations one program may run offline, all loops together (the rewriter's bound, not LinuxCNC's).
+MAX_ITERATIONS = 100_000
+#: Lines run beyond the file's own count (a long loop body times many iterations): the rewriter's bound.
+MAX_EXTRA_LINES = 1_000_000
+
+_LOOPS = ("while", "do", "repeat")
+
+
+@dataclass(slots=True)
+class Line:
+    """One line of the program: its number, span, and block (or why it could not be read)."""
+
+    number: int
+    span: Span
+    block: Block | None
+    error: LineSyntaxError | None = None
+
+
+class NotFollowed(Exception):
+    """The flow depends on something the rewriter cannot know offline."""
+
+    def __init__(self, offset: int, reason: str) -> None:
+        super().__init__(reason)
+        self.offset = offset
+        self.reason = reason
+
+
+@dataclass
+class Structure:
+    """Which O-word lines belong together, found before running (indices into the lines)."""
+
+    end: dict[int, int] = field(default_factory=dict)  # sub/if/while/do/repeat -> its closing line
+    branches: dict[int, list[int]] = field(default_factory=dict)  # if -> its elseif/else lines
+    owner: dict[int, int] = field(default_factory=dict)  # closing, branch, break/continue line -> opener
+    closes_do: set[int] = field(default_factory=set)  # `while` lines that end a do-loop
+
+
+class Runner:
+    """Executes a program's lines; ``interpret(number, block)`` receives each executed line."""
+
+    def __init__(self, text: str, lines: list[Line], locate: Callable[[int], Location],
+                 interpret: Callable[[int, Block], None],
+                 unparsed: Callable[[int, Span, LineSyntaxError], None]) -> None:
+        self.text = text
+        self.lines = lines
+        self.locate = locate
+        self.interpret = interpret
+        self.unparsed = unparsed
+        self.params = Parameters()
+        self.structure = self.scan()
+        self.runs = [0] * len(lines)
+        self.iterations = 0
+        self.budget = len(lines) + MAX_EXTRA_LINES  # lines left to run
+        self.subs: dict[str, int] = {}  # defined so far: name -> its `sub` line
+        self.returns: list[int] = []  # the line after each active call
+
+    # --- before running: matching O-words ----------------------------------------
+
+    def scan(self) -> Structure:
+        structure = Structure()
+        open_: list[tuple[str, str, int]] = []  # (keyword, name, index)
+        for index, line in enumerate(self.lines):
+            if line.block is None or line.block.kind is not BlockKind.OWORD:
+                continue
+            name, keyword = line.block.oword  # type: ignore[misc]
+            self.match(structure, open_, index, name, keyword)
+        if open_:
+            keyword, name, index = open_[-1]
+            raise self.error(index, f"o{name} {keyword} is never closed", "add its end line")
+        return structure
+
+    def match(self, structure: Structure, open_: list[tuple[str, str, int]], index: int,
+              name: str, keyword: str) -> None:
+        top = open_[-1] if open_ else None
+        closing = {"endsub": "sub", "endif": "if", "endwhile": "while", "endrepeat": "repeat"}
+        if keyword == "sub" and any(k == "sub" for k, _, _ in open_):
+            raise self.error(index, f"o{name} sub inside another subroutine", "subroutines may not be nested")
+        if keyword in ("sub", "if", "do", "repeat") or (keyword == "while" and not (
+                top and top[0] == "do" and top[1] == name)):
+            open_.append((keyword, name, index))
+        elif keyword == "while":  # closes the do-loop on top
+            assert top is not None
+            open_.pop()
+            structure.end[top[2]], structure.owner[index] = index, top[2]
+            structure.closes_do.add(index)
+        elif keyword in closing:
+            if top is None or top[0] != closing[keyword] or top[1] != name:
+                raise self.error(index, f"o{name} {keyword} does not close an open o{name} {closing[keyword]}",
+                                 "check the O-word numbers: each block's lines use the same one")
+            open_.pop()
+            structure.end[top[2]], structure.owner[index] = index, top[2]
+        elif keyword in ("elseif", "else"):
+            if top is None or top[0] != "if" or top[1] != name:
+                raise self.error(index, f"o{name} {keyword} without an open o{name} if")
+            structure.branches.setdefault(top[2], []).append(index)
+            structure.owner[index] = top[2]
+        elif keyword in ("break", "continue", "return"):
+            wanted = ("sub",) if keyword == "return" else _LOOPS
+            found = [i for k, n, i in reversed(open_) if k in wanted and (n == name or keyword == "return")]
+            if not found:
+                what = "a subroutine" if keyword == "return" else f"an o{name} loop"
+                raise self.error(index, f"o{name} {keyword} outside {what}")
+            structure.owner[index] = found[0]
+
+    # --- running -------------------------------------------------------------------
+
+    def run(self) -> None:
+        pc: int | None = 0
+        while pc is not None and pc < len(self.lines):
+            pc = self.step(pc)
+
+    def step(self, pc: int) -> int | None:
+        line = self.lines[pc]
+        self.runs[pc] += 1
+        self.budget -= 1
+        if self.budget < 0:
+            raise self.error(pc, f"the program runs more than {MAX_EXTRA_LINES} lines beyond its own length "
+                                 "(the rewriter's bound)", "a program this long-running cannot be followed offline")
+        if line.block is None:
+            assert line.error is not None
+            self.unparsed(line.number, line.span, line.error)
+            return pc + 1
+        block = line.block
+        if block.kind is BlockKind.OWORD:
+            return self.oword(pc, block)
+        if block.kind in (BlockKind.WORDS, BlockKind.JOG):
+            block = self.evaluate(pc, block)
+        self.interpret(line.number, block)
+        return self.after_codes(pc, block)
+
+    def after_codes(self, pc: int, block: Block) -> int | None:
+        """``None`` after M2/M30 (the program ends); M98/M99 are not followed."""
+        for word in block.words:
+            if word.letter != "M" or word.number is None:
+                continue
+            code = gm.code_name("M", word.number)
+            if code in ("M2", "M30"):
+                return None
+            if code in ("M98", "M99"):
+                raise NotFollowed(word.offset, f"{code} (Fanuc-style subprograms) is not followed offline")
+        return pc + 1
+
+    def expression(self, pc: int) -> Expression:
+        span = self.lines[pc].span
+        return Expression(self.params, self.text[span.start:span.end], span.start, self.locate)
+
+    def evaluate(self, pc: int, block: Block) -> Block:
+        """The block with its words' values computed; its parameter settings done after the line."""
+        if not block.assigns and all(w.expr is None for w in block.words):
+            return block
+        expression = self.expression(pc)
+        words = tuple(self.word(expression, w) if w.expr is not None else w for w in block.words)
+        settings = [self.setting(pc, expression, node) for node in block.assigns]
+        # All reads on a line see the values from before it (overview.adoc, "Parameters").
+        for target, value in settings:
+            if isinstance(target, str):
+                self.params.write_named(target, value)
+            else:
+                self.params.write(target, value)
+        return replace(block, words=words)
+
+    @staticmethod
+    def word(expression: Expression, word: Word) -> Word:
+        assert word.expr is not None
+        value = word_value(word.expr, expression.value(word.expr), word.text, word.start)
+        if isinstance(value, UnresolvedValue):
+            return replace(word, unresolved=value)
+        assert isinstance(value, Computed)
+        return replace(word, computed=value, unresolved=None)
+
+    def setting(self, pc: int, expression: Expression, node: Tree) -> tuple[int | str, Number]:
+        ref, value = node.children[1:-2], node.children[-1]
+        if len(ref) == 1 and isinstance(ref[0], Token) and ref[0].type == "PARAM_NAME":
+            target: int | str = parameter_name(ref[0])
+        else:
+            index = expression.index(node, list(ref))
+            if isinstance(index, Unknown):
+                raise NotFollowed(self.lines[pc].span.start + node.meta.start_pos,
+                                  f"a parameter setting whose parameter number is not known ({index.reason})")
+            target = index
+        return target, expression.value(value)
+
+    # --- O-words ---------------------------------------------------------------------
+
+    def oword(self, pc: int, block: Block) -> int | None:
+        name, keyword = block.oword  # type: ignore[misc]
+        handler = getattr(self, f"_o_{keyword}", None)
+        if handler is None:
+            if keyword == "":
+                return pc + 1  # a bare program number
+            raise NotFollowed(block.first, f"o{name} {keyword} is not followed offline")
+        return handler(pc, block, name)
+
+    def condition(self, pc: int, block: Block) -> float:
+        name, keyword = block.oword  # type: ignore[misc]
+        if not block.oword_args:
+            raise self.error(pc, f"o{name} {keyword} needs a condition in brackets")
+        value = self.expression(pc).value(block.oword_args[0])
+        if isinstance(value, Unknown):
+            raise NotFollowed(block.first, f"the condition of o{name} {keyword} ({value.reason})")
+        return value
+
+    def _o_sub(self, pc: int, block: Block, name: str) -> int:
+        self.subs[name] = pc  # defined here; the body runs only when called
+        return self.structure.end[pc] + 1
+
+    def _o_call(self, pc: int, block: Block, name: str) -> int:
+        sub = self.subs.get(name)
+        if sub is None:
+            raise self.error(pc, f"o{name} call: no subroutine o{name} is defined before this call",
+                             f"define 'o{name} sub' ... 'o{name} endsub' earlier in this file (a subroutine "
+                             "in a separate file on the machine's SUBROUTINE_PATH cannot be followed offline)")
+        if len(self.returns) >= MAX_CALL_DEPTH:
+            raise self.error(pc, f"o{name} call nests subroutine calls deeper than LinuxCNC's "
+                                 f"{MAX_CALL_DEPTH} levels", "check the recursion's end condition")
+        expression = self.expression(pc)
+        arguments = [expression.value(node) for node in block.oword_args[:LOCAL_PARAMETERS]]
+        caller = self.params.frame
+        frame = Frame(numbered={i: v for i, v in caller.numbered.items() if i <= LOCAL_PARAMETERS})
+        frame.numbered.update({i + 1: v for i, v in enumerate(arguments)})
+        # #<_value> is cleared just before a call (o-code.adoc, "Subroutine return values").
+        self.params.named["_value"], self.params.named["_value_returned"] = 0.0, 0.0
+        self.params.frames.append(frame)
+        self.returns.append(pc + 1)
+        return sub + 1
+
+    def _o_return(self, pc: int, block: Block, name: str) -> int:
+        value = self.expression(pc).value(block.oword_args[0]) if block.oword_args else None
+        if not self.returns:
+            raise self.error(pc, f"o{name} {block.oword[1]} outside a called subroutine")  # type: ignore[index]
+        self.params.frames.pop()
+        if value is not None:
+            self.params.named["_value"], self.params.named["_value_returned"] = value, 1.0
+        return self.returns.pop()
+
+    _o_endsub = _o_return
+
+    def _o_if(self, pc: int, block: Block, name: str) -> int:
+        for index in [pc, *self.structure.branches.get(pc, [])]:
+            candidate = self.lines[index].block
+            assert candidate is not None and candidate.oword is not None
+            if candidate.oword[1] == "else":
+                return index + 1
+            if self.condition(index, candidate) != 0.0:
+                return index + 1
+        return self.structure.end[pc] + 1
+
+    def _o_elseif(self, pc: int, block: Block, name: str) -> int:
+        return self.structure.end[self.structure.owner[pc]] + 1  # the taken branch ended
+
+    _o_else = _o_elseif
+
+    def _o_endif(self, pc: int, block: Block, name: str) -> int:
+        return pc + 1
+
+    def _o_while(self, pc: int, block: Block, name: str) -> int:
+        if pc in self.structure.closes_do:
+            if self.condition(pc, block) != 0.0:
+                return self.iterate(pc, self.structure.owner[pc] + 1)
+            return pc + 1
+        return pc + 1 if self.condition(pc, block) != 0.0 else self.structure.end[pc] + 1
+
+    def _o_endwhile(self, pc: int, block: Block, name: str) -> int:
+        return self.iterate(pc, self.structure.owner[pc])
+
+    def _o_do(self, pc: int, block: Block, name: str) -> int:
+        return pc + 1
+
+    def _o_repeat(self, pc: int, block: Block, name: str) -> int:
+        count = self.condition(pc, block)
+        if count < 1.0:
+            return self.structure.end[pc] + 1
+        self.params.frame.repeats[pc] = count
+        return pc + 1
+
+    def _o_endrepeat(self, pc: int, block: Block, name: str) -> int:
+        start = self.structure.owner[pc]
+        repeats = self.params.frame.repeats
+        repeats[start] = repeats.get(start, 1.0) - 1.0
+        if repeats[start] >= 1.0:
+            return self.iterate(pc, start + 1)
+        del repeats[start]
+        return pc + 1
+
+    def _o_break(self, pc: int, block: Block, name: str) -> int:
+        loop = self.structure.owner[pc]
+        self.params.frame.repeats.pop(loop, None)
+        return self.structure.end[loop] + 1
+
+    def _o_continue(self, pc: int, block: Block, name: str) -> int:
+        loop = self.structure.owner[pc]
+        opener = self.lines[loop].block
+        assert opener is not None and opener.oword is not None
+        if opener.oword[1] == "while":
+            return self.iterate(pc, loop)
+        return self.structure.end[loop]  # the do's `while` or the `endrepeat` decides
+
+    def iterate(self, pc: int, to: int) -> int:
+        self.iterations += 1
+        if self.iterations > MAX_ITERATIONS:
+            opener = self.lines[self.structure.owner.get(pc, pc)].block
+            name = opener.oword[0] if opener is not None and opener.oword else "?"
+            raise self.error(pc, f"the loop o{name} has not ended after {MAX_ITERATIONS} iterations "
+                                 "(the rewriter's bound for one program)",
+                             "check the loop's condition; a program that needs more iterations cannot be "
+                             "followed offline")
+        return to
+
+    # --- reporting -------------------------------------------------------------------
+
+    def error(self, index: int, message: str, hint: str = "") -> EvaluationError:
+        line = self.lines[index]
+        offset = line.block.first if line.block is not None else line.span.start
+        shown = self.text[line.span.start:line.span.end].strip()
+        return EvaluationError(self.locate(offset), f"{message} (in {shown!r})", hint)
+
+    def not_executed(self) -> list[tuple[int, int]]:
+        """Ranges (first, last line number) of lines with words that never ran."""
+        ranges: list[tuple[int, int]] = []
+        current: list[int] | None = None
+        for line, runs in zip(self.lines, self.runs):
+            block = line.block
+            content = block is not None and bool(block.words or block.assigns)
+            if runs:
+                if current is not None:
+                    ranges.append((current[0], current[1]))
+                    current = None
+            elif content:
+                current = [line.number, line.number] if current is None else [current[0], line.number]
+        if current is not None:
+            ranges.append((current[0], current[1]))
+        return ranges

@@ -1,0 +1,676 @@
+"""Rewriting one program: parse, track, correct, plan, splice, verify.
+
+``rewrite_text`` is pure (text in, text out, or a located error); only the
+command line and :mod:`rewriter.text.files` touch the file system.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from decimal import Decimal
+
+import numpy as np
+
+from rewriter.robot import drive
+from rewriter.pipeline.binding import Binding, Space, binding_for
+from rewriter.pipeline.correction import Correction, correct, landing_error
+from rewriter.text.edits import Edit, apply_edits, effective_edits
+from rewriter.errors import (
+    AlreadyCompensated,
+    CompensationError,
+    LocatedError,
+    MultipleErrors,
+    UnresolvedTarget,
+    UnsupportedConstruct,
+    VerificationError,
+)
+from rewriter.pipeline.interior import Commanded, Interior, PathMaps, arc_of, commanded_deviations, plan_interiors
+from rewriter.ir import Diagnostic, Dialect, MotionKind, Program, Target
+from rewriter.text.limits import check_magnitudes
+from rewriter.pipeline.options import (  # noqa: F401 - GALIL_LINE_LENGTH, DEFAULT_MAX_DEVIATION re-exported
+    DEFAULT_MAX_DEVIATION,
+    GALIL_LINE_LENGTH,
+    RewriteOptions,
+    Unresolved,
+)
+from rewriter.pipeline.marker import add_marker, find_marker, remove_marker
+from rewriter.dialects import parse_program
+from rewriter.dialects.gcode.evaluate import EvaluationError
+from rewriter.robot.path import MAX_DEPTH, radius_mismatches
+from rewriter.pipeline.plan import PlannedTarget, decimals_for, plan_edits
+from rewriter.robot.signature import Signature
+from rewriter.text.source import SourceText, Span
+from rewriter.pipeline.track import (
+    ARC_RADIUS_TOLERANCE,
+    Issue,
+    IssueKind,
+    Point,
+    Track,
+    TrackOptions,
+    track_program,
+)
+
+@dataclass(frozen=True)
+class TargetReport:
+    """A rewritten target, for ``--report`` and ``simulate``."""
+
+    line: int
+    column: int
+    command: str
+    intended: tuple[float, ...]  # pose, SI
+    original: tuple[float, ...]  # absolute program values as written
+    emitted: tuple[float, ...]  # absolute program values after rewriting
+    error_before: tuple[float, ...]  # landing pose error of the original command, SI
+    error_after: tuple[float, ...]  # landing pose error of the rewritten command, SI
+    interior: str = "none"  # "line", "arc kept", "arc linearized", or "none" (rapid, independent axes)
+    deviation_before: float | None = None  # largest distance from the intended path, as written, SI
+    deviation_after: float | None = None  # the same, rewritten
+    lines_added: int = 0
+
+
+@dataclass(frozen=True)
+class Continuation:
+    """Where a G-code program's rewrite leaves the machine after its last line, for a reader that goes on.
+
+    Given only when every robot coordinate is known after an absolute, compensated G0/G1 at the end, with no
+    offset in force: then the next line's move starts at ``nominal`` (program values), commanded as
+    ``commanded`` (what the rewritten text says), and its path is measured from ``corrected``.
+    """
+
+    nominal: tuple[float, ...]
+    corrected: tuple[float, ...]  # unquantised, as the path checks use it
+    commanded: tuple[Decimal, ...]
+    units: str | None
+
+
+@dataclass(frozen=True)
+class RewriteResult:
+    """The outcome of rewriting one program."""
+
+    source: SourceText
+    dialect: Dialect
+    text: str
+    edits: tuple[Edit, ...]
+    targets: tuple[TargetReport, ...] = ()
+    warnings: tuple[str, ...] = ()
+    diagnostics: tuple[Diagnostic, ...] = ()
+    binding: Binding | None = field(default=None, compare=False)
+    #: Per edit, the index in ``targets`` of the target it compensates (None: the marker, or no report).
+    #: A Galil BG group's edits are in the statements that set its axes, before the target's own place.
+    edit_owners: tuple[int | None, ...] = ()
+    continuation: Continuation | None = field(default=None, compare=False)
+
+    @property
+    def changed(self) -> bool:
+        return self.text != self.source.text
+
+
+def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
+                 options: RewriteOptions = RewriteOptions()) -> RewriteResult:
+    """Rewrite one program's text for a signature; raises a located error on failure."""
+    identity = signature.is_identity and options.identity_shortcut and not options.undo
+    try:
+        program = parse_program(source, dialect)
+    except EvaluationError as error:
+        if not identity:
+            raise
+        # An identity signature changes nothing and is never an error: the program goes back as it is.
+        return RewriteResult(source, dialect, source.text, (),
+                             warnings=(f"{error.location}: warning: {error.message} (left as it is: the "
+                                       "signature is an identity)",))
+    marker_edits = _marker_edits(program, signature, options)
+    warnings = [_diagnostic_text(source, d) for d in program.diagnostics]
+    if identity:
+        return RewriteResult(source, dialect, source.text, (), (), tuple(warnings), program.diagnostics)
+    check_magnitudes(program)  # before any arithmetic: inf and 1e300 would only come back as NaN
+    binding = binding_for(signature, dialect)
+    tracking = track_options(signature, binding, options)
+    track = track_program(program, binding, tracking)
+    errors, notes = _issue_errors(program, track.issues, options)
+    warnings += notes
+    if options.max_deviation is None and not options.undo:
+        errors += _circles_need_a_tolerance(program, track.points)
+    interiors = {} if options.undo else plan_interiors(
+        track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
+    errors += _unreached_errors(program, signature, track.points, interiors, options.max_deviation)
+    corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
+    as_written = frozenset() if batch is None else batch.dependent
+    warnings += _start_warnings(program, binding, track.points, as_written)
+    if batch is not None and not options.undo:
+        errors += _limit_errors(program, signature, batch)
+        if errors and not np.isfinite(batch.correction.values).all():
+            # A target out of reach has no corrected value to spell: report what is known now.
+            raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
+    planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
+                                      undo=options.undo, as_written=as_written)
+    edits, repeat_errors = _one_edit_per_place(program, planned)
+    if repeat_errors and options.unresolved is Unresolved.WARN:  # those lines run as written, every time
+        spans = {(e.location.line, e.location.column) for e in repeat_errors}
+        as_written |= {i for i, p in enumerate(track.points)
+                       if p.target is not None and (p.target.line, p.target.column) in spans}
+        warnings += [f"{e.location}: warning: left as written: {e.message}" for e in repeat_errors]
+        planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
+                                          undo=options.undo, as_written=as_written)
+        edits, repeat_errors = _one_edit_per_place(program, planned)
+    errors += plan_errors + repeat_errors
+    if dialect is Dialect.GALIL:
+        edits = effective_edits(edits)
+        errors += _line_length_errors(source, edits, options.line_length)
+    if errors:
+        raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
+    # Sorted and checked for overlaps once; sorting an already sorted list again is linear.
+    edits = effective_edits(edits)
+    if dialect is Dialect.GCODE and edits:
+        edits = effective_edits(edits + _checksum_edits(source, edits))
+    if (edits or options.undo) and options.mark:
+        edits = effective_edits(edits + marker_edits)
+    text = apply_edits(source.text, edits)
+    _verify(source, dialect, binding, text, planned, tracking)
+    reports = () if options.undo or batch is None or not options.report else _reports(
+        binding, signature, planned, batch)
+    owners = _edit_owners(edits, planned) if reports else ()
+    end = _continuation(track, corrected, planned, as_written) if dialect is Dialect.GCODE and not options.undo \
+        else None
+    return RewriteResult(source, dialect, text, tuple(edits), reports,
+                         tuple(warnings), program.diagnostics, binding, owners, end)
+
+
+def _continuation(track: Track, corrected: np.ndarray, planned: list[PlannedTarget],
+                  as_written: frozenset[int]) -> Continuation | None:
+    """Where the program leaves the machine, when its last point is a plain move a reader can go on from."""
+    if not track.settled or not track.points or not planned:
+        return None
+    index, last, plan = len(track.points) - 1, track.points[-1], planned[-1]
+    if plan.point is not last or last.target is None or index in as_written:
+        return None
+    plain = last.target.kind in (MotionKind.RAPID, MotionKind.LINEAR) and not last.relative
+    offset = last.frame is not None and bool(np.any(last.frame))
+    if not plain or offset or last.free or last.rebase or last.retract is not None or last.rescale is not None:
+        return None
+    return Continuation(tuple(last.nominal.tolist()), tuple(corrected[index].tolist()), plan.pieces[-1], last.units)
+
+
+def _reported(point: Point) -> bool:
+    """A landing to report: not a G92 / G10 L20, not a canned cycle's R level (its hole is reported)."""
+    return not point.rebase and point.retract is None
+
+
+def _edit_owners(edits: list[Edit], planned: list[PlannedTarget]) -> tuple[int | None, ...]:
+    """Which reported target (``_reports`` order) each final edit came from, by where it starts."""
+    reported = [plan for plan in planned if _reported(plan.point)]
+    by_start = {edit.span.start: i for i, plan in enumerate(reported) for edit in plan.edits}
+    return tuple(by_start.get(edit.span.start) for edit in edits)
+
+
+def _one_edit_per_place(program: Program, planned: list[PlannedTarget]) -> tuple[list[Edit], list[LocatedError]]:
+    """Every planned edit once; a line that runs several times (a G-code loop, a subroutine called twice)
+    is one edit only if every run plans the same edits, none included."""
+    runs: dict[tuple[int, int], PlannedTarget] = {}
+    conflicts: list[LocatedError] = []
+    edits: list[Edit] = []
+    for plan in planned:
+        key = (plan.target.span.start, plan.target.span.end, plan.point.retract is None)
+        first = runs.setdefault(key, plan)
+        if first is plan:
+            edits += plan.edits
+            continue
+        # A split adds lines after the statement, which then run with every run: only one edit per run.
+        differ = _edit_texts(first) != _edit_texts(plan) or plan.lines_added or first.lines_added
+        if differ and all(e.location.line != plan.target.line for e in conflicts):
+            conflicts.append(CompensationError(
+                program.source.location(plan.target.span.start),
+                f"{plan.target.command}: the line runs more than once, and its runs need different corrections",
+                "one edit cannot serve every run: write the runs out, or pass --unresolved warn"))
+    return edits, conflicts
+
+
+def _edit_texts(plan: PlannedTarget) -> list[tuple[int, int, str]]:
+    return sorted((e.span.start, e.span.end, e.new_text) for e in plan.edits if not e.is_noop)
+
+
+def track_options(signature: Signature, binding: Binding, options: RewriteOptions) -> TrackOptions:
+    """``--start`` and the signature's home positions, per model coordinate."""
+    mapping = signature.gcode
+    if mapping is None or binding.space is Space.COUNTS:
+        return TrackOptions(options.start)
+    names = signature.kinematics.pose_names if binding.space is Space.CARTESIAN else signature.kinematics.joint_names
+    index = {name: i for i, name in enumerate(names)}
+    return TrackOptions(options.start, {index[n]: v for n, v in mapping.home.items()},
+                        {index[n]: v for n, v in mapping.g30.items()},
+                        {system: {index[n]: v for n, v in origin.items()}
+                         for system, origin in mapping.work_offsets.items()})
+
+
+def _start_warnings(program: Program, binding: Binding, points: list[Point], as_written: frozenset[int]) -> list[str]:
+    """Moves before the program states every axis whose correction depends on the axes it has not."""
+    warnings = []
+    for index in sorted(as_written):
+        point = points[index]
+        target = point.target
+        letters = ", ".join(binding.letters[i] for i in sorted(point.free))
+        location = program.source.location(target.span.start)
+        hint = "" if "has not set it yet" not in point.free_why else (
+            f"; give --start {','.join(f'{binding.letters[i]}=...' for i in sorted(point.free))}")
+        warnings.append(
+            f"{location}: warning: left as written: {target.command}: the position of axis {letters} is "
+            f"unknown ({point.free_why}), and on this robot the correction of the others depends on it{hint}")
+    return warnings
+
+
+def _circles_need_a_tolerance(program: Program, points: list[Point]) -> list[LocatedError]:
+    """Galil CR arcs are rewritten as VP chords, which needs a deviation tolerance to choose them."""
+    return [UnsupportedConstruct(
+        program.source.location(p.target.span.start),
+        "CR: a Galil arc is compensated as VP segments on the intended arc, chosen by the deviation "
+        "tolerance, and --max-deviation none gives none", "give --max-deviation a length")
+        for p in points if p.target is not None and p.target.kind is MotionKind.CIRCLE]
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """Every corrected row of a program: each target's split points, then its end point."""
+
+    points: list[Point]  # the target point of each row
+    is_end: np.ndarray  # bool per row: the target's own end point (not a split point)
+    units: list[str | None]
+    correction: Correction
+    rows: np.ndarray  # the values corrected: the points' nominal, free coordinates held at a reference pose
+    #: Points with free coordinates whose correction depends on them: their statements stay as written.
+    dependent: frozenset[int] = frozenset()
+
+
+def _correct_all(points: list[Point], interiors: dict[int, Interior], binding: Binding, signature: Signature,
+                 undo: bool) -> tuple[np.ndarray, dict[int, np.ndarray], _Batch | None]:
+    """Correct all targets and split points of a program in one batch."""
+    rows: list[np.ndarray] = []
+    owners: list[int] = []  # the point index each row belongs to
+    is_end: list[bool] = []
+    for index, point in enumerate(points):
+        if point.target is None or point.rebase:
+            continue
+        interior = interiors.get(index)
+        vias = [] if interior is None or interior.via is None else list(interior.via)
+        rows += [*vias, point.nominal]
+        owners += [index] * (len(vias) + 1)
+        is_end += [False] * len(vias) + [True]
+    corrected = np.array([p.nominal for p in points], dtype=float)
+    if not rows:
+        return corrected, {}, None
+    units = [points[i].units for i in owners]
+    rows = np.array(rows)
+    free_rows = [r for r, owner in enumerate(owners) if points[owner].free]
+    dependent: set[int] = set()
+    if free_rows and not undo:
+        probes = _reference_poses(binding, signature, units)
+        for r in free_rows:
+            rows[r, list(points[owners[r]].free)] = probes[r, 0, list(points[owners[r]].free)]
+        dependent = {owners[r] for r in _depends_on_free(binding, signature, rows, units, free_rows,
+                                                         [points[owners[r]] for r in free_rows], probes)}
+    correction = correct(binding, signature, rows, units, undo=undo)
+    vias: dict[int, list[np.ndarray]] = {}
+    for row, (owner, end) in enumerate(zip(owners, is_end)):
+        if end:
+            corrected[owner] = correction.values[row]
+        else:
+            vias.setdefault(owner, []).append(correction.values[row])
+    batch = _Batch([points[i] for i in owners], np.array(is_end), units, correction, rows, frozenset(dependent))
+    return corrected, {k: np.array(v) for k, v in vias.items()}, batch
+
+
+def _reference_poses(binding: Binding, signature: Signature, units: list[str | None]) -> np.ndarray:
+    """Per row, three values of every coordinate at which to hold one the program has not stated.
+
+    Shape (rows, 3, n), program units: the nominal robot at the middle of
+    every actuator's travel, and at a quarter and three quarters of it.
+    """
+    travel = np.array([a.travel for a in signature.actuators], dtype=float)
+    joints = travel[:, 0] + np.array([[0.5], [0.25], [0.75]]) * (travel[:, 1] - travel[:, 0])
+    if binding.space is Space.CARTESIAN:
+        joints = signature.kinematics.forward(signature.nominal, joints)
+    elif binding.space is Space.COUNTS:
+        joints = drive.counts_from_joints(signature.actuators, joints, real=False)
+    scales = np.array([binding.si_scale(u) if binding.space is not Space.COUNTS else np.ones(len(binding.letters))
+                       for u in units])
+    return joints[None, :, :] / scales[:, None, :]
+
+
+def _depends_on_free(binding: Binding, signature: Signature, rows: np.ndarray, units: list[str | None],
+                     free_rows: list[int], points: list[Point], probes: np.ndarray) -> list[int]:
+    """The rows (of ``free_rows``) whose other coordinates' correction changes with their free ones.
+
+    Each row is corrected again with its free coordinates at the other two
+    reference values; a change of more than a tenth of the written
+    resolution in any coordinate the statement commands means the
+    correction depends on where the free axes are.
+    """
+    trial = []
+    for r, point in zip(free_rows, points):
+        for k in (1, 2):
+            row = rows[r].copy()
+            row[list(point.free)] = probes[r, k, list(point.free)]
+            trial.append(row)
+    trial_units = [units[r] for r in free_rows for _ in (1, 2)]
+    base = correct(binding, signature, rows[free_rows], [units[r] for r in free_rows]).values
+    moved = correct(binding, signature, np.array(trial), trial_units).values.reshape(len(free_rows), 2, -1)
+    dependent = []
+    for j, (r, point) in enumerate(zip(free_rows, points)):
+        kept = [i for i in range(rows.shape[1]) if i not in point.free]
+        resolution = np.array([10.0 ** -decimals_for(binding, i, units[r]) for i in kept])
+        change = np.abs(moved[j][:, kept] - base[j, kept]).max(axis=0)
+        if not np.all(change <= 0.1 * resolution):
+            dependent.append(r)
+    return dependent
+
+
+def _marker_edits(program: Program, signature: Signature, options: RewriteOptions) -> list[Edit]:
+    source = program.source
+    marker = find_marker(source)
+    if options.undo:
+        if marker is None:
+            raise CompensationError(
+                source.location(0), "the program carries no rewriter marker, so it was not compensated",
+                "--undo only takes programs that rewriter compensated")
+        if not signature.hash.startswith(marker.hash):
+            raise CompensationError(
+                source.location(marker.span.start),
+                f"the program was compensated for {marker.serial} with signature {marker.hash}, "
+                f"not with this signature ({signature.hash[:16]})",
+                "undo with the signature named in the marker")
+        return [remove_marker(source, marker)]
+    if marker is not None and not options.force:
+        raise AlreadyCompensated(
+            source.location(marker.span.start),
+            f"the program was already compensated for {marker.serial} (signature {marker.hash})",
+            "rewriting it again would compensate twice; rewrite the original, use --undo, or --force")
+    return [add_marker(source, program.dialect, signature.serial, signature.hash, signature.model)]
+
+
+def _issue_errors(program: Program, issues: list[Issue], options: RewriteOptions):
+    errors: list[LocatedError] = []
+    notes: list[str] = []
+    for issue in issues:
+        location = program.source.location(program.source.line_span(issue.line).start + issue.column - 1)
+        if issue.kind is IssueKind.NOTE:
+            notes.append(f"{location}: note: {issue.command}: {issue.message}")
+        elif issue.kind is IssueKind.START:
+            notes.append(f"{location}: warning: left as written: {issue.command}: {issue.message}")
+        elif options.unresolved is Unresolved.WARN:
+            what = "unresolved target" if issue.kind is IssueKind.UNRESOLVED else "not compensated"
+            notes.append(f"{location}: warning: {what}, left as written: {issue.command}: {issue.message}")
+        elif issue.kind is IssueKind.UNSUPPORTED:
+            errors.append(UnsupportedConstruct(
+                location, f"{issue.command}: {issue.message}",
+                "or pass --unresolved warn to leave it as written (uncompensated) and be told"))
+        else:
+            errors.append(UnresolvedTarget(
+                location, f"{issue.command}: {issue.message}",
+                "give the target as a plain number, or pass --unresolved warn to leave it as written"))
+    return errors, notes
+
+
+def _limit_errors(program: Program, signature: Signature, batch: _Batch) -> list[LocatedError]:
+    """Targets the identified robot cannot reach: no convergence, or out of an actuator's travel.
+
+    Split points are checked like end points; one error per target is enough.
+    """
+    errors: dict[int, LocatedError] = {}
+    correction = batch.correction
+    for row in _rows_beyond_limits(signature, correction.converged, correction.real_joints):
+        target = batch.points[row].target
+        if target.span.start not in errors:
+            error = _limit_error(program, signature, target, correction.converged[row], correction.real_joints[row])
+            if error is not None:
+                errors[target.span.start] = error
+    return list(errors.values())
+
+
+def _rows_beyond_limits(signature: Signature, converged: np.ndarray, joints: np.ndarray) -> list[int]:
+    """The rows that did not converge or have a joint outside its actuator's travel, in order.
+
+    ``joints`` has shape (rows, actuators); a NaN joint counts as outside, as
+    a failed comparison does in :func:`_limit_error`.
+    """
+    joints = np.asarray(joints, dtype=float)
+    if not len(joints):
+        return []
+    count = min(len(signature.actuators), joints.shape[1])
+    low = np.array([a.travel[0] for a in signature.actuators[:count]], dtype=float) - 1e-12
+    high = np.array([a.travel[1] for a in signature.actuators[:count]], dtype=float) + 1e-12
+    inside = (joints[:, :count] >= low) & (joints[:, :count] <= high)
+    return np.flatnonzero(~np.asarray(converged, dtype=bool) | ~inside.all(axis=1)).tolist()
+
+
+def _limit_error(program: Program, signature: Signature, target: Target, ok: bool,
+                 joints: np.ndarray) -> LocatedError | None:
+    """The error of one row: no convergence, or the first joint outside its travel."""
+    location = program.source.location(target.span.start)
+    if not ok:
+        return CompensationError(
+            location, f"{target.command}: the inverse kinematics did not converge for this target",
+            "check that it is reachable")
+    kinds = signature.kinematics.joint_kinds
+    for actuator, joint, kind in zip(signature.actuators, joints, kinds):
+        low, high = actuator.travel
+        if not low - 1e-12 <= joint <= high + 1e-12:
+            angle = kind == "revolute"  # a revolute joint's travel is in the angle unit
+            scale = signature.angle_scale if angle else signature.length_scale
+            unit = signature.angle_unit if angle else signature.length_unit
+            return CompensationError(
+                location,
+                f"{target.command}: joint {actuator.joint} (axis {actuator.axis}) would go to "
+                f"{joint / scale:.6g} {unit}, outside its travel [{low / scale:g}, {high / scale:g}] {unit}",
+                "the target is outside the identified robot's workspace")
+    return None
+
+
+def _unreached_errors(program: Program, signature: Signature, points: list[Point], interiors: dict[int, Interior],
+                      tolerance: float | None) -> list[LocatedError]:
+    """Segments that splitting cannot bring within ``--max-deviation`` (path.subdivide's last level)."""
+    errors = []
+    for index, interior in sorted(interiors.items()):
+        if interior.reached:
+            continue
+        target = points[index].target
+        errors.append(CompensationError(
+            program.source.location(target.span.start),
+            f"{target.command}: {2**MAX_DEPTH} pieces still leave this move more than "
+            f"{tolerance / signature.length_scale:g} {signature.length_unit} off its path",
+            "use a larger --max-deviation, or split the move in the program"))
+    return errors
+
+
+#: A Marlin checksum at the end of a line (before an optional ; comment), as grammars/gcode.lark reads it.
+_CHECKSUM = re.compile(r"\*[ \t]*(\d+)(?=[ \t]*(?:;[^\r\n]*)?$)")
+
+
+def _checksum_edits(source: SourceText, edits: list[Edit]) -> list[Edit]:
+    """New Marlin ``*`` checksums for the edited lines that carry one.
+
+    Marlin's checksum is the XOR of every byte of the line before the ``*``
+    (Marlin's ``GCodeQueue``, RepRap's G-code wiki): a line whose numbers
+    changed would be refused by the printer with its old one. ``edits`` are
+    sorted and checked.
+    """
+    by_line: dict[int, list[Edit]] = {}
+    for edit in edits:
+        by_line.setdefault(source.line_col(edit.span.start)[0], []).append(edit)
+    checksums = []
+    for line, line_edits in by_line.items():
+        span = source.line_span(line)
+        match = _CHECKSUM.search(source.text[span.start:span.end])
+        if match is None:
+            continue
+        rewritten = re.split(r"\r\n|\r|\n", _rewritten_line(source, span, line_edits))[0]
+        star = _CHECKSUM.search(rewritten)
+        if star is None:
+            continue
+        value = 0
+        for byte in rewritten[:star.start()].encode("latin-1"):
+            value ^= byte
+        digits = Span(span.start + match.start(1), span.start + match.end(1))
+        checksums.append(Edit(digits, match.group(1), str(value)))
+    return checksums
+
+
+def _line_length_errors(source: SourceText, edits: list[Edit], limit: int) -> list[LocatedError]:
+    """Galil lines the rewrite makes longer than the controller takes.
+
+    Each input line is rewritten on its own with the edits that fall in it
+    (numbers, added words, added statements and lines after it); every line
+    that results is checked. A line that was already long and did not grow
+    is left to the user, as it was. ``edits`` are sorted and checked, as
+    ``effective_edits`` gives them.
+    """
+    by_line: dict[int, list[Edit]] = {}
+    for edit in edits:
+        by_line.setdefault(source.line_col(edit.span.start)[0], []).append(edit)
+    errors: list[LocatedError] = []
+    for line, line_edits in sorted(by_line.items()):
+        span = source.line_span(line)
+        old = span.end - span.start
+        too_long = [n for n in _line_lengths(source, span, line_edits) if n > limit and n > old]
+        if too_long:
+            errors.append(CompensationError(
+                source.location(span.start),
+                f"the compensated line would be {too_long[0]} characters long, over the controller's "
+                f"limit of {limit}",
+                "split the line at a ';', or pass --line-length for a controller that takes more"))
+    return errors
+
+
+def _line_lengths(source: SourceText, span: Span, edits: list[Edit]) -> list[int]:
+    """The lengths of the lines that line ``span`` becomes with ``edits``."""
+    length = _one_line_length(source, span, edits)
+    if length is not None:
+        return [length]
+    return [len(piece) for piece in re.split(r"\r\n|\r|\n", _rewritten_line(source, span, edits))]
+
+
+def _one_line_length(source: SourceText, span: Span, edits: list[Edit]) -> int | None:
+    """The length of a line after ``edits`` when they keep it one line, counted without splicing.
+
+    ``None`` when an edit adds a line break, reaches past the line or does not
+    match the text (splicing then adds the lines, or reports the mismatch).
+    """
+    length = span.end - span.start
+    text = source.text
+    for edit in edits:
+        start, end = edit.span.start, edit.span.end
+        if start < span.start or end > span.end or "\n" in edit.new_text or "\r" in edit.new_text:
+            return None
+        if text[start:end] != edit.old_text:
+            return None
+        length += len(edit.new_text) - (end - start)
+    return length
+
+
+def _rewritten_line(source: SourceText, span: Span, edits: list[Edit]) -> str:
+    """Line ``span`` of ``source`` with ``edits`` applied (with any lines they add)."""
+    shifted = [Edit(Span(e.span.start - span.start, e.span.end - span.start), e.old_text, e.new_text)
+               for e in edits]
+    return apply_edits(source.text[span.start:span.end], shifted)
+
+
+def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
+            planned: list[PlannedTarget], options: TrackOptions | None = None) -> None:
+    """Re-read the output and check it commands exactly the planned positions.
+
+    Every statement's end point must be what was planned (split pieces
+    included), and every arc must pass a controller's radius check.
+    """
+    program = parse_program(SourceText(text, source.path), dialect)
+    track = track_program(program, binding, options)
+    again = [p for p in track.points if p.target is not None]
+    pieces = [(plan.target, piece) for plan in planned for piece in plan.pieces]
+    if len(again) != len(pieces):
+        raise VerificationError(source.path, f"{len(pieces)} statements planned, {len(again)} read back")
+    expected = [np.array([float(v) for v in piece]) for _, piece in pieces]
+    close = _rows_close([point.nominal for point in again], expected)
+    # Only rows that fail or carry an arc need a look, in file order (the first problem is reported).
+    for row in (i for i, point in enumerate(again) if not close[i] or point.arc is not None):
+        point, target = again[row], pieces[row][0]
+        if not close[row]:
+            raise VerificationError(
+                source.path, f"line {target.line}: read back {point.nominal.tolist()}, planned {expected[row].tolist()}")
+        _check_arc_radius(source.path, point)
+    for point, plan in zip([p for p in again if p.arc is not None],
+                           [p for p in planned if p.interior is not None and p.interior.keep_arc]):
+        _check_arc_sweep(source.path, point, plan)
+
+
+def _rows_close(read: list[np.ndarray], planned: list[np.ndarray]) -> list[bool]:
+    """Per row, ``np.allclose(read, planned, rtol=0, atol=1e-9 * max(1, max |planned|))``, all rows at once.
+
+    Rows of unequal length (which a read-back of another shape could give)
+    are compared one by one, with the same rule.
+    """
+    if not planned:
+        return []
+    if len({len(row) for row in read} | {len(row) for row in planned}) != 1:
+        return [bool(np.allclose(a, b, rtol=0, atol=1e-9 * max(1.0, np.abs(b).max()))) for a, b in zip(read, planned)]
+    a, b = np.array(read, dtype=float), np.array(planned, dtype=float)
+    atol = 1e-9 * np.maximum(1.0, np.abs(b).max(axis=1))
+    finite = np.isfinite(a) & np.isfinite(b)
+    # np.isclose: finite pairs within atol, infinite ones only when equal; NaN never.
+    with np.errstate(invalid="ignore"):
+        within = np.where(finite, np.abs(a - b) <= atol[:, None], a == b)
+    return within.all(axis=1).tolist()
+
+
+def _check_arc_sweep(path: str, point: Point, plan: PlannedTarget) -> None:
+    """A kept arc must turn as far as the intended one (no full turn gained or lost)."""
+    read = arc_of(point).sweep
+    if abs(read - plan.interior.arc.sweep) > np.pi / 2:
+        raise VerificationError(path, f"line {plan.target.line}: the kept arc would turn {np.degrees(read):.1f}°, "
+                                      f"the program means {np.degrees(plan.interior.arc.sweep):.1f}°")
+
+
+def _check_arc_radius(path: str, point: Point) -> None:
+    plane = list(point.arc.plane)
+    mismatch = float(radius_mismatches(point.start[None, plane], point.nominal[None, plane], point.arc.centre[None])[0])
+    if mismatch > ARC_RADIUS_TOLERANCE[point.units]:
+        raise VerificationError(path, f"line {point.target.line}: the arc's start and end radii differ by "
+                                      f"{mismatch:.6g}, more than a controller accepts")
+
+
+def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget],
+             batch: _Batch, interiors: dict | None = None) -> tuple[TargetReport, ...]:
+    planned = [plan for plan in planned if _reported(plan.point)]
+    ends = batch.is_end
+    intended = batch.correction.intended[ends]
+    units = [u for u, end in zip(batch.units, ends) if end]
+    # Free coordinates are held where they were corrected (the rows), so their error means something.
+    original = batch.rows[ends]
+    emitted = np.array([[float(v) for v in p.commanded] for p in planned])
+    for i, plan in enumerate(planned):
+        emitted[i, list(plan.point.free)] = original[i, list(plan.point.free)]
+    before = landing_error(binding, signature, original, units, intended)
+    after = landing_error(binding, signature, emitted, units, intended)
+    segments = [Commanded(plan.point, plan.interior, _floats(plan.start), np.array([_floats(p) for p in plan.pieces]),
+                          None if plan.centre is None else _floats(plan.centre))
+                for plan in planned if plan.interior is not None]
+    deviations = iter(commanded_deviations(segments, PathMaps(binding, signature)))
+    reports = []
+    for i, plan in enumerate(planned):
+        interior = plan.interior
+        kind, before_path, after_path = "none", None, None
+        if interior is not None:
+            kind = "line" if interior.arc is None else ("arc kept" if interior.keep_arc else "arc linearized")
+            before_path, after_path = interior.deviation_before, next(deviations)
+        reports.append(TargetReport(
+            plan.target.line, plan.target.column, plan.target.command, tuple(intended[i]), tuple(original[i]),
+            tuple(emitted[i]), tuple(before[i]), tuple(after[i]), kind, before_path, after_path, plan.lines_added))
+    return tuple(reports)
+
+
+def _floats(values) -> np.ndarray:
+    return np.array([float(v) for v in values])
+
+
+def _diagnostic_text(source: SourceText, diagnostic: Diagnostic) -> str:
+    return (f"{source.path}:{diagnostic.line}:{diagnostic.column}: {diagnostic.severity.value}: "
+            f"{diagnostic.message}")
+
+
+__all__ = ["GALIL_LINE_LENGTH", "RewriteOptions", "RewriteResult", "TargetReport", "rewrite_text"]

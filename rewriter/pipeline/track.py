@@ -1,0 +1,873 @@
+"""Following a program in file order to know every target's absolute position.
+
+Compensation works on absolute positions (STYLE lesson 13): a relative move
+is compensated where it ends, and its new increment is the difference of
+compensated, quantised absolute positions, so rounding never accumulates.
+This module walks the IR once and turns every robot target into a
+:class:`Point` (the absolute nominal value of every robot coordinate, and
+which earlier points its relative numbers are measured from), or into an
+:class:`Issue` when that cannot be known statically.
+
+What makes a position unknown, conservatively: the start of the program;
+a label, jump, subroutine call, conditional block or end of program (code
+after it may be entered from elsewhere); an unresolved or unparsed motion;
+homing with FE; and in G-code, G28/G30 without a home position, a
+work-offset change or G53.
+
+A G-code coordinate the program has not stated yet (at the start, or after
+homing to a position the signature does not give) is *unstated*: nothing
+could know it, so a move that needs it is not an error. An absolute G0/G1
+there becomes a point whose unstated coordinates are *free*; the rewrite
+compensates it when the correction of every other coordinate does not depend
+on them, and otherwise leaves it as written with a warning
+(:class:`IssueKind.START`).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from rewriter.pipeline.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
+from rewriter.dialects.gcode.work_offsets import SYSTEMS as WORK_SYSTEMS
+from rewriter.dialects.gcode.work_offsets import WorkOffsets, system_of
+from rewriter.ir import (
+    Computed,
+    Dialect,
+    Event,
+    EventKind,
+    MotionKind,
+    NumberLiteral,
+    Program,
+    Reference,
+    Role,
+    Slot,
+    Target,
+    Unresolvable,
+    UnresolvedValue,
+)
+
+# Motions the rewriter compensates; the others are refused when they touch the robot.
+_COMPENSATED = {
+    MotionKind.INDEPENDENT,
+    MotionKind.SEGMENT,
+    MotionKind.VECTOR,
+    MotionKind.RAPID,
+    MotionKind.LINEAR,
+    MotionKind.ARC_CW,
+    MotionKind.ARC_CCW,
+    MotionKind.CIRCLE,
+    MotionKind.CANNED,
+}
+#: Motions whose interior the controller interpolates (a line in its own space);
+#: rapids and Galil's independent PA/PR moves have no defined path between end points.
+LINE_KINDS = {MotionKind.LINEAR, MotionKind.SEGMENT, MotionKind.VECTOR}
+ARC_KINDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.CIRCLE}
+#: The axes of each G17/G18/G19 plane, in order, and the axis each centre word belongs to.
+PLANE_AXES = {"XY": ("X", "Y"), "ZX": ("Z", "X"), "YZ": ("Y", "Z")}
+CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}
+_UNSUPPORTED = {
+    MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
+    MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
+    MotionKind.SPLINE: "splines (G5.x) are not compensated yet; replace them by line segments",
+    MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
+    "machine position; move to the point with G0 first",
+}
+# Events after which the program may arrive from anywhere.
+_BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.UNPARSED}
+_NOT_SET_YET = "the program has not set it yet"
+#: Numbers that are positions, not increments: G90 targets, and G53's machine coordinates.
+_ABSOLUTE = (Reference.ABSOLUTE, Reference.MACHINE)
+_HOME_ZERO = {"HM", "FI"}  # both leave the position at 0 once the move is done (DMC ref. HM, FI)
+
+
+#: A controller's radius check for arcs (LinuxCNC: start and end radius within 0.002 mm / 0.0002 in).
+ARC_RADIUS_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002}
+
+
+class IssueKind(str, Enum):
+    UNRESOLVED = "unresolved"
+    UNSUPPORTED = "unsupported"
+    START = "start"  # needs a coordinate the program has not stated yet: left as written, a warning
+    NOTE = "note"  # compensated as far as it can be, with something the user should know
+
+
+@dataclass(frozen=True, slots=True)
+class TrackOptions:
+    """What the program does not say but the user or the signature does, in SI per model coordinate.
+
+    ``start`` is where the machine is when the program begins (``--start``,
+    in program words and units, applied at the first target in that
+    target's units); ``home`` and ``g30`` where G28 and G30 leave the robot
+    (the signature's ``[gcode.home]`` and ``[gcode.g30]`` tables).
+    """
+
+    start: tuple[tuple[str, float], ...] = ()
+    home: dict[int, float] = field(default_factory=dict)
+    g30: dict[int, float] = field(default_factory=dict)
+    #: Work coordinate systems' origins in machine coordinates (``[gcode.work_offsets]``).
+    work_offsets: dict[str, dict[int, float]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class Issue:
+    """A target the rewriter cannot compensate, with where and why."""
+
+    kind: IssueKind
+    line: int
+    column: int
+    command: str
+    message: str
+
+
+@dataclass(frozen=True, slots=True)
+class ArcWords:
+    """An arc target's geometry as the program gives it, absolute, in program units.
+
+    ``plane`` are the model coordinates of the arc plane (oriented, see
+    :class:`rewriter.robot.path.Arc`); ``centre`` is absolute in that plane;
+    ``centre_slots`` maps a plane coordinate (0 or 1) to its I/J/K slot;
+    ``radius`` is the R slot of an R-form arc.
+    """
+
+    plane: tuple[int, int]
+    letters: tuple[str, str]
+    centre: np.ndarray
+    clockwise: bool
+    turns: int
+    centre_slots: dict[int, Slot]
+    radius: Slot | None
+    absolute_centre: bool  # G90.1
+    sweep: float | None = None  # Galil CR gives its sweep (radians) instead of an end point
+
+
+@dataclass(slots=True)
+class Point:
+    """A robot position the program reaches or defines, in program units.
+
+    ``nominal`` is the absolute value of every robot coordinate. For a
+    target, ``given`` maps coordinate index to the slot carrying it and
+    ``base`` gives, per coordinate, the index of the point whose compensated
+    value this target's numbers are relative to (and which a coordinate the
+    target does not carry must keep). A defined point (program start is
+    never one; DP and HM are) has ``target = None`` and ``defines`` the
+    coordinates it sets: their compensated value is their nominal value.
+    """
+
+    nominal: np.ndarray
+    base: tuple[int, ...]
+    target: Target | None = None
+    given: dict[int, Slot] = field(default_factory=dict)
+    defines: frozenset[int] = frozenset()
+    relative: bool = False
+    units: str | None = None
+    arc: ArcWords | None = None
+    start: np.ndarray | None = None  # the position before the move, if every coordinate is known
+    origin: tuple[int, ...] | None = None  # Galil: the points the VM sequence's VP values are measured from
+    before: tuple[int, ...] | None = None  # per coordinate, the point that set where the robot is before the move
+    #: Coordinates the program has not stated yet (held at 0 in ``nominal``): the move leaves them as they are.
+    free: frozenset[int] = frozenset()
+    free_why: str = ""  # why the first free coordinate is unknown
+    #: G-code: robot - program for this statement's numbers (work offsets), program units; None is 0.
+    frame: np.ndarray | None = None
+    #: G92 / G10 L20: not a move; its numbers name where the machine is, so they follow its correction.
+    rebase: bool = False
+    #: A canned cycle's R level: the depth coordinate, the only one that is the statement's (its R word).
+    retract: int | None = None
+    #: A defined point whose commanded value is its base's times ``rescale`` plus ``shift`` (per coordinate):
+    #: a G20/G21 switch (the machine stays, its numbers change), a relative move left as written.
+    rescale: np.ndarray | None = None
+    shift: np.ndarray | None = None
+    group: object | None = None  # Galil: the BG group this target is (rewriter.dialects.galil.track.GroupPlan)
+
+
+@dataclass
+class Track:
+    """The points and issues of one program."""
+
+    points: list[Point]
+    issues: list[Issue]
+    #: After the last item every robot coordinate is known, in the frame of the first target (no offset
+    #: or rotation in force, no canned cycle level carried): a reader could go on from the last point.
+    settled: bool = False
+
+
+class Tracker:
+    """Walks a program's items and builds its :class:`Track`."""
+
+    def __init__(self, program: Program, binding: Binding, options: TrackOptions | None = None) -> None:
+        self.program = program
+        self.binding = binding
+        self.options = options or TrackOptions()
+        n = len(binding.letters)
+        # Coordinates without a program word are held at 0 (e.g. theta on a program that never turns).
+        self.nominal: list[float | None] = [0.0 if letter is None else None for letter in binding.letters]
+        self.unknown_why: list[str] = [_NOT_SET_YET] * n
+        # G-code: unknown only because the program has not stated it (start, homing without a home position).
+        self.unstated: list[bool] = [program.dialect is Dialect.GCODE and letter is not None
+                                     for letter in binding.letters]
+        self.start_pending = bool(self.options.start)
+        self.source: list[int] = [-1] * n  # point whose compensated value is the current one
+        self.origin: tuple[list[float | None], list[int]] | None = None  # Galil VM sequence start
+        self.offsets = WorkOffsets(n, self.options.work_offsets)  # G-code: the frame of every number
+        # Canned cycles: the sticky bottom and R levels (robot frame, and the point whose commanded value they are).
+        self.cycle: dict[str, tuple[float, int]] = {}
+        self.units = "mm"  # G-code: the units the carried positions are in (a program without G20/G21: mm)
+        self.points: list[Point] = []
+        self.issues: list[Issue] = []
+        # A defined point at index 0 holds the held-at-zero coordinates.
+        self._add_defined({i for i, letter in enumerate(binding.letters) if letter is None})
+
+    def run(self) -> Track:
+        unparsed_motion = {d.line for d in self.program.diagnostics if d.code == "unparsed-motion"}
+        for item in self.program.items:
+            if isinstance(item, Target):
+                self.on_target(item)
+            elif item.kind is EventKind.UNPARSED and item.line in unparsed_motion:
+                self.on_unparsed_motion(item)
+            else:
+                self.on_event(item)
+        return Track(self.points, self.issues, self._settled())
+
+    def _settled(self) -> bool:
+        if any(n is None for n in self.nominal) or self.cycle or self.offsets.rotated:
+            return False
+        return all(level.known and level.constant == 0.0 for level in self.offsets.frame())
+
+    def on_unparsed_motion(self, item: Event) -> None:
+        """A motion line the parser could not read: an issue, and the robot may be anywhere after it."""
+        self._issue(IssueKind.UNRESOLVED, item.line, item.column, item.command,
+                    "a motion line the parser could not read; fix the line so it can be checked")
+        self._forget(f"the unparsed motion line {item.line}:{item.column}")
+
+    # --- targets -----------------------------------------------------------
+
+    def on_target(self, target: Target) -> None:
+        if self.program.dialect is Dialect.GCODE:
+            self._follow_units(target.modal.units or "mm")
+            self.offsets.current = target.modal.coordinate_system or "G54"
+            if self.start_pending:
+                self._apply_start(target)
+        robot_slots = self._robot_slots(target)
+        if not robot_slots and not self._moves_robot_implicitly(target):
+            return
+        if target.kind is MotionKind.HOME_VIA and self.program.dialect is Dialect.GCODE:
+            self._home_via(target, robot_slots)
+            return
+        if target.kind is not MotionKind.CANNED:
+            self.cycle = {}  # Z and R are sticky only from one cycle block to the next
+        if target.kind in (MotionKind.DEFINE, MotionKind.OFFSET):
+            self._on_define(target, robot_slots)
+            return
+        if target.reference is Reference.MACHINE and self.program.dialect is Dialect.GCODE \
+                and self._frame_reason(target):
+            self._machine_move(target, robot_slots, "G53 moves in machine coordinates, and nothing gives "
+                               "their offset from the program's frame")
+            return
+        if target.kind is MotionKind.PROBE:
+            self._machine_move(target, robot_slots, "a probing move ends where the probe trips, which "
+                               "nothing before the run can know")
+            return
+        refusal = self._refusal(target)
+        if refusal:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, refusal)
+            self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
+            return
+        if self.program.dialect is Dialect.GCODE:
+            self.offsets.fix_reference()  # the robot's frame: the program frame of the first robot target
+        if target.kind is MotionKind.CANNED:
+            self._canned(target, robot_slots)
+            return
+        why = self._why_unresolved(target, robot_slots)
+        free = self._start_window(target, robot_slots) if why else None
+        if free is not None and target.kind in (MotionKind.RAPID, MotionKind.LINEAR) \
+                and target.reference in _ABSOLUTE:
+            self._add_target(target, robot_slots, free)
+            return
+        if why:
+            kind = IssueKind.START if free is not None else IssueKind.UNRESOLVED
+            if free is not None and self.unknown_why[min(free)] == _NOT_SET_YET:
+                why += "; give --start " + ",".join(f"{self.binding.letters[i]}=..." for i in sorted(free))
+            self._issue(kind, target.line, target.column, target.command, why)
+            unstated = list(self.unstated)
+            self._left_as_written(target, robot_slots)
+            if free is not None:  # still unknown for the same reason: nothing stated them
+                self.unstated = [u and v is None for u, v in zip(unstated, self.nominal)]
+            return
+        self._add_target(target, robot_slots)
+
+    def _canned(self, target: Target, slots: dict[int, Slot]) -> None:
+        """G73, G81-G89 in G90: the hole (its plane position at the bottom) and the R level, as two points.
+
+        What must land is the hole: the plane position at the bottom level,
+        which is the point compensated. The controller then moves along the
+        depth axis only, so the R level gets the depth axis's correction at
+        the hole (the second point, whose only number is R). After the cycle
+        the tool is at the hole, at R (G99) or back at the level it had
+        before the block (G98, when that is above R). Bottom and R are sticky
+        from block to block (LinuxCNC's canned-cycle rules).
+        """
+        where = f"the {target.command} at {target.line}:{target.column}"
+        depth_letter = {"XY": "Z", "ZX": "Y", "YZ": "X"}[target.modal.plane]
+        depth = self.binding.index(depth_letter)
+        retract = next((s for s in target.slots if s.role is Role.RETRACT), None)
+        refusal = self._canned_refusal(target, depth, retract)
+        if refusal:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, refusal)
+            self._forget(where)
+            self.cycle = {}
+            return
+        before = self.nominal[depth] if depth is not None else None
+        before_source = self.source[depth] if depth is not None else -1
+        hole = dict(slots)
+        sticky_base = None
+        if depth is not None and depth not in slots:
+            bottom, sticky_base = self.cycle["bottom"]
+            self.nominal[depth], self.source[depth] = bottom, sticky_base
+        why = self._why_unresolved(target, hole)
+        if why:
+            self._issue(IssueKind.UNRESOLVED, target.line, target.column, target.command, why)
+            self._forget(where)
+            self.cycle = {}
+            return
+        self._add_target(target, hole)
+        hole_index = len(self.points) - 1
+        if depth is None:
+            return
+        self.cycle["bottom"] = (self.nominal[depth], hole_index)
+        r_level = self._r_level(target, retract, depth)
+        r_base = self.cycle["r"][1] if retract is None else hole_index
+        base = list(self.source)
+        base[depth] = r_base
+        nominal = np.array(self.nominal, dtype=float)
+        nominal[depth] = r_level
+        given = {depth: retract} if retract is not None else {}
+        self.points.append(Point(nominal, tuple(base), target, given, units=target.modal.units,
+                                 before=tuple(self.source), retract=depth, frame=self.points[hole_index].frame))
+        self.cycle["r"] = (r_level, len(self.points) - 1)
+        self._after_cycle(target, depth, (before, before_source), r_level, len(self.points) - 1)
+
+    def _canned_refusal(self, target: Target, depth: int | None, retract: Slot | None) -> str:
+        if target.command.upper() == "G76":
+            return "G76 threading cycles are not compensated yet; expand them into G33/G1 moves"
+        if target.modal.distance is not Reference.ABSOLUTE:
+            return ("a canned cycle in G91 (its holes step from one another, L times) is not compensated yet; "
+                    "write the holes in G90")
+        if depth is None:
+            return ""
+        if retract is None and "r" not in self.cycle:
+            return "a canned cycle without an R level (and none from the block before)"
+        if depth not in self._robot_slots(target) and "bottom" not in self.cycle:
+            return "a canned cycle without a bottom level (and none from the block before)"
+        if retract is not None and not retract.resolved:
+            return f"R is {retract.value.reason.value} {retract.value.text!r}"
+        return ""
+
+    def _r_level(self, target: Target, retract: Slot | None, depth: int) -> float:
+        """The R level in the robot's frame (sticky from the block before when the block has none)."""
+        if retract is None:
+            return self.cycle["r"][0]
+        frame = self._frame(target)
+        return retract.value.value + (0.0 if isinstance(frame, str) else frame[depth])
+
+    def _after_cycle(self, target: Target, depth: int, before: tuple[float | None, int], r_level: float,
+                     retract: int) -> None:
+        """Where the tool is after the cycle along the depth axis: R (G99), or back where it was (G98)."""
+        mode = target.modal.retract
+        level, source = before
+        if mode == "G99" or (mode == "G98" and level is not None and level <= r_level):
+            self._set([depth], [r_level if i == depth else None for i in range(len(self.nominal))], retract)
+        elif mode == "G98" and level is not None:
+            self.nominal[depth], self.source[depth] = level, source  # the level before the block
+        else:
+            self._unstate(f"the {target.command} at {target.line}:{target.column}, whose retract level depends "
+                          "on G98/G99, which the program has not set", [depth])
+
+    def _start_window(self, target: Target, slots: dict[int, Slot]) -> frozenset[int] | None:
+        """The unstated coordinates, when they alone make the target's position unknown; else None."""
+        unstated = frozenset(i for i, v in enumerate(self.nominal) if v is None and self.unstated[i])
+        if not unstated or self._why_unresolved(target, slots, assume=unstated):
+            return None
+        return unstated
+
+    def _apply_start(self, target: Target) -> None:
+        """``--start``: the machine's position before the first target, in that target's words and units."""
+        self.start_pending = False
+        values = {}
+        for letter, value in self.options.start:
+            index = self.binding.index(letter)
+            if index is not None:
+                values[index] = value
+        self._add_defined(set(values), values)
+
+    def _follow_units(self, units: str) -> None:
+        """G20/G21 leave the machine where it is: carried lengths are re-expressed in the new units.
+
+        Without this, a word a later line lacks would be taken at its old
+        number in the new units (Z0.45 in inches read as 0.45 mm), and the
+        rewrite would add that word at the wrong height.
+        """
+        if units == self.units:
+            return
+        factor = PROGRAM_LENGTH_SCALE[self.units] / PROGRAM_LENGTH_SCALE[units]
+        for carried in [self.nominal] + ([self.origin[0]] if self.origin is not None else []):
+            for i, angle in enumerate(self.binding.revolute):
+                if not angle and carried[i] is not None:
+                    carried[i] *= factor
+        self.cycle = {}  # a canned cycle's sticky levels are not carried across a units switch
+        self.units = units
+        # The commanded (compensated) position is re-expressed too: a point that scales its base.
+        lengths = [i for i, (angle, v) in enumerate(zip(self.binding.revolute, self.nominal))
+                   if not angle and v is not None]
+        if lengths:
+            scale = np.ones(len(self.nominal))
+            scale[lengths] = factor
+            held = np.array([0.0 if v is None else v for v in self.nominal], dtype=float)
+            self.points.append(Point(held, tuple(self.source), rescale=scale))
+            for i in lengths:
+                self.source[i] = len(self.points) - 1
+
+    def _refusal(self, target: Target) -> str:
+        """Why the rewriter will not compensate this kind of motion, or ''."""
+        if target.kind in _UNSUPPORTED:
+            return _UNSUPPORTED[target.kind]
+        if target.kind not in _COMPENSATED:
+            return f"{target.kind.value} motions are not compensated"
+        if target.kind in ARC_KINDS and not self._arc_in_robot_plane(target):
+            return (f"the arc's plane {target.modal.plane} is not the robot's: an arc whose plane has an "
+                    "axis outside the signature cannot be compensated")
+        return ""
+
+    def _left_as_written(self, target: Target, slots: dict[int, Slot]) -> None:
+        """An unresolved target runs as written: its absolute literals still define their axes."""
+        frame = self._frame(target)
+        absolute = target.reference in _ABSOLUTE and not isinstance(frame, str)
+        defined = {i: s.value.value + frame[i] for i, s in slots.items()
+                   if absolute and i >= 0 and isinstance(s.value, (NumberLiteral, Computed))}
+        unknown = {i: s for i, s in slots.items() if i not in defined}
+        moved = self._moved_as_written(target, unknown)
+        unknown = {i: s for i, s in unknown.items() if i not in moved}
+        if unknown:
+            self._forget(f"the unresolved {target.command} at {target.line}:{target.column}", unknown)
+        if defined:
+            self._add_defined(set(defined), defined)
+        if moved:
+            self._shift(moved)
+
+    def _moved_as_written(self, target: Target, slots: dict[int, Slot]) -> dict[int, float]:
+        """G-code G91 words of a move left as written: it moves by them, from where the machine was."""
+        if self.program.dialect is not Dialect.GCODE or target.reference is not Reference.RELATIVE:
+            return {}
+        return {i: s.value.value for i, s in slots.items()
+                if i >= 0 and self.nominal[i] is not None and isinstance(s.value, (NumberLiteral, Computed))}
+
+    def _shift(self, moved: dict[int, float]) -> None:
+        """The machine moved by ``moved`` as written: nominal and commanded both move by it."""
+        shift = np.zeros(len(self.nominal))
+        for i, delta in moved.items():
+            shift[i] = delta
+            self.nominal[i] += delta
+        held = np.array([0.0 if v is None else v for v in self.nominal], dtype=float)
+        self.points.append(Point(held, tuple(self.source), shift=shift))
+        for i in moved:
+            self.source[i] = len(self.points) - 1
+
+    def _robot_slots(self, target: Target) -> dict[int, Slot]:
+        """Position slots on robot axes, by model coordinate; queries are not targets."""
+        slots: dict[int, Slot] = {}
+        for slot in target.positions():
+            if isinstance(slot.value, UnresolvedValue) and slot.value.reason is Unresolvable.QUERY:
+                continue
+            index = self.binding.index(slot.axis)
+            if index is not None:
+                slots[index] = slot
+            elif isinstance(slot.value, UnresolvedValue) and slot.value.reason in (
+                Unresolvable.AXIS_VARIABLE,
+                Unresolvable.TEMPLATE,
+            ):
+                slots[-1 - len(slots)] = slot  # could be any axis, the robot's included
+        return slots
+
+    def _moves_robot_implicitly(self, target: Target) -> bool:
+        """Arcs and Galil CR move their plane's axes even without end-point words."""
+        if target.kind is MotionKind.CIRCLE:
+            return any(self.binding.index(a) is not None for a in target.modal.motion_axes)
+        if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW):
+            return any(self.binding.index(a) is not None for a in PLANE_AXES.get(target.modal.plane, ()))
+        return target.kind is MotionKind.HOME_VIA
+
+    def _why_unresolved(self, target: Target, slots: dict[int, Slot], assume: frozenset[int] = frozenset()) -> str:
+        """Why a compensable target's absolute position is unknown, or ''.
+
+        Coordinates in ``assume`` count as known (to ask whether they alone
+        make it unknown).
+        """
+        geometry = [t for t in target.slots if t.role in (Role.CENTRE, Role.RADIUS, Role.TURNS)]
+        for slot in [*slots.values(), *geometry]:
+            if isinstance(slot.value, UnresolvedValue):
+                detail = f" ({slot.value.detail})" if slot.value.detail else ""
+                return f"{slot.word or slot.axis} is {slot.value.reason.value} {slot.value.text!r}{detail}"
+        frame = self._frame_reason(target)
+        if frame:
+            return frame
+        if target.kind in ARC_KINDS:
+            unknown = [i for i, v in enumerate(self.nominal) if v is None and i not in assume]
+            if unknown:
+                return (f"the arc starts where axis {self.binding.letters[unknown[0]]} is unknown "
+                        f"({self.unknown_why[unknown[0]]}), so its centre is unknown")
+        if target.kind is MotionKind.CIRCLE and self.origin is None:
+            return "CR without a VM before it: the start of the vector sequence is unknown"
+        if target.reference is Reference.SEQUENCE and self.origin is None:
+            return "VP without a VM before it: the start of the vector sequence is unknown"
+        base_nominal = self.origin[0] if target.reference is Reference.SEQUENCE else self.nominal
+        for index, letter in enumerate(self.binding.letters):
+            relative = target.reference not in _ABSOLUTE
+            needed = (index in slots and relative) or index not in slots
+            value = base_nominal[index] if index in slots else self.nominal[index]
+            if needed and value is None and index not in assume:
+                return f"the position of axis {letter} is unknown ({self.unknown_why[index]})"
+        return ""
+
+    def _frame(self, target: Target) -> np.ndarray | str:
+        """robot - program for the target's numbers, in program units, or why it is unknown."""
+        if self.program.dialect is not Dialect.GCODE:
+            return np.zeros(len(self.nominal))
+        machine = target.reference is Reference.MACHINE
+        levels = self.offsets.machine_frame() if machine else self.offsets.frame()
+        robot = [i for i, letter in enumerate(self.binding.letters) if letter is not None]
+        unknown = [i for i in robot if not levels[i].known]
+        if unknown:
+            registers = sorted({name for i in unknown for name, _ in levels[i].unknown})
+            rotated = [self.offsets.rotated[r.removesuffix(" rotated")] for r in registers
+                       if r.removesuffix(" rotated") in self.offsets.rotated]
+            what = "machine coordinates (G53)" if machine else f"this frame ({self.offsets.current}, G92)"
+            why = rotated[0] if rotated else "; ".join(_register_text(r) for r in registers)
+            return (f"the offset between {what} and the robot's frame (the program's at its first robot "
+                    f"target) is unknown ({why}); set it in the program with G10 L2, or give the origins "
+                    "in the signature's [gcode.work_offsets] table")
+        scale = self.binding.si_scale(self.units)
+        return np.array([level.constant for level in levels]) / scale
+
+    def _frame_reason(self, target: Target) -> str:
+        frame = self._frame(target)
+        return frame if isinstance(frame, str) else ""
+
+    def _add_target(self, target: Target, slots: dict[int, Slot], free: frozenset[int] = frozenset()) -> None:
+        free = free - set(slots)
+        sequence = target.reference is Reference.SEQUENCE
+        relative = target.reference not in _ABSOLUTE
+        base_nominal, base_source = (self.origin if sequence else (self.nominal, self.source))
+        frame = self._frame(target)  # known: checked by _why_unresolved
+        nominal = list(self.nominal)
+        base = list(self.source)
+        for index, slot in slots.items():
+            value = slot.value.value  # resolved: checked by _why_unresolved
+            nominal[index] = base_nominal[index] + value if relative else value + frame[index]
+            base[index] = base_source[index]
+        arc = None
+        if target.kind is MotionKind.CIRCLE:
+            arc, nominal = self._circle(target, np.array(self.nominal, dtype=float))
+        elif target.kind in ARC_KINDS:  # _why_unresolved made sure the start is known
+            arc = self._arc_words(target, np.array(self.nominal, dtype=float), np.array(nominal, dtype=float),
+                                  frame)
+            if arc is None:
+                return
+        start = None if any(v is None for v in self.nominal) else np.array(self.nominal, dtype=float)
+        origin = tuple(self.origin[1]) if self.origin is not None and target.kind is MotionKind.CIRCLE else None
+        held = np.array([0.0 if v is None else v for v in nominal], dtype=float)  # free coordinates: 0
+        self.points.append(Point(held, tuple(base), target, dict(slots),
+                                 relative=relative, units=target.modal.units, arc=arc, start=start,
+                                 origin=origin, before=tuple(self.source), free=free,
+                                 free_why=self.unknown_why[min(free)] if free else "",
+                                 frame=frame if np.any(frame) else None))
+        # A free coordinate stays unstated, and where it was set (if ever) stays its base.
+        self._set([i for i in range(len(nominal)) if i not in free], nominal, len(self.points) - 1)
+
+    def _arc_in_robot_plane(self, target: Target) -> bool:
+        if target.kind is MotionKind.CIRCLE:
+            axes = target.modal.motion_axes[:2]
+            return len(axes) == 2 and all(self.binding.index(a) is not None for a in axes)
+        letters = PLANE_AXES.get(target.modal.plane)
+        return letters is not None and all(self.binding.index(a) is not None for a in letters)
+
+    def _circle(self, target: Target, start: np.ndarray) -> tuple[ArcWords, list[float]]:
+        """A Galil ``CR r,θ0,Δθ`` in the VM plane: its centre and end point in counts.
+
+        θ0 is the start's angle seen from the centre, from the plane's first
+        axis, counterclockwise positive; Δθ the signed sweep, in degrees
+        (DMC-4103 command reference, CR).
+        """
+        roles = {s.role: s.value.value for s in target.slots}
+        radius, theta0 = roles[Role.RADIUS], np.radians(roles[Role.START_ANGLE])
+        sweep = np.radians(roles[Role.SWEEP])
+        axes = target.modal.motion_axes[:2]
+        plane = (self.binding.index(axes[0]), self.binding.index(axes[1]))
+        centre = start[list(plane)] - radius * np.array([np.cos(theta0), np.sin(theta0)])
+        end = list(start)
+        for k, index in enumerate(plane):
+            end[index] = centre[k] + radius * (np.cos, np.sin)[k](theta0 + sweep)
+        words = ArcWords(plane, (axes[0], axes[1]), centre, sweep < 0, 1, {}, None, False, float(sweep))
+        return words, end
+
+    def _arc_words(self, target: Target, start: np.ndarray, end: np.ndarray, frame: np.ndarray) -> ArcWords | None:
+        """The arc's absolute geometry (G90.1/G91.1 centres, R form, P turns), or None after an issue."""
+        from rewriter.robot.path import centre_from_radius, radius_mismatches
+
+        letters = PLANE_AXES[target.modal.plane]
+        plane = (self.binding.index(letters[0]), self.binding.index(letters[1]))
+        absolute = target.modal.arc_distance is Reference.ABSOLUTE
+        words = {s.axis.upper(): s for s in target.slots}
+        centre_slots = {k: words[w] for w, a in CENTRE_AXIS.items() if w in words
+                        for k, letter in enumerate(letters) if letter == a}
+        turns = int(words["P"].value.value) if "P" in words else 1
+        clockwise = target.kind is MotionKind.ARC_CW
+        radius = words.get("R")
+        p0, p1 = start[list(plane)], end[list(plane)]
+        try:
+            if radius is None and not centre_slots:
+                raise ValueError(f"an arc in the {target.modal.plane} plane needs its centre words or R; "
+                                 "a controller refuses it without")
+            if radius is not None:
+                centre = centre_from_radius(p0, p1, radius.value.value, clockwise)
+            else:
+                offsets = np.array([centre_slots[k].value.value if k in centre_slots else 0.0 for k in (0, 1)])
+                centre = offsets + frame[list(plane)] if absolute else p0 + offsets
+            mismatch = float(radius_mismatches(p0[None], p1[None], centre[None])[0])
+            if mismatch > ARC_RADIUS_TOLERANCE[target.modal.units]:
+                raise ValueError(f"the arc's start and end radii differ by {mismatch:.6g}, more than a "
+                                 "controller accepts: check its centre words")
+        except ValueError as error:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, str(error))
+            self._forget(f"the {target.command} at {target.line}:{target.column}")
+            return None
+        return ArcWords(plane, letters, centre, clockwise, max(turns, 1), centre_slots, radius, absolute)
+
+    def _machine_move(self, target: Target, slots: dict[int, Slot], why: str) -> None:
+        """G53 and G38.x: moves to where the machine finds its own place, not to a program target.
+
+        Like homing, it is the machine going to a place of its own (a tool
+        change height, a park position, a probed surface): left as written,
+        and its axes are unstated until the program states them again.
+        """
+        where = f"the {target.command} at {target.line}:{target.column}"
+        self._issue(IssueKind.START, target.line, target.column, target.command,
+                    f"{why}; its axes are unknown until the program states them again")
+        self._unstate(where, [i for i in slots if i >= 0])
+        if any(i < 0 for i in slots):
+            self._forget(where)
+
+    def _set_offsets(self, target: Target, slots: dict[int, Slot]) -> None:
+        """G92, G52, G10 L2, G10 L20: the registers change; positions (robot frame) do not.
+
+        G92 and G10 L20 name where the machine *is*: after a rewrite it is at
+        the compensated point, so their numbers must follow the same
+        correction (a :class:`Point` with ``rebase``), or every later target
+        would shift by it.
+        """
+        command = target.command.upper()
+        where = f"{target.command} at {target.line}:{target.column}"
+        scale = self.binding.si_scale(self.units)
+        frame = self._frame(target)
+        values = {i: s.value.value for i, s in slots.items()
+                  if i >= 0 and isinstance(s.value, (NumberLiteral, Computed))}
+        system = system_of(_word_number(self.program, target, "P"), self.offsets.current)
+        if system is None or len(values) < len(slots):  # a computed word, an axis variable, a P beyond P9
+            for index in (range(len(self.nominal)) if any(i < 0 for i in slots) else slots):
+                if command in ("G92", "G52"):
+                    self.offsets.set_axis_offset(index, None, 0.0, where)
+                else:
+                    self.offsets.forget_system(system or self.offsets.current, index, where)
+        here: dict[int, float | None] = {}  # the program position of each given axis, SI
+        for index, value in values.items():
+            robot = self.nominal[index]
+            known = robot is not None and not isinstance(frame, str)
+            here[index] = (robot - frame[index]) * scale[index] if known else None
+            if command == "G92":
+                self.offsets.set_axis_offset(index, here[index], value * scale[index], where)
+            elif command == "G52":
+                self.offsets.set_local_offset(index, value * scale[index])
+            elif command == "G10 L2" and system is not None:
+                self.offsets.set_system(system, index, value * scale[index])
+            elif command == "G10 L20" and system is not None:
+                self.offsets.set_system_here(system, index, here[index], value * scale[index], where)
+        rotation = _word_number(self.program, target, "R")
+        if command == "G10 L2" and system is not None and rotation:
+            self.offsets.rotate(system, f"{where} rotates {system} by {rotation:g}°, which is not followed yet")
+        moves_frame = command in ("G92", "G52") or (command.startswith("G10") and system == self.offsets.current)
+        if self.offsets.reference is None:
+            self._before_the_first_target(command, values, moves_frame, where)
+        elif command in ("G92", "G10 L20"):
+            self._rebase(target, {i: slots[i] for i in values if here[i] is not None})
+
+    def _before_the_first_target(self, command: str, values: dict[int, float], moves_frame: bool,
+                                 where: str) -> None:
+        """Offsets set before the first robot target only choose the robot's frame (the first target's).
+
+        G92 (and G10 L20 on the system in force) give the current point its
+        coordinates; a change of the frame in force otherwise changes what
+        the current point's coordinates are, so a coordinate the program had
+        stated is unstated again.
+        """
+        if command in ("G92", "G10 L20") and moves_frame:
+            self._add_defined(set(values), values)
+        elif moves_frame:
+            self._unstate(f"{where}")
+
+    def _rebase(self, target: Target, given: dict[int, Slot]) -> None:
+        """A G92 / G10 L20 after robot moves: a point whose numbers follow the machine's correction."""
+        if not given:
+            return
+        nominal = np.array([0.0 if v is None else v for v in self.nominal], dtype=float)
+        unknown = frozenset(i for i, v in enumerate(self.nominal) if v is None)
+        self.points.append(Point(nominal, tuple(self.source), target, dict(given), units=target.modal.units,
+                                 before=tuple(self.source), rebase=True, free=unknown))
+
+    def _unstate(self, why: str, indices: Iterable[int] | None = None) -> None:
+        """Nothing could know where these robot coordinates are now, as at the start.
+
+        By default the robot coordinates that were known: one still unstated keeps its reason.
+        """
+        known = (i for i, letter in enumerate(self.binding.letters) if letter is not None and self.nominal[i] is not None)
+        for index in known if indices is None else indices:
+            self.nominal[index] = None
+            self.unknown_why[index] = f"after {why}"
+            self.unstated[index] = True
+
+    def _on_define(self, target: Target, slots: dict[int, Slot]) -> None:
+        """Galil DP sets the counter; G-code G92/G52/G10 move the program's frame."""
+        if self.program.dialect is Dialect.GCODE:
+            self._set_offsets(target, slots)
+            return
+        if target.command.upper() == "DE":
+            return  # DE defines the auxiliary encoder; the commanded position is unchanged
+        defined = {}
+        for index, slot in slots.items():
+            if isinstance(slot.value, NumberLiteral) and index >= 0:
+                defined[index] = slot.value.value
+            else:
+                self._forget(f"the DP at {target.line}:{target.column}", {index: slot})
+        self._add_defined(set(defined), defined)
+
+    def _add_defined(self, indices: set[int], values: dict[int, float] | None = None) -> None:
+        values = values or {}
+        nominal = [values.get(i, 0.0) if i in indices else v for i, v in enumerate(self.nominal)]
+        known = [0.0 if v is None else v for v in nominal]
+        self.points.append(Point(np.array(known, dtype=float), tuple(self.source), defines=frozenset(indices)))
+        self._set(indices, nominal, len(self.points) - 1)
+
+    def _set(self, indices: object, nominal: list[float | None], point: int) -> None:
+        for index in indices:
+            self.nominal[index] = nominal[index]
+            self.source[index] = point
+            self.unstated[index] = self.unstated[index] and nominal[index] is None
+
+    # --- events ------------------------------------------------------------
+
+    def on_event(self, event: Event) -> None:
+        command = event.command.upper()
+        if event.kind in _BARRIERS:
+            self._forget(f"{event.kind.value} {event.command} at {event.line}:{event.column}")
+        elif event.kind is EventKind.HOME and self.program.dialect is Dialect.GCODE:
+            robot = {i for i, letter in enumerate(self.binding.letters) if letter is not None}
+            self._home(command, robot, event.line, event.column)
+        elif event.kind is EventKind.HOME:
+            axes = self._mask(event)
+            if command in _HOME_ZERO:
+                self._add_defined(axes)
+            else:
+                self._forget(f"{command} at {event.line}:{event.column}", {i: None for i in axes})
+        elif event.kind is EventKind.MODE and command == "VM":
+            self.origin = (list(self.nominal), list(self.source))
+        elif event.kind is EventKind.FRAME and command in ("G92.1", "G92.2", "G92.3"):
+            self.offsets.clear_axis_offsets(command)
+            if self.offsets.reference is None:
+                self._unstate(f"{command} at {event.line}:{event.column}")
+
+    def _home_via(self, target: Target, slots: dict[int, Slot]) -> None:
+        """G28/G30 with axis words: those axes pass a point on their way home, then are where home is.
+
+        LinuxCNC goes through the point and then to the stored position;
+        Marlin homes the named axes and ignores the values. Either way the
+        words are not a landing to compensate, and the axes end at home.
+        """
+        axes = {i for i in slots if i >= 0}
+        if len(axes) < len(slots):  # an axis variable: any axis may be homed
+            axes = {i for i, letter in enumerate(self.binding.letters) if letter is not None}
+        if not axes:
+            return
+        self._issue(IssueKind.NOTE, target.line, target.column, target.command,
+                    "its axis words are a point on the way home, not a target: left as written")
+        self._home(target.command.upper(), axes, target.line, target.column)
+
+    def _home(self, command: str, axes: set[int], line: int, column: int) -> None:
+        """G28/G30/$H: the axes are at the signature's home position, or unstated without one."""
+        table_name = "g30" if command == "G30" else "home"
+        table = self.options.g30 if command == "G30" else self.options.home
+        scale = self.binding.si_scale(self.units)
+        known = {i: table[i] / scale[i] for i in axes if i in table}
+        if known:
+            self._add_defined(set(known), known)
+        self._unstate(f"{command} at {line}:{column}; the signature's [gcode.{table_name}] table does not give "
+                      "where it leaves this axis", axes - set(known))
+
+    def _mask(self, event: Event) -> set[int]:
+        """Robot coordinates named by a Galil axis mask (none named: all axes)."""
+        text = event.text.strip()
+        mask = re.sub(r"^[A-Za-z]{2}\s*", "", text).split(";")[0].strip().upper()
+        robot = [i for i, letter in enumerate(self.binding.letters) if letter is not None]
+        if not mask:
+            return set(robot)
+        letters = {GALIL_ALIASES.get(ch, ch) for ch in mask}
+        return {i for i in robot if self.binding.letters[i] in letters}
+
+    def _forget(self, why: str, slots: dict[int, object] | None = None) -> None:
+        """Mark the coordinates of ``slots`` (all robot coordinates by default) as unknown.
+
+        A slot with a negative key is an axis variable or template: it may
+        have moved any axis, so everything is forgotten.
+        """
+        if slots is None or any(index < 0 for index in slots):
+            indices: object = range(len(self.nominal))
+        else:
+            indices = slots
+        for index in indices:
+            if self.binding.letters[index] is not None:
+                self.nominal[index] = None
+                self.unknown_why[index] = f"after {why}"
+                self.unstated[index] = False
+
+    def _issue(self, kind: IssueKind, line: int, column: int, command: str, message: str) -> None:
+        self.issues.append(Issue(kind, line, column, command, message))
+
+
+def _register_text(register: str) -> str:
+    """What an unknown offset register is, for a message."""
+    if register == "G92":
+        return ("the G92 offset in force when the program starts (LinuxCNC keeps it between runs: "
+                "clear it with G92.1 before the first move)")
+    if register in WORK_SYSTEMS:
+        return f"the origin of {register}, which the program does not set"
+    return f"{register}, set where the machine's position was unknown"
+
+
+def _word_number(program: Program, target: Target, letter: str) -> float | None:
+    """The plain number of a word that is not a slot (G10's P and R), read from the block outside comments."""
+    text = program.source.text[target.span.start:target.span.end]
+    text = re.sub(r"\([^)]*\)|;.*", "", text)
+    match = re.search(rf"(?<![A-Za-z]){letter}\s*([-+]?(?:\d+\.?\d*|\.\d+))", text, re.IGNORECASE)
+    return float(match.group(1)) if match else None
+
+
+def track_program(program: Program, binding: Binding, options: TrackOptions | None = None) -> Track:
+    """The :class:`Track` of a program under a binding."""
+    if binding.space is not Space.COUNTS and program.dialect is Dialect.GALIL:
+        raise ValueError("a Galil program is always bound in counts")
+    if program.dialect is Dialect.GALIL:
+        from rewriter.dialects.galil.track import GalilTracker  # Galil motion starts at BG
+
+        return GalilTracker(program, binding, options).run()
+    return Tracker(program, binding, options).run()

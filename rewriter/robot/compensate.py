@@ -1,0 +1,149 @@
+"""The fake-target core: what to command so the real robot lands on the intended pose.
+
+ROSY's "fake target method" (Beyer & Wulfsberg, §3.5): merge the robot's
+signature into the program so that "wrong" commands guide the "wrong" robot
+to the "right" place, by computing the error at each pose rather than
+interpolating a correction map. For a robot with nominal and identified
+kinematics and a nominal and a real drive:
+
+1. ``real_joints`` = identified inverse kinematics of the intended poses;
+2. ``counts`` = those joints through the inverse of the *real* drive — the
+   controller units that make the real robot reach them (joint-space
+   controllers take these);
+3. ``fake_poses`` = nominal forward kinematics of the *nominal* drive's joints
+   for those counts — the Cartesian target to give a controller that runs the
+   nominal model itself (it will compute exactly ``counts`` from it).
+
+The three other functions are the simulations the rewrite command's report
+uses. Everything is SI (m, rad) and batched over leading dimensions; counts
+are floats, unquantised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rewriter.robot.drive import counts_from_joints, joints_from_counts
+from rewriter.robot.signature import Signature
+
+__all__ = [
+    "FakeTargets",
+    "fake_targets",
+    "intended_poses_from_counts",
+    "landing_poses_from_commanded_poses",
+    "landing_poses_from_counts",
+]
+
+
+@dataclass(frozen=True)
+class FakeTargets:
+    """The fake-target solution for a batch of intended poses.
+
+    Attributes
+    ----------
+    real_joints : array, shape (..., n), m or rad
+        The joints the identified robot needs.
+    counts : array, shape (..., n)
+        Controller units that put the real drive at ``real_joints`` (float).
+    fake_poses : array, shape (..., p), m and rad
+        The nominal model's pose for ``counts``: the Cartesian target to command.
+    converged : bool array, shape (...)
+        Whether the identified inverse solve converged.
+    residual : array, shape (...)
+        Its residual (max over pose components, m or rad).
+    """
+
+    real_joints: NDArray[np.float64]
+    counts: NDArray[np.float64]
+    fake_poses: NDArray[np.float64]
+    converged: NDArray[np.bool_]
+    residual: NDArray[np.float64]
+
+
+def fake_targets(signature: Signature, poses: ArrayLike, direction: ArrayLike | None = None) -> FakeTargets:
+    """Compensated commands for intended poses.
+
+    Parameters
+    ----------
+    signature : Signature
+    poses : array, shape (..., p), m and rad
+        Intended tool poses (the program's targets), in the model's pose order.
+    direction : array, shape (..., n) or broadcastable, optional
+        +1 / -1 per point and joint, the direction of arrival (picks the
+        reverse error tables). Default +1.
+
+    Returns
+    -------
+    FakeTargets
+    """
+    model = signature.kinematics
+    solved = model.inverse(signature.identified, poses)
+    counts = counts_from_joints(signature.actuators, solved.joints, real=True, direction=direction)
+    nominal_joints = joints_from_counts(signature.actuators, counts, real=False)
+    fake = model.forward(signature.nominal, nominal_joints)
+    return FakeTargets(solved.joints, counts, fake, solved.converged, solved.residual)
+
+
+def intended_poses_from_counts(
+    signature: Signature, counts: ArrayLike, direction: ArrayLike | None = None
+) -> NDArray[np.float64]:
+    """What a joint-space program means: nominal drive, then nominal forward kinematics.
+
+    ``direction`` is accepted for symmetry with the other functions; the
+    nominal drive has no direction-dependent tables, so it is unused.
+
+    Parameters
+    ----------
+    counts : array, shape (..., n)
+
+    Returns
+    -------
+    poses : array, shape (..., p), m and rad
+    """
+    del direction
+    joints = joints_from_counts(signature.actuators, counts, real=False)
+    return signature.kinematics.forward(signature.nominal, joints)
+
+
+def landing_poses_from_counts(
+    signature: Signature, counts: ArrayLike, direction: ArrayLike | None = None
+) -> NDArray[np.float64]:
+    """Where the real robot goes for counts: real drive, then identified forward kinematics.
+
+    Parameters
+    ----------
+    counts : array, shape (..., n)
+    direction : array, shape (..., n) or broadcastable, optional
+
+    Returns
+    -------
+    poses : array, shape (..., p), m and rad
+    """
+    joints = joints_from_counts(signature.actuators, counts, real=True, direction=direction)
+    return signature.kinematics.forward(signature.identified, joints)
+
+
+def landing_poses_from_commanded_poses(
+    signature: Signature, poses: ArrayLike, direction: ArrayLike | None = None
+) -> NDArray[np.float64]:
+    """Where the real robot goes when a Cartesian controller running the nominal model is given poses.
+
+    Nominal inverse kinematics, nominal drive's counts, real drive, identified
+    forward kinematics.
+
+    Parameters
+    ----------
+    poses : array, shape (..., p), m and rad
+        Commanded poses (e.g. the program as written, or ``fake_poses``).
+    direction : array, shape (..., n) or broadcastable, optional
+
+    Returns
+    -------
+    poses : array, shape (..., p), m and rad
+    """
+    joints = signature.kinematics.inverse_joints(signature.nominal, poses)
+    counts = counts_from_joints(signature.actuators, joints, real=False)
+    return landing_poses_from_counts(signature, counts, direction)

@@ -1,0 +1,86 @@
+"""Kinematic models by name: forward and inverse maps over batches, SI units.
+
+``model_for(name)`` returns the model; every model has ``joint_names``,
+``pose_names``, ``joint_kinds``, a parameter dataclass (flattened by
+``to_vector``/``from_vector``), ``forward``, ``inverse`` (closed form where
+one exists, else a batched damped Newton solve), ``inverse_newton`` and the
+numerical ``forward_jacobian`` with respect to the parameter vector.
+"""
+
+from __future__ import annotations
+
+from rewriter.robot.kinematics._base import (
+    InverseResult,
+    JointKind,
+    KinematicModel,
+    ParamKey,
+    VectorParameters,
+    wrap_angle,
+)
+from rewriter.robot.kinematics._cartesian import CartesianModel, CartesianParameters
+from rewriter.robot.kinematics._newton import DEFAULT_DAMPING, DEFAULT_MAX_ITER, DEFAULT_TOL, damped_newton
+from rewriter.robot.kinematics._planar import PrrrpModel, RrModel, RrrrrModel
+from rewriter.robot.kinematics._prexyt import PrexytModel, PrexytParameters
+from rewriter.robot.kinematics._table import Table
+from rewriter.robot.kinematics._xytheta import XythetaModel, XythetaParameters
+
+__all__ = [
+    "DEFAULT_DAMPING",
+    "DEFAULT_MAX_ITER",
+    "DEFAULT_TOL",
+    "MODEL_NAMES",
+    "CartesianModel",
+    "CartesianParameters",
+    "InverseResult",
+    "JointKind",
+    "KinematicModel",
+    "ParamKey",
+    "PrexytModel",
+    "PrexytParameters",
+    "PrrrpModel",
+    "RrModel",
+    "RrrrrModel",
+    "Table",
+    "VectorParameters",
+    "XythetaModel",
+    "XythetaParameters",
+    "damped_newton",
+    "joint_counts",
+    "model_for",
+    "wrap_angle",
+]
+
+_MODELS: dict[str, dict[int, KinematicModel]] = {
+    "prexyt": {3: PrexytModel()},
+    "xytheta-serial": {3: XythetaModel()},
+    # A gantry has 2 or 3 axes; the signature's actuator count says which.
+    "cartesian": {3: CartesianModel(3), 2: CartesianModel(2)},
+    # The planar 2-DOF robots of Briot and Bonev (2007).
+    "rr": {2: RrModel()},
+    "rrrrr": {2: RrrrrModel()},
+    "prrrp": {2: PrrrpModel()},
+}
+
+#: The model names a signature's ``robot.model`` may take.
+MODEL_NAMES: tuple[str, ...] = tuple(_MODELS)
+
+
+def joint_counts(name: str) -> tuple[int, ...]:
+    """The joint counts a model supports (``KeyError`` for an unknown model)."""
+    return tuple(sorted(_MODELS[name]))
+
+
+def model_for(name: str, n_joints: int | None = None) -> KinematicModel:
+    """The kinematic model registered as ``name``.
+
+    ``n_joints`` picks a variant (the cartesian gantry has 2 or 3 axes; the
+    default is the largest). Raises ``KeyError`` for an unknown name and
+    ``ValueError`` for an unsupported joint count.
+    """
+    variants = _MODELS[name]
+    if n_joints is None:
+        return variants[max(variants)]
+    if n_joints not in variants:
+        counts = " or ".join(str(n) for n in sorted(variants))
+        raise ValueError(f"model {name!r} has {counts} joints, not {n_joints}")
+    return variants[n_joints]

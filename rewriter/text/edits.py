@@ -1,0 +1,71 @@
+"""Splicing new number text into the original program text.
+
+The output is never regenerated from a tree: it is the original text with
+some spans replaced, applied from the end backwards so earlier offsets stay
+valid (pyupgrade's ``reversed_enumerate``). Every byte outside an edit's span
+is therefore unchanged by construction, whatever the grammar captured.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from rewriter.errors import InternalError
+from rewriter.text.source import Span
+
+
+@dataclass(frozen=True)
+class Edit:
+    """Replace ``old_text``, which stands at ``span``, with ``new_text``."""
+
+    span: Span
+    old_text: str
+    new_text: str
+
+    def __post_init__(self) -> None:
+        if len(self.old_text) != len(self.span):
+            raise InternalError(
+                f"edit at {self.span.start}: old text {self.old_text!r} "
+                f"does not fit its span of {len(self.span)} characters"
+            )
+
+    @property
+    def is_noop(self) -> bool:
+        """True when the edit would not change a byte."""
+        return self.old_text == self.new_text
+
+
+def effective_edits(edits: Iterable[Edit]) -> list[Edit]:
+    """The edits that change something, sorted by position, checked for overlap.
+
+    Raises :class:`InternalError` when two edits overlap: that is a planning
+    bug, never something to resolve by picking one.
+    """
+    ordered = sorted((e for e in edits if not e.is_noop), key=lambda e: e.span)
+    for before, after in zip(ordered, ordered[1:]):
+        if before.span.overlaps(after.span) or before.span == after.span:
+            raise InternalError(f"overlapping edits at {before.span} and {after.span}")
+    return ordered
+
+
+def apply_edits(text: str, edits: Iterable[Edit]) -> str:
+    """Return ``text`` with every edit applied.
+
+    Each edit's ``old_text`` must be what stands at its span; an edit whose
+    new text equals the old is dropped. Inserting (an empty span) is allowed,
+    which is how a provenance marker line is added.
+    """
+    pieces: list[str] = []
+    end = len(text)
+    for edit in reversed(effective_edits(edits)):
+        start, stop = edit.span.start, edit.span.end
+        if stop > len(text) or text[start:stop] != edit.old_text:
+            raise InternalError(
+                f"edit at {start}: expected {edit.old_text!r}, found {text[start:stop]!r}"
+            )
+        pieces.append(text[stop:end])
+        pieces.append(edit.new_text)
+        end = start
+    pieces.append(text[:end])
+    return "".join(reversed(pieces))
