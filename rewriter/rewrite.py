@@ -420,6 +420,12 @@ def _limit_error(program: Program, signature: Signature, target: Target, ok: boo
     """The error of one row: no convergence, or the first joint outside its travel."""
     location = program.source.location(target.span.start)
     if not ok:
+        # A model that knows why (a grid model: the command leaves its error map) says so.
+        explain = getattr(signature.kinematics, "outside_reason", None)
+        reason = explain and explain(signature.identified, joints, signature.length_scale, signature.length_unit)
+        if reason:
+            return CompensationError(location, f"{target.command}: {reason}",
+                                     "measure the map over the whole work area, or keep the program inside it")
         return CompensationError(
             location, f"{target.command}: the inverse kinematics did not converge for this target",
             "check that it is reachable")

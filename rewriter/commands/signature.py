@@ -96,10 +96,19 @@ def _parameter_table(signature: Signature) -> list[str]:
         a, b = getattr(nominal, name) / scale, getattr(identified, name) / scale
         rows.append(f"{name:<12} {_number(a):>16} {_number(b):>16} {(b - a):>+14.6g}  {unit}")
     for key in signature.kinematics.parameter_keys:
+        if key.kind == "map":  # a grid model's error map: extent, nodes, largest error
+            rows += [f"{f'{key.name} ({side})':<16} {_map_summary(getattr(params, key.name), signature)}"
+                     for side, params in (("nominal", nominal), ("identified", identified))]
         if key.kind.startswith("table"):
             rows.append(f"{key.name:<12} {_table_summary(getattr(nominal, key.name), signature, key.kind):>16} "
                         f"{_table_summary(getattr(identified, key.name), signature, key.kind):>16}")
     return rows
+
+
+def _map_summary(error_map: Any, signature: Signature) -> str:
+    if error_map is None:
+        return "none"
+    return error_map.describe(signature.length_scale, signature.length_unit)
 
 
 def _table_summary(table: Table | None, signature: Signature, kind: str) -> str:

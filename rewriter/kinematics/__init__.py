@@ -18,6 +18,7 @@ from rewriter.kinematics._base import (
     wrap_angle,
 )
 from rewriter.kinematics._cartesian import CartesianModel, CartesianParameters
+from rewriter.kinematics._grid import GridModel
 from rewriter.kinematics._newton import DEFAULT_DAMPING, DEFAULT_MAX_ITER, DEFAULT_TOL, damped_newton
 from rewriter.kinematics._planar import PrrrpModel, RrModel, RrrrrModel
 from rewriter.kinematics._prexyt import PrexytModel, PrexytParameters
@@ -59,6 +60,8 @@ _MODELS: dict[str, dict[int, KinematicModel]] = {
     "rr": {2: RrModel()},
     "rrrrr": {2: RrrrrModel()},
     "prrrp": {2: PrrrpModel()},
+    # A measured error map on a 2- or 3-axis machine (issue 16).
+    "grid": {3: GridModel(3), 2: GridModel(2)},
 }
 
 #: The model names a signature's ``robot.model`` may take.

@@ -29,6 +29,8 @@ from rewriter.kinematics import (
     joint_counts,
     model_for,
 )
+from rewriter.kinematics._grid import ErrorMap
+from rewriter.signature._map import read_map
 from rewriter.signature._types import GcodeMapping, ParameterCovariance, Signature
 from rewriter.work_offsets import SYSTEMS as WORK_SYSTEMS
 
@@ -271,7 +273,7 @@ class _Reader:
                 values[spec.name] = self.parameter(table[spec.name], spec, key)
             elif base is not None:
                 values[spec.name] = base[spec.name]
-            elif spec.default is None and not spec.kind.startswith("table"):
+            elif spec.default is None and not spec.kind.startswith("table") and spec.kind != "map":
                 raise self.fail(key, f"missing required key (model {model.name!r})")
             else:
                 values[spec.name] = spec.default
@@ -279,6 +281,8 @@ class _Reader:
         return values
 
     def parameter(self, value: Any, spec: ParamKey, key: str) -> Any:
+        if spec.kind == "map":  # the grid model's measured error map (rewriter/signature/_map.py)
+            return read_map(self, value, key, spec.size)
         if spec.kind == "length":
             return self.number(value, key) * self.length_scale
         if spec.kind == "angle":
@@ -562,6 +566,8 @@ def _canonical(value: Any) -> Any:
         return [_canonical(v) for v in value]
     if isinstance(value, Table):
         return {"at": [float(v) for v in value.at], "error": [float(v) for v in value.error]}
+    if isinstance(value, ErrorMap):
+        return _canonical(value.canonical())
     if isinstance(value, datetime.date | datetime.time):
         return value.isoformat()
     if isinstance(value, bool) or value is None or isinstance(value, str):

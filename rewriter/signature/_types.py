@@ -122,7 +122,8 @@ class Signature:
     def has_tables(self) -> bool:
         """Whether a lookup table enters the model or a drive: its maps are then only piecewise smooth."""
         values = [getattr(p, f.name) for p in (self.nominal, self.identified) for f in fields(p)]
-        return any(isinstance(v, Table) for v in values) or any(
+        # A grid model's error map (``piecewise``) is only piecewise smooth too.
+        return any(isinstance(v, Table) or getattr(v, "piecewise", False) for v in values) or any(
             a.error_table is not None or a.error_table_reverse is not None for a in self.actuators)
 
     @property
