@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from rewriter.commands import from_probe
 from rewriter.drive import Actuator
 from rewriter.kinematics import JointKind, Table
 from rewriter.signature import Signature, load_signature
@@ -27,6 +28,7 @@ def register(subparsers: Any) -> None:
     check = commands.add_parser("check", help="validate the file only")
     check.add_argument("signature", metavar="SIG", help="the signature file")
     check.set_defaults(func=run_check)
+    from_probe.register(commands)
 
 
 def run_check(args: argparse.Namespace) -> int:
