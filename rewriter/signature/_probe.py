@@ -128,7 +128,10 @@ def _clusters(values: NDArray[np.float64], snap: float) -> tuple[NDArray[np.floa
     labels = np.empty_like(label_sorted)
     labels[order] = label_sorted
     centres = np.bincount(labels, weights=values) / np.bincount(labels)
-    return centres, labels
+    # The probe trips within a few digits of the commanded position (X0 logged as -0.000001): a grid line
+    # is put on the nearest tenth of ``snap``, which moves it by far less than any map changes over.
+    step = snap / 10.0
+    return np.round(centres / step) * step + 0.0, labels
 
 
 def bed_grid(points: NDArray[np.float64], snap: float, nodes: tuple[int, int] | None = None) -> BedGrid:
