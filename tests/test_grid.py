@@ -206,3 +206,28 @@ def test_signature_show_says_the_maps_extent_nodes_and_largest_error(tmp_path, c
     out = capsys.readouterr().out
     assert "map (identified) x 0..100, y 0..60 mm, 5 x 3 = 15 nodes; max |ez| 0.02 mm" in out
     assert "map (nominal)    none" in out
+
+
+def test_undo_takes_the_map_off_again(tmp_path):
+    hidden = hidden_2d()
+    text = grid_signature(2, {"x": XS, "y": YS, **hidden}, [(0.0, 100.0), (0.0, 60.0)])
+    intended = np.round(np.column_stack([RNG.uniform(1, 99, 20), RNG.uniform(1, 59, 20)]), 4)
+    program = write_program(tmp_path, intended, "XY")
+    out = rewrite(tmp_path, program, text, "--max-deviation", "none")
+    undone = tmp_path / "undone.ngc"
+    assert main(["rewrite", str(out), "-s", str(tmp_path / "map.toml"), "--undo", "-o", str(undone), "-q"]) == 0
+    values, _ = absolute_words(undone, "XY")
+    # Undo lands the compensated commands through the map and writes that pose: the intended one, within digits.
+    assert np.max(np.abs(values - intended)) <= 1.5e-4
+
+
+def test_a_zero_map_leaves_the_program_byte_identical(tmp_path):
+    text = grid_signature(3, {"x": XS, "y": YS, "ez": [[0.0] * 5] * 3}, [(0.0, 100.0), (0.0, 60.0), (-10, 10)])
+    points = np.round(np.column_stack([RNG.uniform(1, 99, 10), RNG.uniform(1, 59, 10), RNG.uniform(-9, 9, 10)]), 4)
+    program = write_program(tmp_path, points, "XYZ")
+    signature = tmp_path / "zero.toml"
+    signature.write_text(text)
+    out = tmp_path / "out.ngc"
+    assert main(["rewrite", str(program), "-s", str(signature), "-o", str(out), "-q"]) == 0
+    assert not out.exists() or out.read_bytes() == program.read_bytes()
+    assert main(["rewrite", str(program), "-s", str(signature), "--check", "-q"]) == 0  # nothing would change
