@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from rewriter.cli import from_probe
 from rewriter.robot.drive import Actuator
 from rewriter.robot.kinematics import JointKind, Table
 from rewriter.robot.signature import Signature, load_signature
@@ -27,6 +28,7 @@ def register(subparsers: Any) -> None:
     check = commands.add_parser("check", help="validate the file only")
     check.add_argument("signature", metavar="SIG", help="the signature file")
     check.set_defaults(func=run_check)
+    from_probe.register(commands)
 
 
 def run_check(args: argparse.Namespace) -> int:
@@ -96,10 +98,19 @@ def _parameter_table(signature: Signature) -> list[str]:
         a, b = getattr(nominal, name) / scale, getattr(identified, name) / scale
         rows.append(f"{name:<12} {_number(a):>16} {_number(b):>16} {(b - a):>+14.6g}  {unit}")
     for key in signature.kinematics.parameter_keys:
+        if key.kind == "map":  # a grid model's error map: extent, nodes, largest error
+            rows += [f"{f'{key.name} ({side})':<16} {_map_summary(getattr(params, key.name), signature)}"
+                     for side, params in (("nominal", nominal), ("identified", identified))]
         if key.kind.startswith("table"):
             rows.append(f"{key.name:<12} {_table_summary(getattr(nominal, key.name), signature, key.kind):>16} "
                         f"{_table_summary(getattr(identified, key.name), signature, key.kind):>16}")
     return rows
+
+
+def _map_summary(error_map: Any, signature: Signature) -> str:
+    if error_map is None:
+        return "none"
+    return error_map.describe(signature.length_scale, signature.length_unit)
 
 
 def _table_summary(table: Table | None, signature: Signature, kind: str) -> str:
