@@ -7,8 +7,6 @@ from pathlib import Path
 
 
 from rewriter.errors import RewriterError
-from rewriter.identify import IdentificationError, ParameterSpace, identify, problem_from_file
-from rewriter.identify._output import dump_report, report, write_signature
 from rewriter.text.files import write_atomically
 from rewriter.robot.signature import Signature, load_signature
 
@@ -43,6 +41,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # The fit needs scipy.optimize: imported here, so that no other command's start-up pays for it.
+    from rewriter.identify import IdentificationError, ParameterSpace, identify, problem_from_file
+    from rewriter.identify._output import dump_report, report, write_signature
+
     signature = load_signature(args.signature)
     if args.plan is not None:
         return run_plan(args, signature)
@@ -65,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
 
 def run_plan(args: argparse.Namespace, signature: Signature) -> int:
     """``--plan N``: the poses, the program in the output's dialect, the CSV template beside it."""
+    from rewriter.identify import ParameterSpace
+    from rewriter.identify._output import dump_report
     from rewriter.identify._program import csv_template, galil_program, gcode_program, whole_counts
     from rewriter.identify.plan import plan_poses
 

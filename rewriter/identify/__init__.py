@@ -10,10 +10,25 @@
 
 from __future__ import annotations
 
-from rewriter.identify._fit import IDENTIFIABLE_TOL, Dependency, Fit, IdentificationError, Problem, identify
-from rewriter.identify._load import measurement_columns, problem_from_file, problem_from_table
-from rewriter.identify._measurements import MEASURED_PREFIX, MeasurementError, read_table
-from rewriter.identify._parameters import ParameterSpace
+import importlib
+from typing import Any
+
+#: Where each public name lives. They load on first use (PEP 562): the fit needs scipy.optimize, half a
+#: second of import that a rewrite, which only reads ``[uncertainty]``, should not pay.
+_HOMES = {
+    **dict.fromkeys(("IDENTIFIABLE_TOL", "Dependency", "Fit", "IdentificationError", "Problem", "identify"), "_fit"),
+    **dict.fromkeys(("measurement_columns", "problem_from_file", "problem_from_table"), "_load"),
+    **dict.fromkeys(("MEASURED_PREFIX", "MeasurementError", "read_table"), "_measurements"),
+    "ParameterSpace": "_parameters",
+}
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{home}"), name)
+
 
 __all__ = [
     "IDENTIFIABLE_TOL",

@@ -40,7 +40,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import RegularGridInterpolator
 
 from rewriter.robot.kinematics._base import InverseResult, JointKind, KinematicModel, ParamKey, VectorParameters
 from rewriter.robot.kinematics._newton import DEFAULT_DAMPING, DEFAULT_MAX_ITER, DEFAULT_TOL, damped_newton, numeric_jacobian
@@ -84,6 +83,9 @@ class ErrorMap:
         if self.errors.shape[:-1] != tuple(line.size for line in lines):
             raise ValueError("the errors must have one entry per grid node")
         # One interpolator for every component at once; ``extrapolating`` is the Newton solve's.
+        # scipy.interpolate costs half a second to import: only a grid signature pays it.
+        from scipy.interpolate import RegularGridInterpolator
+
         object.__setattr__(self, "_inside", RegularGridInterpolator(
             lines, self.errors, method="linear", bounds_error=False, fill_value=np.nan))
         object.__setattr__(self, "_extended", RegularGridInterpolator(
