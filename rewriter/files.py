@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from rewriter.errors import InputError, OutputError
-from rewriter.parse import DIALECT_EXTENSIONS
+from rewriter.parse import DIALECT_EXTENSIONS, sniffed_dialect
 
 
 #: The ending of the temporary file a write goes through (``.NAME.rewriter-PID-XXXXXXXX.tmp`` beside the output).
@@ -168,7 +168,7 @@ def discover(paths: list[Path]) -> Iterator[tuple[Path, Path]]:
     for path in paths:
         if path.is_dir():
             for found in sorted(path.rglob("*")):
-                if found.is_file() and found.suffix.lower() in DIALECT_EXTENSIONS:
+                if found.is_file() and (found.suffix.lower() in DIALECT_EXTENSIONS or sniffed_dialect(str(found))):
                     yield found, path
         else:
             yield path, path.parent

@@ -100,6 +100,10 @@ class RewriteResult:
 def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
                  options: RewriteOptions = RewriteOptions()) -> RewriteResult:
     """Rewrite one program's text for a signature; raises a located error on failure."""
+    if dialect is Dialect.MAVLINK:  # missions: degrees and metres through the site's ENU plane
+        from rewriter.dialects.mavlink import rewrite_mission
+
+        return rewrite_mission(source, signature, options)
     identity = signature.is_identity and options.identity_shortcut and not options.undo
     try:
         program = parse_program(source, dialect)

@@ -27,7 +27,7 @@ def add_signature_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_dialect_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--dialect", choices=[d.value for d in Dialect if d is not Dialect.MAVLINK],
+    parser.add_argument("--dialect", choices=[d.value for d in Dialect],
                         help="the program language (default: from the file extension)")
 
 
@@ -115,7 +115,7 @@ def dialect_of(path: str, requested: str | None) -> Dialect:
     if requested:
         return Dialect(requested)
     if path == "-":
-        raise InputError("-: reading standard input needs --dialect galil|gcode")
+        raise InputError("-: reading standard input needs --dialect galil|gcode|mavlink")
     return dialect_for_path(path)
 
 

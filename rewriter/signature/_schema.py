@@ -29,6 +29,7 @@ from rewriter.kinematics import (
     joint_counts,
     model_for,
 )
+from rewriter.signature._mission import MAX_SITE_EXTENT, mission_content, read_mission_tables
 from rewriter.signature._types import GcodeMapping, ParameterCovariance, Signature
 from rewriter.work_offsets import SYSTEMS as WORK_SYSTEMS
 
@@ -36,11 +37,12 @@ __all__ = ["ANGLE_UNITS", "LENGTH_UNITS", "SCHEMA", "load_signature", "parse_sig
 
 SCHEMA = "rewriter-signature/1"
 #: Metres per length unit (the inch is exactly 25.4 mm).
-LENGTH_UNITS: Mapping[str, float] = MappingProxyType({"mm": 1e-3, "um": 1e-6, "in": 0.0254})
+LENGTH_UNITS: Mapping[str, float] = MappingProxyType({"mm": 1e-3, "um": 1e-6, "in": 0.0254, "m": 1.0})
 #: Radians per angle unit.
 ANGLE_UNITS: Mapping[str, float] = MappingProxyType({"deg": math.pi / 180.0, "rad": 1.0})
 
-_TOP_KEYS = ("schema", "robot", "provenance", "nominal", "identified", "actuator", "gcode", "uncertainty")
+_TOP_KEYS = ("schema", "robot", "provenance", "nominal", "identified", "actuator", "gcode", "uncertainty",
+             "site", "mavlink")
 _UNCERTAINTY_KEYS = ("names", "covariance")
 _ROBOT_KEYS = ("serial", "model", "description", "length_unit", "angle_unit")
 _ACTUATOR_KEYS = (
@@ -79,6 +81,7 @@ class _Reader:
         self.path = path
         self.length_scale = 1.0
         self.angle_scale = 1.0
+        self.max_travel = MAX_LENGTH  # a [site] (a mission's vehicle) may span more than a machine
 
     def fail(self, key: str, message: str) -> SignatureError:
         return SignatureError(self.path, key, message)
@@ -186,6 +189,9 @@ class _Reader:
         self.plausible_parameters(model, nominal_values, identified_values)
         nominal = model.parameters(nominal_values)
         identified = model.parameters(identified_values)
+        mission = read_mission_tables(self, document, model.pose_names, model.pose_kinds)
+        if mission is not None and mission.site is not None:
+            self.max_travel = MAX_SITE_EXTENT
         actuators = tuple(self.actuator(a, i, model) for i, a in enumerate(raw_actuators))
         self.unique_axes(actuators)
         gcode = self.gcode(document["gcode"], model) if "gcode" in document else None
@@ -205,6 +211,8 @@ class _Reader:
                                                                       gcode.work_offsets.items()}}
                                                     if gcode.work_offsets else {})},
         }
+        if mission is not None:  # only when present: the hashes of files without one stay as they were
+            content["mavlink"] = mission_content(mission)
         if uncertainty is not None:  # only when present: the hashes of files without one stay as they were
             content["uncertainty"] = {"names": list(uncertainty.names), "covariance": uncertainty.covariance.tolist()}
         return Signature(
@@ -224,6 +232,7 @@ class _Reader:
             hash=content_hash(content),
             kinematics=model,
             uncertainty=uncertainty,
+            mission=mission,
         )
 
     def robot(self, table: dict[str, Any]) -> dict[str, str]:
@@ -375,7 +384,7 @@ class _Reader:
         if not travel[0] < travel[1]:
             raise self.fail(f"{key}.travel", f"must be [low, high] with low < high, not {travel}")
         for i, end in enumerate(travel):
-            self.within(end * scale, MAX_LENGTH, f"{key}.travel[{i}]", "a travel end", scale)
+            self.within(end * scale, self.max_travel, f"{key}.travel[{i}]", "a travel end", scale)
         tables = {
             name: self.drive_table(raw[name], f"{key}.{name}", scale, 1.0 + lead_error) if name in raw else None
             for name in ("error_table", "error_table_reverse")

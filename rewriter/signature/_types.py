@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from rewriter.drive import Actuator
 from rewriter.kinematics import KinematicModel, Table, VectorParameters
+from rewriter.signature._mission import MissionMapping
 
 __all__ = ["GcodeMapping", "ParameterCovariance", "Signature"]
 
@@ -94,6 +95,8 @@ class Signature:
         The model object for ``model`` (and the actuator count).
     uncertainty : ParameterCovariance or None
         The ``[uncertainty]`` section (written by ``rewriter identify``), if any.
+    mission : MissionMapping or None
+        The ``[site]`` and ``[mavlink]`` tables (:mod:`rewriter.signature._mission`), if any.
     """
 
     path: str
@@ -112,6 +115,7 @@ class Signature:
     hash: str
     kinematics: KinematicModel
     uncertainty: ParameterCovariance | None = None
+    mission: MissionMapping | None = None
 
     @property
     def is_identity(self) -> bool:
