@@ -50,6 +50,8 @@ def seed_for(path: Path) -> Seed:
     """The dialect by extension, and the shipped signature the file name points at (else PreXYT's)."""
     dialect = Dialect.GALIL if path.suffix.lower() in (".dmc", ".gal", ".gmc") else Dialect.GCODE
     name = path.name
+    if path.suffix.lower() in (".waypoints", ".plan", ".mission"):
+        return Seed(path, Dialect.MAVLINK, SIGNATURES / "site-example.toml")
     signature = ("cartesian-example" if "gantry" in name else "xytheta-femto" if "femto" in name
                  else "prexyt-ets")
     return Seed(path, dialect, SIGNATURES / f"{signature}.toml")

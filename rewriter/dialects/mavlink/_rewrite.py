@@ -26,6 +26,7 @@ from rewriter.errors import (
     CompensationError,
     InputError,
     LocatedError,
+    MultipleErrors,
     UnresolvedTarget,
     ValueOutOfRange,
     VerificationError,
@@ -40,15 +41,17 @@ from rewriter.source import SourceText
 
 _GLOBAL = (FrameKind.GLOBAL, FrameKind.GLOBAL_RELATIVE)
 #: Beyond these a number is not a place on or near the Earth: refused before any arithmetic.
+#: A residual this small relative to the pose's size is float64 rounding, not a failed solve.
+_RELATIVE_TOLERANCE = 1e-12
 _LIMITS = {"lat": 90.0, "lon": 360.0, "alt": 1e6, "local": 1e7}
 
 
 def rewrite_mission(source: SourceText, signature: Signature,
                     options: RewriteOptions = RewriteOptions()) -> RewriteResult:
     """Rewrite one mission for a signature; raises a located error on failure, writes nothing."""
-    items = read_items(source)
     if signature.is_identity and options.identity_shortcut and not options.undo:
-        return RewriteResult(source, Dialect.MAVLINK, source.text, ())
+        return _as_it_is(source)
+    items = read_items(source)
     mapping = _mapping(signature)
     targets, issues = classify(items, mapping.compensate_home)
     errors, warnings = _issue_errors(source, issues, options)
@@ -61,7 +64,9 @@ def rewrite_mission(source: SourceText, signature: Signature,
     columns = [DIRECTIONS.index(mapping.directions[name]) for name in signature.kinematics.pose_names]
     enu = _enu_of(targets, [_written(t, mapping) for t in targets], mapping)
     poses = enu[:, columns]
-    out, intended, joints, converged, _ = _cartesian(signature, poses, options.undo)
+    out, intended, joints, converged, residual = _cartesian(signature, poses, options.undo)
+    # The models' 1e-12 m is a machine's; kilometres from the origin float64 itself resolves ~1e-13 m.
+    converged = converged | (residual <= _RELATIVE_TOLERANCE * np.maximum(1.0, np.abs(poses).max(axis=1)))
     raise_all([_limit_error(program, signature, targets[row].target, converged[row], joints[row])
                for row in _rows_beyond_limits(signature, converged, joints)])
     new_enu = enu.copy()
@@ -75,6 +80,17 @@ def rewrite_mission(source: SourceText, signature: Signature,
     owners = tuple(next(i for i, t in enumerate(targets) if t.item.span.start <= e.span.start < t.item.span.end)
                    for e in edits) if reports else ()
     return RewriteResult(source, Dialect.MAVLINK, text, tuple(edits), reports, tuple(warnings), (), binding, owners)
+
+
+def _as_it_is(source: SourceText) -> RewriteResult:
+    """An identity signature changes nothing and is never an error: the mission goes back as it is."""
+    try:
+        read_items(source)
+    except (LocatedError, MultipleErrors) as error:
+        found = error.errors if isinstance(error, MultipleErrors) else [error]
+        return RewriteResult(source, Dialect.MAVLINK, source.text, (), warnings=tuple(
+            f"{e.location}: warning: {e.message} (left as it is: the signature is an identity)" for e in found))
+    return RewriteResult(source, Dialect.MAVLINK, source.text, ())
 
 
 def _mapping(signature: Signature) -> MissionMapping:
