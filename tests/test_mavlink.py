@@ -333,3 +333,10 @@ def test_mutated_missions_never_meet_an_internal_error(tmp_path: Path) -> None:
                 rewrite_text(SourceText(text, path), Dialect.MAVLINK, signature, options)
             except RewriterError as error:
                 assert error.exit_code != EXIT_INTERNAL, str(error)
+
+
+def test_signature_show_names_the_site_and_the_mavlink_mapping() -> None:
+    shown = _rewriter("signature", "show", "signatures/site-example.toml")
+    assert shown.returncode == 0, shown.stderr
+    assert "x -> east, y -> north, z -> up; home row as written" in shown.stdout
+    assert "origin lat 47.397742, lon 8.545594, alt 488 m" in shown.stdout

@@ -64,6 +64,10 @@ def render(signature: Signature) -> str:
     if signature.gcode is not None:
         words = ", ".join(f"{name} -> {word}" for name, word in signature.gcode.words.items())
         lines += ["", f"gcode        {signature.gcode.space}: {words}"]
+    if signature.mission is not None:  # [mavlink] and [site]: how missions map onto the pose
+        from rewriter.dialects.mavlink.show import mission_lines
+
+        lines += ["", *mission_lines(signature.mission)]
     return "\n".join(lines)
 
 
