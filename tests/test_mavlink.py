@@ -69,7 +69,8 @@ def _rewriter(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 # --- lossless -----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["crlf_comments.waypoints", "local_ned.mission", "odd_whitespace.plan"])
+@pytest.mark.parametrize("name", ["crlf_comments.waypoints", "local_ned.mission", "odd_whitespace.plan",
+                                  "fence_rally.plan"])
 def test_a_fixture_comes_back_byte_for_byte_under_the_site_identity(name: str) -> None:
     path = DATA / name
     identity = ROOT / "signatures" / "site-nominal.toml"
@@ -340,3 +341,40 @@ def test_signature_show_names_the_site_and_the_mavlink_mapping() -> None:
     assert shown.returncode == 0, shown.stderr
     assert "x -> east, y -> north, z -> up; home row as written" in shown.stdout
     assert "origin lat 47.397742, lon 8.545594, alt 488 m" in shown.stdout
+
+
+def test_a_plans_fence_and_rally_points_move_like_waypoints_and_land_within_their_digits(tmp_path: Path) -> None:
+    # The vehicle stops where it *believes* the fence is: a fence vertex is compensated like a waypoint.
+    signature = _signature(tmp_path)
+    path = DATA / "fence_rally.plan"
+    before = path.read_text()
+    after = _rewrite(path, signature)
+    number = re.compile(r"-?\d+(?:\.\d+)?")
+    assert number.split(after) == number.split(before)
+    old, new = json.loads(before), json.loads(after)
+    assert new["geoFence"]["circles"][0]["circle"]["radius"] == 30
+    assert new["mission"]["plannedHomePosition"] == old["mission"]["plannedHomePosition"]
+    places = [(old["geoFence"]["circles"][0]["circle"]["center"], new["geoFence"]["circles"][0]["circle"]["center"])]
+    places += list(zip(old["geoFence"]["polygons"][0]["polygon"], new["geoFence"]["polygons"][0]["polygon"]))
+    places += list(zip(old["rallyPoints"]["points"], new["rallyPoints"]["points"]))
+    for a, b in places:
+        assert a != b
+        # No altitude on a fence: on the site origin's level; a rally point's is above home (the origin).
+        height = SITE[2] + (a[2] if len(a) == 3 else 0.0)
+        intended = enu(a[0], a[1], height, SITE)
+        commanded = enu(b[0], b[1], SITE[2] + (b[2] if len(b) == 3 else 0.0), SITE)
+        east, north = metres_per_degree(a[0])
+        step = np.linalg.norm([0.5e-7 * east, 0.5e-7 * north, 0.005 if len(a) == 3 else 0.0])
+        assert np.linalg.norm(landing(signature, commanded)[:2] - intended[:2]) <= step * 1.003 + 1e-9
+        if len(a) == 3:
+            assert np.linalg.norm(landing(signature, commanded) - intended) <= step * 1.003 + 1e-9
+
+
+def test_a_corrupted_splice_fails_verification_and_writes_nothing(tmp_path: Path, monkeypatch) -> None:
+    import rewriter.dialects.mavlink._rewrite as mission_rewrite
+
+    real = mission_rewrite.apply_edits
+    monkeypatch.setattr(mission_rewrite, "apply_edits", lambda text, edits: real(text, list(edits)[:-1]))
+    with pytest.raises(RewriterError, match="verification") as failure:
+        _rewrite(SURVEY, _signature(tmp_path))
+    assert failure.value.exit_code == EXIT_INTERNAL

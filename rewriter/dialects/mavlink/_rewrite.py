@@ -13,13 +13,15 @@ checks and the :class:`~rewriter.rewrite.RewriteResult` that ``rewrite``,
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 
 from rewriter.binding import Binding, Space
 from rewriter.correction import _cartesian
 from rewriter.dialects.mavlink._definitions import FrameKind
 from rewriter.dialects.mavlink._geodesy import from_enu, to_enu
-from rewriter.dialects.mavlink._items import raise_all
+from rewriter.dialects.mavlink._items import MissionItem, raise_all
 from rewriter.dialects.mavlink._program import Issue, MissionTarget, classify, read_items
 from rewriter.emit import Edit, apply_edits, effective_edits
 from rewriter.errors import (
@@ -74,12 +76,17 @@ def rewrite_mission(source: SourceText, signature: Signature,
     edits, planned = _edits(targets, new_enu, mapping)
     edits = effective_edits(edits)
     text = apply_edits(source.text, edits)
-    _verify(source, text, targets, planned, mapping)
+    _verify(source, text, items, targets, planned)
     reports = () if options.undo or not options.report else _reports(
         signature, targets, mapping, columns, intended, planned)
-    owners = tuple(next(i for i, t in enumerate(targets) if t.item.span.start <= e.span.start < t.item.span.end)
-                   for e in edits) if reports else ()
+    owners = _owners(targets, edits) if reports else ()
     return RewriteResult(source, Dialect.MAVLINK, text, tuple(edits), reports, tuple(warnings), (), binding, owners)
+
+
+def _owners(targets: list[MissionTarget], edits: list[Edit]) -> tuple[int, ...]:
+    """The target (report index) each edit belongs to: the last item starting at or before it."""
+    starts = [t.item.span.start for t in targets]  # in file order: items are read so
+    return tuple(bisect.bisect_right(starts, edit.span.start) - 1 for edit in edits)
 
 
 def _as_it_is(source: SourceText) -> RewriteResult:
@@ -196,18 +203,21 @@ def _edits(targets: list[MissionTarget], new_enu: np.ndarray,
     return edits, planned
 
 
-def _verify(source: SourceText, text: str, targets: list[MissionTarget], planned: list[tuple[str, ...]],
-            mapping: MissionMapping) -> None:
-    """Read the output back: the same items, the same targets, each with exactly the planned numbers."""
-    again = SourceText(text, source.path)
-    items = read_items(again)
-    read_targets, _ = classify(items, mapping.compensate_home)
-    if len(read_targets) != len(targets):
-        raise VerificationError(source.path, f"{len(targets)} targets planned, {len(read_targets)} read back")
-    for target, read, texts in zip(targets, read_targets, planned):
-        got = tuple("" if p is None else p.text for p in read.item.position)
-        if got != texts or read.item.command != target.item.command or read.item.frame != target.item.frame:
-            raise VerificationError(source.path, f"line {target.item.line}: read back {got}, planned {texts}")
+def _verify(source: SourceText, text: str, items: list[MissionItem], targets: list[MissionTarget],
+            planned: list[tuple[str, ...]]) -> None:
+    """Read the output back: the same items, each with its numbers as written but the planned positions."""
+    again = read_items(SourceText(text, source.path))
+    if len(again) != len(items):
+        raise VerificationError(source.path, f"{len(items)} mission items written, {len(again)} read back")
+    expected = {target.item.span.start: texts for target, texts in zip(targets, planned)}
+    for item, read in zip(items, again):
+        texts = expected.get(item.span.start)
+        wanted = tuple("" if p is None else p.text for p in item.params)
+        if texts is not None:
+            wanted = wanted[:4] + texts
+        got = tuple("" if p is None else p.text for p in read.params)
+        if got != wanted or (read.command, read.frame, read.home) != (item.command, item.frame, item.home):
+            raise VerificationError(source.path, f"line {item.line}: read back {got}, planned {wanted}")
 
 
 def _reports(signature: Signature, targets: list[MissionTarget], mapping: MissionMapping, columns: list[int],
