@@ -378,3 +378,49 @@ def test_a_corrupted_splice_fails_verification_and_writes_nothing(tmp_path: Path
     with pytest.raises(RewriterError, match="verification") as failure:
         _rewrite(SURVEY, _signature(tmp_path))
     assert failure.value.exit_code == EXIT_INTERNAL
+
+
+@pytest.mark.parametrize(("lat", "lon", "float32_north", "float32_east"), [
+    (47.397742, 8.545594, 0.424, 0.072),  # the example site
+    (-35.3632, 149.1652, 0.423, 1.387),  # the ArduPilot test field (CMAC): longitude above 128 degrees
+])
+def test_what_the_digits_and_a_float32_resolve_as_the_readme_says(lat: float, lon: float, float32_north: float,
+                                                                   float32_east: float) -> None:
+    from rewriter.dialects.mavlink._definitions import FrameKind
+    from rewriter.dialects.mavlink._geodesy import resolution
+
+    east, north = metres_per_degree(lat)
+    # MISSION_ITEM packs x/y as float32: the spacing of the numbers it can hold there, in metres.
+    assert abs(float(np.spacing(np.float32(abs(lat)))) * north - float32_north) < 0.001
+    assert abs(float(np.spacing(np.float32(abs(lon)))) * east - float32_east) < 0.001
+    # Half a unit of the 7th decimal: 5.6 mm north, (3.8 | 4.5) mm east; the module's figure agrees.
+    np.testing.assert_allclose(resolution(FrameKind.GLOBAL, lat, (7, 7, 2)), [0.5e-7 * east, 0.5e-7 * north, 0.005],
+                               rtol=1e-9)
+
+
+def test_a_two_axis_model_moves_latitude_and_longitude_and_leaves_the_altitudes(tmp_path: Path) -> None:
+    path = tmp_path / "rover.toml"
+    path.write_text(
+        'schema = "rewriter-signature/1"\n[robot]\nserial = "ROVER"\nmodel = "cartesian"\nlength_unit = "m"\n'
+        f'angle_unit = "deg"\n[site]\norigin = {{ lat = {SITE[0]}, lon = {SITE[1]}, alt = {SITE[2]} }}\n'
+        '[mavlink]\nx = "east"\ny = "north"\n[nominal]\norigin = [0.0, 0.0]\n'
+        '[identified]\nxy = 0.03\norigin = [0.04, -0.02]\n'
+        '[[actuator]]\njoint = "x"\naxis = "A"\nlead = 1.0\ncounts_per_rev = 100000\nlead_error = 2e-3\n'
+        'travel = [-3000.0, 3000.0]\n'
+        '[[actuator]]\njoint = "y"\naxis = "B"\nlead = 1.0\ncounts_per_rev = 100000\nlead_error = -1e-3\n'
+        'travel = [-3000.0, 3000.0]\n')
+    rewritten = _rewrite(SURVEY, path)
+    xy = np.radians(0.03)
+    axes = np.array([[1.0, 0.0], [-np.sin(xy), np.cos(xy)]])  # X along east, Y at 90° + xy from it
+    checked = 0
+    for (_, old), (_, new) in zip(_rows(SURVEY.read_text()), _rows(rewritten)):
+        assert old[10] == new[10]  # the altitude is not the rover's
+        if old[3] != "16" or old[0] == "0":
+            continue
+        intended = enu(float(old[8]), float(old[9]), SITE[2], SITE)[:2]
+        commanded = enu(float(new[8]), float(new[9]), SITE[2], SITE)[:2]
+        landed = np.array([0.04, -0.02]) + (commanded * np.array([1 + 2e-3, 1 - 1e-3])) @ axes
+        east, north = metres_per_degree(float(old[8]))
+        assert np.linalg.norm(landed - intended) <= 1.003 * np.hypot(0.5e-7 * east, 0.5e-7 * north) + 1e-9
+        checked += 1
+    assert checked == 10

@@ -43,9 +43,16 @@ from rewriter.source import SourceText
 
 _GLOBAL = (FrameKind.GLOBAL, FrameKind.GLOBAL_RELATIVE)
 #: Beyond these a number is not a place on or near the Earth: refused before any arithmetic.
+_LIMITS = {"lat": 90.0, "lon": 360.0, "alt": 1e6, "local": 1e7}
+#: Which ENU axes each of x, y, z of a frame depends on.
+_DIRECTIONS_OF = {
+    FrameKind.GLOBAL: ({"east", "north"}, {"east", "north"}, {"up"}),
+    FrameKind.GLOBAL_RELATIVE: ({"east", "north"}, {"east", "north"}, {"up"}),
+    FrameKind.LOCAL_ENU: ({"east"}, {"north"}, {"up"}),
+    FrameKind.LOCAL_NED: ({"north"}, {"east"}, {"up"}),
+}
 #: A residual this small relative to the pose's size is float64 rounding, not a failed solve.
 _RELATIVE_TOLERANCE = 1e-12
-_LIMITS = {"lat": 90.0, "lon": 360.0, "alt": 1e6, "local": 1e7}
 
 
 def rewrite_mission(source: SourceText, signature: Signature,
@@ -62,17 +69,8 @@ def rewrite_mission(source: SourceText, signature: Signature,
     binding = _binding(signature)
     if not targets:
         return RewriteResult(source, Dialect.MAVLINK, source.text, (), warnings=tuple(warnings), binding=binding)
-    program = Program(source, Dialect.MAVLINK, tuple(t.target for t in targets))
     columns = [DIRECTIONS.index(mapping.directions[name]) for name in signature.kinematics.pose_names]
-    enu = _enu_of(targets, [_written(t, mapping) for t in targets], mapping)
-    poses = enu[:, columns]
-    out, intended, joints, converged, residual = _cartesian(signature, poses, options.undo)
-    # The models' 1e-12 m is a machine's; kilometres from the origin float64 itself resolves ~1e-13 m.
-    converged = converged | (residual <= _RELATIVE_TOLERANCE * np.maximum(1.0, np.abs(poses).max(axis=1)))
-    raise_all([_limit_error(program, signature, targets[row].target, converged[row], joints[row])
-               for row in _rows_beyond_limits(signature, converged, joints)])
-    new_enu = enu.copy()
-    new_enu[:, columns] = out
+    new_enu, intended = _corrected(source, signature, targets, mapping, columns, options.undo)
     edits, planned = _edits(targets, new_enu, mapping)
     edits = effective_edits(edits)
     text = apply_edits(source.text, edits)
@@ -81,6 +79,26 @@ def rewrite_mission(source: SourceText, signature: Signature,
         signature, targets, mapping, columns, intended, planned)
     owners = _owners(targets, edits) if reports else ()
     return RewriteResult(source, Dialect.MAVLINK, text, tuple(edits), reports, tuple(warnings), (), binding, owners)
+
+
+def _corrected(source: SourceText, signature: Signature, targets: list[MissionTarget], mapping: MissionMapping,
+               columns: list[int], undo: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The targets' new east, north, up (k, 3) and their intended poses; located errors for unreachable ones.
+
+    ``columns`` are the ENU axes of the model's pose components; an axis the
+    model has no component for (up, for a 2-axis model) stays as written.
+    """
+    enu = _enu_of(targets, [_written(t, mapping) for t in targets], mapping)
+    poses = enu[:, columns]
+    out, intended, joints, converged, residual = _cartesian(signature, poses, undo)
+    # The models' 1e-12 m is a machine's; kilometres from the origin float64 itself resolves ~1e-13 m.
+    converged = converged | (residual <= _RELATIVE_TOLERANCE * np.maximum(1.0, np.abs(poses).max(axis=1)))
+    program = Program(source, Dialect.MAVLINK, tuple(t.target for t in targets))
+    raise_all([_limit_error(program, signature, targets[row].target, converged[row], joints[row])
+               for row in _rows_beyond_limits(signature, converged, joints)])
+    new_enu = enu.copy()
+    new_enu[:, columns] = out
+    return new_enu, intended
 
 
 def _owners(targets: list[MissionTarget], edits: list[Edit]) -> tuple[int, ...]:
@@ -187,11 +205,15 @@ def _edits(targets: list[MissionTarget], new_enu: np.ndarray,
            mapping: MissionMapping) -> tuple[list[Edit], list[tuple[str, ...]]]:
     """Each edited number spelled with its field's own decimals; per target, the x, y, z texts planned."""
     new_xyz = _from_enu(targets, new_enu, mapping)
+    mapped = set(mapping.directions.values())
     edits: list[Edit] = []
     planned: list[tuple[str, ...]] = []
     for target, values in zip(targets, new_xyz):
         texts = []
-        for literal, used, value in zip(target.item.position, target.edited, values):
+        # An axis the model has no component for is not the robot's (a rover's altitude): as written,
+        # although the way back from ENU moves it by micrometres (the plane is tangent, the Earth curved).
+        moved = [bool(mapped & needs) for needs in _DIRECTIONS_OF[target.kind]]
+        for literal, used, value in zip(target.item.position, map(all, zip(target.edited, moved)), values):
             if literal is None:
                 texts.append("")
                 continue
