@@ -424,3 +424,13 @@ def test_a_two_axis_model_moves_latitude_and_longitude_and_leaves_the_altitudes(
         assert np.linalg.norm(landed - intended) <= 1.003 * np.hypot(0.5e-7 * east, 0.5e-7 * north) + 1e-9
         checked += 1
     assert checked == 10
+
+
+def test_a_site_may_be_off_by_metres_where_a_machine_may_not(tmp_path: Path) -> None:
+    offset = {**IDENTIFIED, "origin": [1.2, -0.8, 0.5]}  # a GNSS datum offset
+    path = tmp_path / "gnss.toml"
+    path.write_text(signature_text("GNSS-SITE", SITE, offset, LEADS))
+    before, after, steps = _global_landing_errors(SURVEY, _rewrite(SURVEY, path), path)
+    assert np.all(before > 1.0) and np.all(after <= steps * 1.003 + 1e-9)
+    with pytest.raises(SignatureError, match="too far from the nominal"):
+        parse_signature(signature_text("YARD", None, offset, LEADS, travel=90.0), "yard.toml")

@@ -23,13 +23,16 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, Protocol
 
-__all__ = ["DIRECTIONS", "MissionMapping", "SiteOrigin", "mission_content", "read_mission_tables"]
+__all__ = ["DIRECTIONS", "MAX_SITE_EXTENT", "MAX_SITE_OFFSET", "MissionMapping", "SiteOrigin", "mission_content", "read_mission_tables"]
 
 #: The local tangent plane's axes a pose component may be.
 DIRECTIONS = ("east", "north", "up")
 #: The largest site a signature may span (a travel end's distance from the origin): beyond 100 km a
 #: tangent plane is no longer a survey site, and a number this large is a typo.
 MAX_SITE_EXTENT = 100_000.0
+#: How far a site's identified lengths (an origin offset) may be from the nominal: a GNSS datum or antenna
+#: offset reaches metres, where a machine's calibration moves millimetres (``LENGTH_SLACK``, 0.1 m).
+MAX_SITE_OFFSET = 10.0
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ from rewriter.kinematics import (
     joint_counts,
     model_for,
 )
-from rewriter.signature._mission import MAX_SITE_EXTENT, mission_content, read_mission_tables
+from rewriter.signature._mission import MAX_SITE_EXTENT, MAX_SITE_OFFSET, mission_content, read_mission_tables
 from rewriter.signature._types import GcodeMapping, ParameterCovariance, Signature
 from rewriter.work_offsets import SYSTEMS as WORK_SYSTEMS
 
@@ -82,6 +82,7 @@ class _Reader:
         self.length_scale = 1.0
         self.angle_scale = 1.0
         self.max_travel = MAX_LENGTH  # a [site] (a mission's vehicle) may span more than a machine
+        self.length_slack = LENGTH_SLACK  # and be off by more (a GNSS datum or antenna offset)
 
     def fail(self, key: str, message: str) -> SignatureError:
         return SignatureError(self.path, key, message)
@@ -182,6 +183,9 @@ class _Reader:
         if not isinstance(raw_actuators, list) or not all(isinstance(a, dict) for a in raw_actuators):
             raise self.fail("actuator", "must be an array of tables ([[actuator]] sections)")
         model = self.model(robot["model"], len(raw_actuators))
+        mission = read_mission_tables(self, document, model.pose_names, model.pose_kinds)
+        if mission is not None and mission.site is not None:
+            self.max_travel, self.length_slack = MAX_SITE_EXTENT, MAX_SITE_OFFSET
         nominal_raw = self.table(self.required(document, "nominal", ""), "nominal")
         nominal_values = self.parameters(nominal_raw, model, "nominal", None)
         identified_raw = self.table(document.get("identified", {}), "identified")
@@ -189,9 +193,6 @@ class _Reader:
         self.plausible_parameters(model, nominal_values, identified_values)
         nominal = model.parameters(nominal_values)
         identified = model.parameters(identified_values)
-        mission = read_mission_tables(self, document, model.pose_names, model.pose_kinds)
-        if mission is not None and mission.site is not None:
-            self.max_travel = MAX_SITE_EXTENT
         actuators = tuple(self.actuator(a, i, model) for i, a in enumerate(raw_actuators))
         self.unique_axes(actuators)
         gcode = self.gcode(document["gcode"], model) if "gcode" in document else None
@@ -320,7 +321,7 @@ class _Reader:
                         self.within(v, MAX_LENGTH, where, "a length")
                         if section == "identified":
                             base = nominal[spec.name][i] if spec.kind == "lengths" else nominal[spec.name]
-                            self.close_to_nominal(v, base, max(abs(base), LENGTH_SLACK), where, self.length_scale)
+                            self.close_to_nominal(v, base, max(abs(base), self.length_slack), where, self.length_scale)
                 elif spec.kind == "angle" and section == "identified":
                     self.close_to_nominal(value, nominal[spec.name], MAX_ANGLE_CHANGE, key, self.angle_scale)
                 elif spec.kind.startswith("table") and value is not None:
