@@ -29,7 +29,7 @@ from rewriter.text.numbers import _style_of, quantize, style_of
 from rewriter.dialects import grammar as _grammar
 from rewriter.dialects.galil import read as galil
 from rewriter.dialects.galil.read import build_parser, parse_galil, shape_of
-from rewriter.pipeline.rewrite import _line_lengths, _rows_beyond_limits, _rows_close
+from rewriter.pipeline.rewrite import _line_lengths, rows_beyond_limits, _rows_close
 from rewriter.text.source import SourceText, Span
 
 CORPUS = Path(__file__).resolve().parents[1].parent / "shared" / "corpus" / "galil"
@@ -323,7 +323,7 @@ def test_rows_beyond_limits_are_those_the_scalar_check_rejects(rows: list[tuple[
     expected = [i for i, (ok, js) in enumerate(rows)
                 if not ok or any(not a.travel[0] - 1e-12 <= j <= a.travel[1] + 1e-12
                                  for a, j in zip(signature.actuators, js))]
-    assert _rows_beyond_limits(signature, converged, joints) == expected
+    assert rows_beyond_limits(signature, converged, joints) == expected
 
 
 @given(st.text(alphabet="PA 0123456789,;", max_size=30), st.data())

@@ -24,7 +24,7 @@ from rewriter.cli._common import (
     signature_path,
 )
 from rewriter.errors import InputError, RewriterError
-from rewriter.dialects import DIALECT_EXTENSIONS
+from rewriter.dialects import names_a_program
 from rewriter.text.files import discover, read_program, write_atomically
 from rewriter.pipeline.rewrite import RewriteOptions, rewrite_text
 from rewriter.text.source import SourceText
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
                              max_deviation=max_deviation(args, signature), arcs=args.arcs)
     if "-" in args.programs:
         raise InputError("review reads program files, not standard input: name the file")
-    found = list(discover([Path(p) for p in args.programs], DIALECT_EXTENSIONS))
+    found = list(discover([Path(p) for p in args.programs], names_a_program))
     if not found:
         raise InputError("no programs found in " + " ".join(args.programs))
     several = len(found) > 1 or any(Path(p).is_dir() for p in args.programs)

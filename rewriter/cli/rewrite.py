@@ -22,7 +22,7 @@ from rewriter.cli._common import (
     signature_path,
 )
 from rewriter.errors import EXIT_FAILED, EXIT_INTERNAL, InputError, RewriterError, UsageError
-from rewriter.dialects import DIALECT_EXTENSIONS
+from rewriter.dialects import names_a_program
 from rewriter.text.files import default_output, discover, read_program, write_atomically
 from rewriter.ir import Dialect
 from rewriter.pipeline.report import (
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _jobs(args: argparse.Namespace, signature: str, options: RewriteOptions) -> list[Job]:
-    found = list(discover([Path(p) for p in args.programs], DIALECT_EXTENSIONS))
+    found = list(discover([Path(p) for p in args.programs], names_a_program))
     if not found:
         raise InputError("no programs found in " + " ".join(args.programs))
     serial = load_signature_cached(signature).serial

@@ -3,6 +3,8 @@
 A dialect package (``rewriter.dialects.<name>``) exposes:
 
 * ``EXTENSIONS``: the file extensions that name it (lower-cased, with the dot);
+* optionally ``SNIFFED_EXTENSIONS`` and ``sniff(head: bytes) -> bool``: extensions that name it only when the
+  file's first bytes say so (a ``.txt`` that starts ``QGC WPL`` is a mission);
 * ``parse(source) -> Program``: the program text to the :mod:`rewriter.ir` model. It never raises for text the
   controller might accept: lines the grammar cannot read are kept as ``UNPARSED`` events with a warning.
 
@@ -21,11 +23,13 @@ from rewriter.errors import InputError
 from rewriter.ir import Dialect, Program
 from rewriter.text.source import SourceText
 
-__all__ = ["DIALECT_EXTENSIONS", "dialect_for_path", "dialect_package", "parse_program"]
+__all__ = ["DIALECT_EXTENSIONS", "dialect_for_path", "dialect_package", "names_a_program", "parse_program",
+           "sniffed_dialect"]
 
 _PACKAGES: dict[Dialect, str] = {
     Dialect.GALIL: "rewriter.dialects.galil",
     Dialect.GCODE: "rewriter.dialects.gcode",
+    Dialect.MAVLINK: "rewriter.dialects.mavlink",
 }
 
 
@@ -43,9 +47,37 @@ DIALECT_EXTENSIONS: dict[str, Dialect] = {
 }
 
 
+#: Extensions that are a dialect only when the file's first bytes say so, and which dialects may claim them.
+SNIFFED_EXTENSIONS: dict[str, tuple[Dialect, ...]] = {}
+for _dialect in _PACKAGES:
+    for _extension in getattr(dialect_package(_dialect), "SNIFFED_EXTENSIONS", ()):
+        SNIFFED_EXTENSIONS[_extension] = (*SNIFFED_EXTENSIONS.get(_extension, ()), _dialect)
+
+
+def sniffed_dialect(path: str) -> Dialect | None:
+    """The dialect a file's first bytes name, for an extension that does not say it alone (else None)."""
+    candidates = SNIFFED_EXTENSIONS.get(PurePath(path).suffix.lower(), ())
+    if not candidates:
+        return None
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(64)
+    except OSError:
+        return None  # reading the program reports it, located
+    return next((d for d in candidates if dialect_package(d).sniff(head)), None)
+
+
+def names_a_program(path: PurePath) -> bool:
+    """Whether a file found in a folder is a program: by its extension, or its header for a ``.txt``."""
+    return path.suffix.lower() in DIALECT_EXTENSIONS or sniffed_dialect(str(path)) is not None
+
+
 def dialect_for_path(path: str) -> Dialect:
-    """The dialect a file's extension names, or an :class:`InputError`."""
+    """The dialect a file's extension (or, for a ``.txt``, its header) names, or an :class:`InputError`."""
     suffix = PurePath(path).suffix.lower()
+    sniffed = sniffed_dialect(path)
+    if sniffed is not None:
+        return sniffed
     try:
         return DIALECT_EXTENSIONS[suffix]
     except KeyError:

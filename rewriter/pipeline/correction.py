@@ -113,7 +113,7 @@ def correct(binding: Binding, signature: Signature, values: np.ndarray,
     """Correct k absolute targets, shape (k, n), given in program units."""
     si = to_si(binding, values, units)
     if binding.space is Space.CARTESIAN:
-        out, intended, joints, ok, residual = _cartesian(signature, si, undo)
+        out, intended, joints, ok, residual = cartesian_fake_targets(signature, si, undo)
     else:
         new_counts, intended, joints, ok, residual = _joint(signature, counts_of(binding, signature, si), undo)
         out = new_counts if binding.space is Space.COUNTS else drive.joints_from_counts(
@@ -134,7 +134,9 @@ def _joint(signature: Signature, counts: np.ndarray, undo: bool):
     return fake.counts, intended, fake.real_joints, fake.converged, fake.residual
 
 
-def _cartesian(signature: Signature, poses: np.ndarray, undo: bool):
+def cartesian_fake_targets(signature: Signature, poses: np.ndarray, undo: bool):
+    """Fake targets for intended poses (SI, one row each), or with ``undo`` the poses commands land on:
+    (commanded or landed poses, intended poses, real joints, converged, residual)."""
     if undo:
         intended = compensate.landing_poses_from_commanded_poses(signature, poses)
         inverse = signature.kinematics.inverse(signature.identified, intended)

@@ -109,6 +109,10 @@ class RewriteResult:
 def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
                  options: RewriteOptions = RewriteOptions()) -> RewriteResult:
     """Rewrite one program's text for a signature; raises a located error on failure."""
+    if dialect is Dialect.MAVLINK:  # missions: degrees and metres through the site's ENU plane
+        from rewriter.dialects.mavlink import rewrite_mission
+
+        return rewrite_mission(source, signature, options)
     identity = signature.is_identity and options.identity_shortcut and not options.undo
     try:
         program = parse_program(source, dialect)
@@ -416,20 +420,20 @@ def _limit_errors(program: Program, signature: Signature, batch: _Batch) -> list
     """
     errors: dict[int, LocatedError] = {}
     correction = batch.correction
-    for row in _rows_beyond_limits(signature, correction.converged, correction.real_joints):
+    for row in rows_beyond_limits(signature, correction.converged, correction.real_joints):
         target = batch.points[row].target
         if target.span.start not in errors:
-            error = _limit_error(program, signature, target, correction.converged[row], correction.real_joints[row])
+            error = limit_error(program, signature, target, correction.converged[row], correction.real_joints[row])
             if error is not None:
                 errors[target.span.start] = error
     return list(errors.values())
 
 
-def _rows_beyond_limits(signature: Signature, converged: np.ndarray, joints: np.ndarray) -> list[int]:
+def rows_beyond_limits(signature: Signature, converged: np.ndarray, joints: np.ndarray) -> list[int]:
     """The rows that did not converge or have a joint outside its actuator's travel, in order.
 
     ``joints`` has shape (rows, actuators); a NaN joint counts as outside, as
-    a failed comparison does in :func:`_limit_error`.
+    a failed comparison does in :func:`limit_error`.
     """
     joints = np.asarray(joints, dtype=float)
     if not len(joints):
@@ -441,7 +445,7 @@ def _rows_beyond_limits(signature: Signature, converged: np.ndarray, joints: np.
     return np.flatnonzero(~np.asarray(converged, dtype=bool) | ~inside.all(axis=1)).tolist()
 
 
-def _limit_error(program: Program, signature: Signature, target: Target, ok: bool,
+def limit_error(program: Program, signature: Signature, target: Target, ok: bool,
                  joints: np.ndarray) -> LocatedError | None:
     """The error of one row: no convergence, or the first joint outside its travel."""
     location = program.source.location(target.span.start)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Collection, Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from rewriter.errors import InputError, OutputError
@@ -162,12 +162,12 @@ def _mode_for(path: Path) -> int:
     return 0o666 & ~umask
 
 
-def discover(paths: list[Path], extensions: Collection[str]) -> Iterator[tuple[Path, Path]]:
-    """Each program named, or found under a folder (recursively, by one of ``extensions``), with its root."""
+def discover(paths: list[Path], is_program: Callable[[Path], bool]) -> Iterator[tuple[Path, Path]]:
+    """Each program named, or found under a folder (recursively, where ``is_program`` says), with its root."""
     for path in paths:
         if path.is_dir():
             for found in sorted(path.rglob("*")):
-                if found.is_file() and found.suffix.lower() in extensions:
+                if found.is_file() and is_program(found):
                     yield found, path
         else:
             yield path, path.parent

@@ -79,10 +79,12 @@ def read_map(reader: _Reader, value: Any, key: str, axes: int) -> ErrorMap:
         # The file is [z][y][x]; the interpolator's axes are x, y(, z).
         errors[..., COMPONENTS.index(name)] = np.transpose(nested, tuple(reversed(range(len(lines)))))
     peak = float(np.max(np.abs(errors)))
-    if not peak <= MAX_ERROR:
+    # A site's positioning (GNSS without RTK, UWB) errs by metres, as its origin may (the loader's slack).
+    largest = MAX_ERROR if reader.max_travel <= MAX_EXTENT else max(MAX_ERROR, reader.length_slack)
+    if not peak <= largest:
         worst = next(n for n in present if np.max(np.abs(errors[..., COMPONENTS.index(n)])) == peak)
         raise reader.fail(f"{key}.{worst}", f"an error of {peak / reader.length_scale:g} is not a survey result "
-                                            f"(at most {MAX_ERROR / reader.length_scale:g} in the length unit)")
+                                            f"(at most {largest / reader.length_scale:g} in the length unit)")
     error_map = ErrorMap(tuple(lines), errors, present)
     _monotone(reader, error_map, key)
     return error_map
@@ -98,8 +100,9 @@ def _grid_line(reader: _Reader, value: Any, key: str) -> np.ndarray:
             raise reader.fail(key, f"must be strictly increasing: entry {i} ({values[i]:g}) <= "
                                    f"entry {i - 1} ({values[i - 1]:g})")
     line = np.array(values) * reader.length_scale
-    if not max(abs(line[0]), abs(line[-1])) <= MAX_EXTENT:
-        raise reader.fail(key, f"reaches beyond any machine (at most {MAX_EXTENT / reader.length_scale:g} "
+    extent = max(MAX_EXTENT, reader.max_travel)  # a [site] map spans the area a vehicle may travel
+    if not max(abs(line[0]), abs(line[-1])) <= extent:
+        raise reader.fail(key, f"reaches beyond any machine (at most {extent / reader.length_scale:g} "
                                "in the length unit)")
     return line
 

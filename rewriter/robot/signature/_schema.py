@@ -31,6 +31,7 @@ from rewriter.robot.kinematics import (
 )
 from rewriter.robot.kinematics._grid import ErrorMap
 from rewriter.robot.signature._map import read_map
+from rewriter.robot.signature._mission import MAX_SITE_EXTENT, MAX_SITE_OFFSET, mission_content, read_mission_tables
 from rewriter.robot.signature._types import GcodeMapping, ParameterCovariance, Signature
 from rewriter.dialects.gcode.work_offsets import SYSTEMS as WORK_SYSTEMS
 
@@ -38,11 +39,12 @@ __all__ = ["ANGLE_UNITS", "LENGTH_UNITS", "SCHEMA", "load_signature", "parse_sig
 
 SCHEMA = "rewriter-signature/1"
 #: Metres per length unit (the inch is exactly 25.4 mm).
-LENGTH_UNITS: Mapping[str, float] = MappingProxyType({"mm": 1e-3, "um": 1e-6, "in": 0.0254})
+LENGTH_UNITS: Mapping[str, float] = MappingProxyType({"mm": 1e-3, "um": 1e-6, "in": 0.0254, "m": 1.0})
 #: Radians per angle unit.
 ANGLE_UNITS: Mapping[str, float] = MappingProxyType({"deg": math.pi / 180.0, "rad": 1.0})
 
-_TOP_KEYS = ("schema", "robot", "provenance", "nominal", "identified", "actuator", "gcode", "uncertainty")
+_TOP_KEYS = ("schema", "robot", "provenance", "nominal", "identified", "actuator", "gcode", "uncertainty",
+             "site", "mavlink")
 _UNCERTAINTY_KEYS = ("names", "covariance")
 _ROBOT_KEYS = ("serial", "model", "description", "length_unit", "angle_unit")
 _ACTUATOR_KEYS = (
@@ -81,6 +83,8 @@ class _Reader:
         self.path = path
         self.length_scale = 1.0
         self.angle_scale = 1.0
+        self.max_travel = MAX_LENGTH  # a [site] (a mission's vehicle) may span more than a machine
+        self.length_slack = LENGTH_SLACK  # and be off by more (a GNSS datum or antenna offset)
 
     def fail(self, key: str, message: str) -> SignatureError:
         return SignatureError(self.path, key, message)
@@ -181,6 +185,9 @@ class _Reader:
         if not isinstance(raw_actuators, list) or not all(isinstance(a, dict) for a in raw_actuators):
             raise self.fail("actuator", "must be an array of tables ([[actuator]] sections)")
         model = self.model(robot["model"], len(raw_actuators))
+        mission = read_mission_tables(self, document, model.pose_names, model.pose_kinds)
+        if mission is not None:  # a vehicle ([mavlink]): a site's extent, and positioning that errs by metres
+            self.max_travel, self.length_slack = MAX_SITE_EXTENT, MAX_SITE_OFFSET
         nominal_raw = self.table(self.required(document, "nominal", ""), "nominal")
         nominal_values = self.parameters(nominal_raw, model, "nominal", None)
         identified_raw = self.table(document.get("identified", {}), "identified")
@@ -207,6 +214,8 @@ class _Reader:
                                                                       gcode.work_offsets.items()}}
                                                     if gcode.work_offsets else {})},
         }
+        if mission is not None:  # only when present: the hashes of files without one stay as they were
+            content["mavlink"] = mission_content(mission)
         if uncertainty is not None:  # only when present: the hashes of files without one stay as they were
             content["uncertainty"] = {"names": list(uncertainty.names), "covariance": uncertainty.covariance.tolist()}
         return Signature(
@@ -226,6 +235,7 @@ class _Reader:
             hash=content_hash(content),
             kinematics=model,
             uncertainty=uncertainty,
+            mission=mission,
         )
 
     def robot(self, table: dict[str, Any]) -> dict[str, str]:
@@ -315,7 +325,7 @@ class _Reader:
                         self.within(v, MAX_LENGTH, where, "a length")
                         if section == "identified":
                             base = nominal[spec.name][i] if spec.kind == "lengths" else nominal[spec.name]
-                            self.close_to_nominal(v, base, max(abs(base), LENGTH_SLACK), where, self.length_scale)
+                            self.close_to_nominal(v, base, max(abs(base), self.length_slack), where, self.length_scale)
                 elif spec.kind == "angle" and section == "identified":
                     self.close_to_nominal(value, nominal[spec.name], MAX_ANGLE_CHANGE, key, self.angle_scale)
                 elif spec.kind.startswith("table") and value is not None:
@@ -379,7 +389,7 @@ class _Reader:
         if not travel[0] < travel[1]:
             raise self.fail(f"{key}.travel", f"must be [low, high] with low < high, not {travel}")
         for i, end in enumerate(travel):
-            self.within(end * scale, MAX_LENGTH, f"{key}.travel[{i}]", "a travel end", scale)
+            self.within(end * scale, self.max_travel, f"{key}.travel[{i}]", "a travel end", scale)
         tables = {
             name: self.drive_table(raw[name], f"{key}.{name}", scale, 1.0 + lead_error) if name in raw else None
             for name in ("error_table", "error_table_reverse")
