@@ -206,6 +206,34 @@ def test_undo_of_a_split_program_keeps_the_added_lines_on_the_intended_path(tmp_
     assert lines[-2] == b"X280 Y200 C12"
 
 
+def test_undo_keeps_kept_arcs_as_arcs_on_their_nominal_centres(tmp_path):
+    """The rewrite keeps the pocket's corner arcs as arcs; undone, each is the original G2/G3 again: the same
+    end point and centre (I J, or R), read back from the undone text, to the drive's resolution."""
+    from rewriter.dialects import parse_program
+    from rewriter.ir import Dialect, MotionKind, Role
+    from rewriter.text.source import SourceText
+
+    source = ROOT / "examples" / "gantry_arcs.ngc"
+    done, undone = tmp_path / "done.ngc", tmp_path / "undone.ngc"
+    assert main(["rewrite", str(source), "-s", GANTRY, "-o", str(done), "-q"]) == 0
+    assert main(["rewrite", str(done), "-s", GANTRY, "--undo", "-o", str(undone), "-q"]) == 0
+
+    def arcs(path: Path) -> list[tuple[int, dict[str, float]]]:
+        program = parse_program(SourceText.from_bytes(path.read_bytes(), str(path)), Dialect.GCODE)
+        return [(t.kind, {s.axis.upper(): s.value.value for s in t.slots if s.role in (Role.POSITION, Role.CENTRE, Role.RADIUS)})
+                for t in program.targets if t.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW)]
+
+    kept = [(kind, words) for kind, words in arcs(done) if "X" in words or "Y" in words]
+    original = [(kind, words) for kind, words in arcs(source) if "X" in words or "Y" in words]
+    assert len(kept) == len(original) == 4  # the rewrite kept the four corners as arcs
+    back = [(kind, words) for kind, words in arcs(undone) if "X" in words or "Y" in words]
+    assert [kind for kind, _ in back] == [kind for kind, _ in original]
+    for (_, want), (_, got) in zip(original, back):
+        assert set(got) >= set(want)
+        for word, value in want.items():
+            assert abs(got[word] - value) <= 2e-4, (word, want, got)  # a few counts of 5 mm / 2000
+
+
 def test_undo_refuses_a_program_compensated_for_another_robot(tmp_path, capsys):
     done = tmp_path / "done.ngc"
     assert main(["rewrite", str(ROOT / "examples" / "gantry_pocket.ngc"), "-s", GANTRY, "-o", str(done)]) == 0

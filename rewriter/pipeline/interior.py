@@ -66,9 +66,10 @@ class Interior:
 class PathMaps:
     """Program values to SI poses, per unit system, for one program and signature."""
 
-    def __init__(self, binding: Binding, signature: Signature) -> None:
+    def __init__(self, binding: Binding, signature: Signature, undo: bool = False) -> None:
         self.binding = binding
         self.signature = signature
+        self.undo = undo  # command() maps a compensated program's values back to the nominal ones
         self.lengths = [i for i, angle in enumerate(angular_poses(signature)) if not angle]
         # no lookup table: deviations are smooth, and their measure may be screened (path.peaks)
         self.smooth = not signature.has_tables
@@ -89,8 +90,8 @@ class PathMaps:
         return intended_poses(self.binding, self.signature, values, units)
 
     def command(self, values: np.ndarray, units: str | None) -> np.ndarray:
-        """The compensated program values for intended program values."""
-        return correct(self.binding, self.signature, values, units).values
+        """The compensated program values for intended program values (``undo``: the other way)."""
+        return correct(self.binding, self.signature, values, units, undo=self.undo).values
 
     def landing(self, commands: np.ndarray, units: str | None) -> np.ndarray:
         """Where the identified robot goes for program commands."""
@@ -139,6 +140,28 @@ def plan_interiors(points: list[Point], binding: Binding, signature: Signature, 
             by_units.setdefault(point.units, []).append(index)
     for units, indices in by_units.items():
         interiors.update(_plan_group(points, indices, units, maps, tolerance, arcs, measure))
+    return interiors
+
+
+def undo_interiors(points: list[Point], binding: Binding, signature: Signature) -> dict[int, Interior]:
+    """``--undo``: every arc of the compensated program stays an arc, with the centre its commanded one maps
+    back to (the similarity fit of :func:`keep_arcs` on the undoing map, radii made to agree).
+
+    Nothing is split or checked against a tolerance: the nominal program is what the machine was meant to
+    run, so its arcs are written as arcs whatever the identified robot makes of them.
+    """
+    maps = PathMaps(binding, signature, undo=True)
+    by_units: dict[str | None, list[int]] = {}
+    for index, point in enumerate(points):
+        target = point.target
+        if target is not None and target.kind in ARC_KINDS and point.start is not None and point.arc is not None \
+                and point.arc.sweep is None:
+            by_units.setdefault(point.units, []).append(index)
+    interiors: dict[int, Interior] = {}
+    for units, indices in by_units.items():
+        group = [Interior(arc=arc_of(points[i])) for i in indices]
+        try_keep_arcs([points[i] for i in indices], group, units, maps, None)
+        interiors.update(zip(indices, group))
     return interiors
 
 

@@ -25,7 +25,15 @@ from rewriter.errors import (
     UnsupportedConstruct,
     VerificationError,
 )
-from rewriter.pipeline.interior import Commanded, Interior, PathMaps, arc_of, commanded_deviations, plan_interiors
+from rewriter.pipeline.interior import (
+    Commanded,
+    Interior,
+    PathMaps,
+    arc_of,
+    commanded_deviations,
+    plan_interiors,
+    undo_interiors,
+)
 from rewriter.ir import Diagnostic, Dialect, MotionKind, Program, Target
 from rewriter.text.limits import check_magnitudes
 from rewriter.pipeline.options import (  # noqa: F401 - GALIL_LINE_LENGTH, DEFAULT_MAX_DEVIATION re-exported
@@ -135,7 +143,7 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     warnings += notes
     if options.max_deviation is None and not options.undo:
         errors += _circles_need_a_tolerance(program, track.points)
-    interiors = {} if options.undo else plan_interiors(
+    interiors = undo_interiors(track.points, binding, signature) if options.undo else plan_interiors(
         track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
     errors += _unreached_errors(program, signature, track.points, interiors, options.max_deviation)
     corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
