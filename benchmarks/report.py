@@ -272,6 +272,25 @@ def _galil_section(data: dict[str, Any]) -> list[str]:
     return out + [""]
 
 
+def _real_cam_section(data: dict[str, Any]) -> list[str]:
+    real = data.get("real_cam")
+    if real is None:
+        return []
+    title = "## 3b. A real CAM program (`../shared/corpus/gcode`, start-up included)"
+    if "skipped" in real:
+        return [title, "", f"Skipped: {real['skipped']}.", ""]
+    rows = real["rows"]
+    out = [title, "", (f"`{real['file']}`, {rows[0]['lines']:,} lines; its first move states only Z, so its head "
+                       "goes through the whole-file pipeline and the rest streams. Best of "
+                       f"{data['sizes']['repeats']}."), "",
+           "| tool | status | time [s] | lines/s | peak RSS [MiB] | x floor |", "|---|---|---:|---:|---:|---:|"]
+    floor = rows[-1]["seconds"]
+    for r in rows:
+        out.append(f"| {r['tool']} | {r['status']} | {r['seconds']:.2f} | {_num(r['lines_per_s'])} | "
+                   f"{r['maxrss_mib']:.0f} | {r['seconds'] / floor:.2f} |")
+    return out + [""]
+
+
 def _batch_section(data: dict[str, Any]) -> list[str]:
     b = data["batch"]
     rows = b["batch"]
@@ -456,6 +475,7 @@ def render(data: dict[str, Any]) -> str:
         out += [f"- {data['peer_error']}", ""]
     out += ["Single measurements on a shared machine: expect a few percent of noise; ratios are from the same run.", ""]
     out += _summary(data) + _throughput_section(data) + _memory_section(data) + _galil_section(data)
+    out += _real_cam_section(data)
     out += _batch_section(data) + _corpus_section(data) + _equivalence_section(data)
     return "\n".join(out) + "\n"
 

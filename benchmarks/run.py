@@ -386,6 +386,28 @@ def galil(files: dict[str, Path], sizes: Sizes) -> list[dict[str, object]]:
     return rows
 
 
+#: A real CAM program of the corpus (169,220 lines) whose first move states only Z, with the wide-travel
+#: gantry of the tests: its head goes through the whole-file pipeline, the rest through the lane.
+REAL_CAM = "stellabee1.ngc"
+WIDE_GANTRY = ROOT / "tests" / "data" / "signatures" / "wide-gantry.toml"
+
+
+def real_cam(sizes: Sizes) -> dict[str, object]:
+    """A real CAM program end to end (``--unresolved warn`` for its leading move) against the floor."""
+    path = CORPUS / REAL_CAM
+    if not path.is_file():
+        return {"skipped": f"{REAL_CAM} not found in {CORPUS}"}
+    out, lines = WORK / "out", line_count(path)
+    command = [*REWRITER, "rewrite", str(path), "-s", str(WIDE_GANTRY), "-o", str(out / f"real.{REAL_CAM}"), "-q",
+               "--unresolved", "warn"]
+    log(f"real CAM program {REAL_CAM}")
+    return {"file": REAL_CAM, "rows": [
+        _row("rewriter rewrite -s wide-gantry --unresolved warn", best(command, sizes.repeats, as_limit=AS_LIMIT),
+             lines),
+        _row("regex floor (tokenize + re-emit)",
+             best([PY, str(HERE / "floor.py"), str(path), str(out / "real.floor")], sizes.repeats), lines)]}
+
+
 def batch_and_startup(files: dict[str, Path], sizes: Sizes) -> dict[str, object]:
     """``--jobs 1`` vs ``--jobs 2`` over the small programs; start-up of three tiny commands."""
     folder = files["batch"]
@@ -517,6 +539,7 @@ def main(argv: list[str] | None = None) -> int:
     data["equivalence"] = equivalence(files, sizes, data["throughput"])  # type: ignore[arg-type]
     data["memory"] = memory(files, sizes)
     data["galil"] = galil(files, sizes)
+    data["real_cam"] = real_cam(sizes)
     data["batch"] = batch_and_startup(files, sizes)
     data["batch"]["capacity"] = parallel_capacity()  # type: ignore[index]
     log("corpus")

@@ -364,6 +364,20 @@ def test_memory_summary_against_the_flat_memory_target() -> None:
     assert "**not met**" in line and "did not complete (timeout" in line and "100 lines at 200 MiB" in line
 
 
+def test_the_real_cam_section_gives_each_row_against_the_floor() -> None:
+    rows = [{"tool": "rewriter", "status": "ok", "seconds": 3.0, "lines": 1000, "lines_per_s": 1000 / 3.0,
+             "maxrss_mib": 90.0},
+            {"tool": "floor", "status": "ok", "seconds": 1.5, "lines": 1000, "lines_per_s": 1000 / 1.5,
+             "maxrss_mib": 100.0}]
+    data = {"sizes": {"repeats": 3}, "real_cam": {"file": "real.ngc", "rows": rows}}
+    section = "\n".join(report._real_cam_section(data))
+    assert "| rewriter | ok | 3.00 |" in section and section.rstrip().endswith("| 100 | 1.00 |")
+    assert "| 90 | 2.00 |" in section  # 3.0 s against the floor's 1.5 s
+    assert report._real_cam_section({"sizes": {"repeats": 3}}) == []  # results from before the row existed
+    skipped = report._real_cam_section({"real_cam": {"skipped": "not found"}})
+    assert skipped[-2] == "Skipped: not found."
+
+
 def test_path_check_cost_compares_each_row_with_its_twin() -> None:
     block = {"file": "f.ngc", "rows": [
         {"tool": "rewriter rewrite -s prexyt-ets", "seconds": 8.0, "lines_per_s": 1.0},
