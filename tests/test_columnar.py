@@ -161,10 +161,46 @@ def test_a_barrier_makes_positions_unknown_again(tmp_path):
     assert lane(path, tmp_path, GANTRY) is None
 
 
+def _g91_program(path: Path, seed: int, moves: int, absolute_every: float = 0.05) -> Path:
+    """A G91 program on the PreXYT's workspace (Z for a gantry): steps of up to 3 mm and 1 degree, some lines lacking words,
+    now and then an absolute line in between."""
+    rng = np.random.default_rng(seed)
+    lines, position = ["%", "G21 G90 G17", "G0 X150 Y100 Z10 C0", "G1 F600", "G91"], np.array([150.0, 100.0, 0.0])
+    for _ in range(moves):
+        wanted = np.clip(position + rng.uniform(-3, 3, 3) * [1, 1, 0.3], [125, 65, -9], [275, 215, 9])
+        step = np.round(wanted - position, 3)
+        position = position + step
+        if rng.random() < absolute_every:
+            lines += ["G90", "G1 X%.3f Y%.3f C%.3f" % tuple(position), "G91"]
+            continue
+        words = [f"{letter}{value:.3f}" for letter, value in zip("XYC", step) if rng.random() < 0.8] or [f"X{step[0]:.3f}"]
+        lines.append(("G1 " if rng.random() < 0.3 else "") + " ".join(words))
+    path.write_text("\n".join([*lines, "G90", "M30", "%"]) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("signature", [PREXYT, GANTRY], ids=["prexyt", "gantry"])
+@pytest.mark.parametrize("chunk", [300, 4096, 1 << 20])
+def test_g91_programs_agree_byte_for_byte(tmp_path, signature, chunk):
+    """Steps written as the planner writes them: from where the target before left the robot."""
+    path = _g91_program(tmp_path / "g91.ngc", 3, 1500)
+    out = agree(path, tmp_path, signature, chunk=chunk)
+    assert out != path.read_bytes()
+
+
+def test_a_g91_step_after_a_finer_position_is_left_to_the_whole_file_path(tmp_path):
+    """The planner carries what a coarser step's spelling drops; the lane does not, so it declines."""
+    path = tmp_path / "carry.ngc"
+    path.write_text("G21 G90\nG0 X150.123456 Y100 C0\nG91 G1 X1.5 F600\nX1.5\nG90\n")
+    assert whole_file(path, PREXYT) is not None
+    with pytest.raises(Declined, match="G91 step"):
+        rewrite_file(path, tmp_path / "out.ngc", PREXYT, 5e-6)
+
+
 @pytest.mark.parametrize("line, why", [
     ("G2 I5 J0", "full circle"),
     ("G2 X30 Y20 I5 J0 P2", "turns"),
-    ("G91 G1 X1", "relative"),
+    ("G91 G2 X1 Y1 I1 J0", "relative"),
     ("G92 X0 Y0", "define position"),
     ("G55 G1 X30 Y20", "coordinate system"),
     ("G1 X[10+2] Y20", "computed"),

@@ -98,7 +98,7 @@ def test_a_head_with_parameters_is_never_cut(tmp_path):
 
 
 def test_a_line_the_lane_declines_later_sends_the_whole_file_to_the_whole_file_pipeline(tmp_path):
-    path = _program(tmp_path, ["G21 G90", "G28", "G0 X10 Y10 Z5"], tail=["G91", "G0 Z5", "G90", "M30"])
+    path = _program(tmp_path, ["G21 G90", "G28", "G0 X10 Y10 Z5"], tail=["G53 G0 Z0", "M30"])
     with pytest.raises(Declined):
         _streamed(path, tmp_path, RewriteOptions())
 

@@ -42,6 +42,7 @@ from rewriter.pipeline.columnar.shapes import (
 from rewriter.pipeline.columnar.spelling import (
     SCALE_DECIMALS,
     NotSpellable,
+    decimals_of,
     quantize_scaled,
     spell,
 )
@@ -90,6 +91,7 @@ class Tables:
         self.point = np.array([t.point for t in ts], dtype=bool)
         self.line = np.array([t.line for t in ts], dtype=bool)
         self.barrier = np.array([t.barrier for t in ts], dtype=bool)
+        self.relative = np.array([t.relative for t in ts], dtype=bool)
         self.units = np.array([t.units for t in ts], dtype=object)
         self.inch = np.array([t.units == "in" for t in ts], dtype=bool)  # else mm (or never set: read as mm)
         self.system = np.array([t.coordinate_system for t in ts], dtype=object)
@@ -196,17 +198,22 @@ class Tracker:
         token = tables.robot[tids[lines]]
         token = np.where(token >= 0, read.first_token[lines, None] + token, -1)
         nominal = np.empty((k, n))
+        relative = tables.relative[tids[lines]]
         for j in range(n):
             given = token[:, j] >= 0
             values = np.full(k, np.nan)
             values[given] = np.fromiter(map(float, map(tokens.__getitem__, token[given, j].tolist())), float)
-            last = np.maximum.accumulate(np.where(given, np.arange(k), -1)) if k else np.zeros(0, np.int64)
+            sets = given & ~relative  # an absolute number sets the coordinate; a G91 step moves it
+            last = np.maximum.accumulate(np.where(sets, np.arange(k), -1)) if k else np.zeros(0, np.int64)
             in_chunk = (last >= 0) & (segment[np.maximum(last, 0)] == segment)
             carried = ~in_chunk & (segment == 0) & self.known[j]
             if not np.all(in_chunk | carried):
                 i = int(np.flatnonzero(~(in_chunk | carried))[0])
                 raise Declined("a target whose position is not known", first_line + int(lines[i]))
             nominal[:, j] = np.where(in_chunk, values[np.maximum(last, 0)], self.nominal[j])
+            steps = given & relative
+            if steps.any():
+                nominal[:, j] = _stepped(nominal[:, j], np.where(steps, values, 0.0), sets)
         has_start = np.zeros(k, dtype=bool)
         starts = np.empty((k, n))
         if k:
@@ -500,6 +507,23 @@ class Checker:
                                                f"the program means {np.degrees(plan.sweeps[k]):.1f}°")
 
 
+def _stepped(held: np.ndarray, steps: np.ndarray, sets: np.ndarray) -> np.ndarray:
+    """Positions of one coordinate along a chunk with G91 steps.
+
+    ``held`` is where the last absolute number (or the chunk's start) put the coordinate at each row;
+    ``steps`` the G91 steps (0 elsewhere). After each setting row (and from the chunk's start) the steps
+    are added one at a time, in order, as the whole-file tracker adds them, so the floats agree to the bit.
+    """
+    out = held.copy()
+    begins = [0, *np.flatnonzero(sets).tolist()]
+    ends = [*begins[1:], len(held)]
+    for begin, end in zip(begins, ends):
+        first = begin + 1 if sets[begin] else begin  # a setting row is its own value
+        if first < end:
+            out[first:end] = np.add.accumulate(np.concatenate([[held[begin]], steps[first:end]]))[1:]
+    return out
+
+
 def modal_after(signature: Signature, text: str) -> ModalState:
     """The modal state in force after ``text``, a program's first lines, as the lane reads it."""
     book = shared_book(binding_for(signature, Dialect.GCODE))
@@ -718,10 +742,15 @@ class Lane:
         tokens = parts[1::2]  # a view: assigning a token edits the chunk
         commanded = np.empty((k, n), dtype=np.int64)
         appended: list[tuple[np.ndarray, np.ndarray, list[str]]] = []
+        relative = tables.relative[tids]
         try:
             for j in range(n):
                 minimum = self._min_decimals(j, inch)
                 given = at.token[:, j] >= 0
+                if relative.any():
+                    appended.append(self._spell_steps(j, at, rows, corrected[:, j], tokens, given, relative,
+                                                      minimum, commanded))
+                    continue
                 where = at.token[given, j]
                 changed, spelled, commanded[given, j] = spell(corrected[given, j], tokens[where].tolist(),
                                                               minimum[given], at.nominal[given, j])
@@ -733,6 +762,41 @@ class Lane:
         except NotSpellable as error:
             raise Declined(str(error), int(rows.lines[0])) from None
         return commanded, appended
+
+    def _spell_steps(self, j: int, at: Positions, rows: Rows, corrected: np.ndarray, tokens: np.ndarray,
+                     given: np.ndarray, relative: np.ndarray, minimum: np.ndarray,
+                     commanded: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """Coordinate ``j`` of a chunk with G91 lines, as the planner writes it: every target quantised to
+        its literal's resolution (the coordinate's where the line lacks it); an absolute line writes that,
+        a G91 line the step from where the target before left the robot. Returns the words to add.
+
+        The planner adds the steps one at a time and carries what a step's spelling drops; the lane
+        writes the steps it can spell exactly (a commanded position on the grid of the step after it,
+        which the same resolution throughout gives) and leaves any other program to the whole-file path.
+        """
+        texts = tokens[at.token[given, j]].tolist()
+        places = minimum.copy()
+        places[given] = np.maximum(decimals_of(texts)[0], minimum[given])
+        scale = 10 ** (SCALE_DECIMALS - places)
+        q = quantize_scaled(corrected, places) * scale
+        before = np.concatenate([[self.last_commanded[j]], q[:-1]])
+        step = q - before
+        if np.any(relative & (step % scale != 0)):
+            row = int(np.flatnonzero(relative & (step % scale != 0))[0])
+            raise Declined("a G91 step after a position written with more decimals than it", int(rows.lines[row]))
+        commanded[:, j] = q
+        written = np.where(relative, step, q) / _SCALE  # exact: a scaled integer below 2**53 over a power of ten
+        where = at.token[given, j]
+        originals = at.nominal[given, j]
+        originals = np.where(relative[given], np.fromiter(map(float, texts), float, len(texts)), originals)
+        changed, spelled, _ = spell(written[given], texts, minimum[given], originals)
+        tokens[where[changed]] = spelled
+        self.changed = self.changed or bool(len(changed))
+        missing = np.flatnonzero(~given & (q != before))  # a line that lacks the word, where the robot must move
+        nonzero, spelled, _ = spell(written[missing], ["0"] * len(missing), minimum[missing])
+        words = np.full(len(missing), "0", dtype=object)
+        words[nonzero] = spelled
+        return missing, np.full(len(missing), j), words.tolist()
 
     def _missing(self, j: int, rows: np.ndarray, values: np.ndarray, minimum: np.ndarray,
                  commanded: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str]]:

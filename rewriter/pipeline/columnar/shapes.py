@@ -11,7 +11,7 @@ result, a :class:`Transition`, is reused for every later line of that shape
 in that state.
 
 A transition says *declined* (with a reason) whenever the line does
-something the columnar lane does not reproduce (arcs, relative moves,
+something the columnar lane does not reproduce (arcs it would linearize, G91 arcs,
 frame changes, diagnostics...): the program then goes through the
 whole-file pipeline, which handles everything.
 """
@@ -86,6 +86,7 @@ class Transition:
     point: bool = False  # a robot target: compensated
     line: bool = False  # a G1 whose interior the controller interpolates
     barrier: bool = False  # the position is unknown after this line
+    relative: bool = False  # a G91 G0/G1: its numbers are steps from where the last target left the robot
     units: str | None = None
     coordinate_system: str | None = None
     robot: tuple[int, ...] = ()
@@ -247,7 +248,8 @@ class ShapeBook:
         if not arc and (target.kind not in (MotionKind.RAPID, MotionKind.LINEAR)
                         or target.command not in ("G0", "G1")):
             return self._new(after, f"a {target.command} ({target.kind.value}) target")
-        if target.reference is not Reference.ABSOLUTE:
+        relative = target.reference is Reference.RELATIVE
+        if target.reference is not Reference.ABSOLUTE and (arc or not relative):
             return self._new(after, f"a {target.reference.value} target")
         starts = [m.start() for m in TOKEN.finditer(line)]
         where = {start: i for i, start in enumerate(starts)}
@@ -261,7 +263,7 @@ class ShapeBook:
                       for i in range(len(binding.letters)))
         last = max(target.slots, key=lambda s: s.value.span.end)
         glued, lower = _word_style(line, last.value.span.start)
-        return self._new(after, point=True, line=target.kind is MotionKind.LINEAR, barrier=barrier,
+        return self._new(after, point=True, line=target.kind is MotionKind.LINEAR, barrier=barrier, relative=relative,
                          units=target.modal.units, coordinate_system=target.modal.coordinate_system,
                          robot=robot, last=where[last.value.span.start], glued=glued, lower=lower, arc=shape)
 
