@@ -54,6 +54,8 @@ class FakeTargets:
         Whether the identified inverse solve converged.
     residual : array, shape (...)
         Its residual (max over pose components, m or rad).
+    reasons : object array of str or None, shape (...), optional
+        Why a target has no solution, where the model says (see :class:`InverseResult`).
     """
 
     real_joints: NDArray[np.float64]
@@ -61,9 +63,11 @@ class FakeTargets:
     fake_poses: NDArray[np.float64]
     converged: NDArray[np.bool_]
     residual: NDArray[np.float64]
+    reasons: NDArray[np.object_] | None = None
 
 
-def fake_targets(signature: Signature, poses: ArrayLike, direction: ArrayLike | None = None) -> FakeTargets:
+def fake_targets(signature: Signature, poses: ArrayLike, direction: ArrayLike | None = None,
+                 initial: ArrayLike | None = None) -> FakeTargets:
     """Compensated commands for intended poses.
 
     Parameters
@@ -74,17 +78,26 @@ def fake_targets(signature: Signature, poses: ArrayLike, direction: ArrayLike | 
     direction : array, shape (..., n) or broadcastable, optional
         +1 / -1 per point and joint, the direction of arrival (picks the
         reverse error tables). Default +1.
+    initial : array, shape (..., n), optional
+        The joints the program commands (joint space): the identified inverse
+        starts there and keeps their branch (models with a numeric inverse).
 
     Returns
     -------
     FakeTargets
     """
     model = signature.kinematics
-    solved = model.inverse(signature.identified, poses)
+    poses = np.asarray(poses, dtype=np.float64)
+    solved = model.inverse(signature.identified, poses, initial)
     counts = counts_from_joints(signature.actuators, solved.joints, real=True, direction=direction)
     nominal_joints = joints_from_counts(signature.actuators, counts, real=False)
     fake = model.forward(signature.nominal, nominal_joints)
-    return FakeTargets(solved.joints, counts, fake, solved.converged, solved.residual)
+    # An angle of the fake pose is written next to the program's own: C179.9999 for C180, not C-180.0001.
+    angular = np.array([kind == "revolute" for kind in model.pose_kinds])
+    if np.any(angular):
+        wrapped = angular & (np.abs(fake - poses) > np.pi)
+        fake = np.where(wrapped, poses + model.pose_difference(fake, poses), fake)
+    return FakeTargets(solved.joints, counts, fake, solved.converged, solved.residual, solved.reasons)
 
 
 def intended_poses_from_counts(

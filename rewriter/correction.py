@@ -36,6 +36,8 @@ class Correction:
         The joints the identified robot takes to reach it (travel is checked on these).
     converged : array of bool, shape (k,)
     residual : array, shape (k,), SI
+    reasons : object array (k,) of str or None, or None
+        Why a target has no solution, where the model says (out of reach, singular, a branch change).
     """
 
     values: np.ndarray
@@ -43,6 +45,7 @@ class Correction:
     real_joints: np.ndarray
     converged: np.ndarray
     residual: np.ndarray
+    reasons: np.ndarray | None = None
 
 
 def _directions(joints: np.ndarray) -> np.ndarray:
@@ -113,12 +116,13 @@ def correct(binding: Binding, signature: Signature, values: np.ndarray,
     """Correct k absolute targets, shape (k, n), given in program units."""
     si = to_si(binding, values, units)
     if binding.space is Space.CARTESIAN:
-        out, intended, joints, ok, residual = _cartesian(signature, si, undo)
+        out, intended, joints, ok, residual, reasons = _cartesian(signature, si, undo)
     else:
-        new_counts, intended, joints, ok, residual = _joint(signature, counts_of(binding, signature, si), undo)
+        new_counts, intended, joints, ok, residual, reasons = _joint(signature, counts_of(binding, signature, si),
+                                                                     undo)
         out = new_counts if binding.space is Space.COUNTS else drive.joints_from_counts(
             signature.actuators, new_counts, real=False)
-    return Correction(from_si(binding, out, units), intended, joints, ok, residual)
+    return Correction(from_si(binding, out, units), intended, joints, ok, residual, reasons)
 
 
 def _joint(signature: Signature, counts: np.ndarray, undo: bool):
@@ -126,24 +130,28 @@ def _joint(signature: Signature, counts: np.ndarray, undo: bool):
     if undo:
         # The compensated counts land where the real robot goes; the nominal program names that pose.
         intended = compensate.landing_poses_from_counts(signature, counts, direction)
-        inverse = signature.kinematics.inverse(signature.nominal, intended)
+        # Started at the real joints, so a numeric inverse stays on the program's branch.
+        real = drive.joints_from_counts(signature.actuators, counts, real=True, direction=direction)
+        inverse = signature.kinematics.inverse(signature.nominal, intended, real)
         nominal = drive.counts_from_joints(signature.actuators, inverse.joints, real=False)
-        return nominal, intended, inverse.joints, inverse.converged, inverse.residual
+        return nominal, intended, inverse.joints, inverse.converged, inverse.residual, inverse.reasons
     intended = compensate.intended_poses_from_counts(signature, counts, direction)
-    fake = compensate.fake_targets(signature, intended, direction)
-    return fake.counts, intended, fake.real_joints, fake.converged, fake.residual
+    # The commanded joints start the identified inverse: it keeps their branch (a six-axis arm has several).
+    commanded = drive.joints_from_counts(signature.actuators, counts, real=False)
+    fake = compensate.fake_targets(signature, intended, direction, commanded)
+    return fake.counts, intended, fake.real_joints, fake.converged, fake.residual, fake.reasons
 
 
 def _cartesian(signature: Signature, poses: np.ndarray, undo: bool):
     if undo:
         intended = compensate.landing_poses_from_commanded_poses(signature, poses)
         inverse = signature.kinematics.inverse(signature.identified, intended)
-        return intended, intended, inverse.joints, inverse.converged, inverse.residual
+        return intended, intended, inverse.joints, inverse.converged, inverse.residual, inverse.reasons
     fake = compensate.fake_targets(signature, poses)
     direction = _directions(fake.real_joints)
     if np.any(direction < 0):
         fake = compensate.fake_targets(signature, poses, direction)
-    return fake.fake_poses, poses, fake.real_joints, fake.converged, fake.residual
+    return fake.fake_poses, poses, fake.real_joints, fake.converged, fake.residual, fake.reasons
 
 
 def landing_error(binding: Binding, signature: Signature, values: np.ndarray,

@@ -393,7 +393,9 @@ def _limit_errors(program: Program, signature: Signature, batch: _Batch) -> list
     for row in _rows_beyond_limits(signature, correction.converged, correction.real_joints):
         target = batch.points[row].target
         if target.span.start not in errors:
-            error = _limit_error(program, signature, target, correction.converged[row], correction.real_joints[row])
+            reason = None if correction.reasons is None else correction.reasons[row]
+            error = _limit_error(program, signature, target, correction.converged[row], correction.real_joints[row],
+                                 reason)
             if error is not None:
                 errors[target.span.start] = error
     return list(errors.values())
@@ -416,9 +418,13 @@ def _rows_beyond_limits(signature: Signature, converged: np.ndarray, joints: np.
 
 
 def _limit_error(program: Program, signature: Signature, target: Target, ok: bool,
-                 joints: np.ndarray) -> LocatedError | None:
-    """The error of one row: no convergence, or the first joint outside its travel."""
+                 joints: np.ndarray, reason: str | None = None) -> LocatedError | None:
+    """The error of one row: no convergence (with the model's reason when it gives one), or the first joint
+    outside its travel."""
     location = program.source.location(target.span.start)
+    if not ok and reason is not None:
+        return CompensationError(location, f"{target.command}: no joints for this target: {reason}",
+                                 "move the target, or reach it in the configuration the program keeps")
     if not ok:
         return CompensationError(
             location, f"{target.command}: the inverse kinematics did not converge for this target",

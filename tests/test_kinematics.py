@@ -27,11 +27,18 @@ mm, deg = 1e-3, math.pi / 180
 
 
 def sample_joints(sig: Signature, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
-    """Uniform joints inside every actuator's travel (a revolute joint within ±30°)."""
+    """Uniform joints inside every actuator's travel (a revolute joint within ±30°).
+
+    A model that keeps the branch of a reference configuration (a six-axis arm's ``[gcode]
+    configuration``) is sampled within ±30° of it, on that branch.
+    """
     lo = np.array([a.travel[0] for a in sig.actuators])
     hi = np.array([a.travel[1] for a in sig.actuators])
     revolute = np.array([k is JointKind.REVOLUTE for k in sig.kinematics.joint_kinds])
-    lo, hi = np.where(revolute, np.maximum(lo, -30 * deg), lo), np.where(revolute, np.minimum(hi, 30 * deg), hi)
+    centre = getattr(sig.kinematics, "configuration", None)
+    centre = np.zeros(len(lo)) if centre is None else centre
+    lo = np.where(revolute, np.maximum(lo, centre - 30 * deg), lo)
+    hi = np.where(revolute, np.minimum(hi, centre + 30 * deg), hi)
     return lo + (hi - lo) * rng.random(shape + (len(lo),))
 
 

@@ -356,7 +356,8 @@ class Kinematics:
                   for i in range(0, len(nominal), BLOCK_ROWS)]
         if len(blocks) == 1:
             return blocks[0]
-        return Correction(*(np.concatenate([getattr(b, f.name) for b in blocks]) for f in fields(Correction)))
+        lengths = [len(b.converged) for b in blocks]
+        return Correction(*(_joined([getattr(b, f.name) for b in blocks], lengths) for f in fields(Correction)))
 
     def _check_limits(self, correction: Correction, rows: Rows) -> None:
         bad = ~correction.converged
@@ -733,3 +734,10 @@ class Lane:
             g = int(at.first_token[row] + tables.last[tid])
             tokens[g] += ("" if tables.glued[tid] else " ") + letter + words[i]
         self.changed = True
+
+
+def _joined(parts: list, lengths: list[int]) -> np.ndarray | None:
+    """The blocks' arrays end to end; ``None`` for a field no block has (a model that gives no reasons)."""
+    if all(p is None for p in parts):
+        return None
+    return np.concatenate([p if p is not None else np.full(n, None, dtype=object) for p, n in zip(parts, lengths)])

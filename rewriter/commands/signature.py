@@ -78,11 +78,9 @@ def _parameter_units(signature: Signature) -> dict[str, tuple[str, float]]:
     length = (signature.length_unit, signature.length_scale)
     angle = (signature.angle_unit, signature.angle_scale)
     for key in signature.kinematics.parameter_keys:
-        if key.kind == "lengths":
-            for suffix in "xyz"[: key.size]:
-                units[f"{key.name}_{suffix}"] = length
-        else:
-            units[key.name] = angle if key.kind == "angle" else length
+        if key.kind.startswith("table"):
+            units[key.name] = length
+        units.update({entry: angle if kind == "angle" else length for entry, kind in key.entries()})
     return units
 
 

@@ -55,12 +55,11 @@ def signature_text(start_text: str, fit: Fit, measurements: str, today: datetime
     values = dict(zip(space.names, fit.identified, strict=True))
     identified = _table(doc, "identified", after="nominal")
     for key in s.kinematics.parameter_keys:
-        entries = [f"{key.name}_{a}" for a in "xyz"[: key.size]] if key.kind == "lengths" else [key.name]
-        if not any(e in fit.fitted for e in entries):
+        entries = key.entries()
+        if not any(e in fit.fitted for e, _ in entries):
             continue
-        scale = s.angle_scale if key.kind == "angle" else s.length_scale
-        numbers = [_number(values[e] / scale) for e in entries]
-        identified[key.name] = numbers if key.kind == "lengths" else numbers[0]
+        numbers = [_number(values[e] / (s.angle_scale if kind == "angle" else s.length_scale)) for e, kind in entries]
+        identified[key.name] = numbers if key.kind in ("lengths", "frame") else numbers[0]
     for actuator, table in zip(s.actuators, doc["actuator"], strict=True):
         name = f"{actuator.joint}.lead_error"
         if name in fit.fitted:

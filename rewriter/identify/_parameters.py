@@ -84,8 +84,7 @@ def _key_kinds(signature: Signature) -> dict[str, str]:
     """``length`` or ``angle`` per vector entry (a ``lengths`` key's entries are ``name_x``…)."""
     kinds: dict[str, str] = {}
     for key in signature.kinematics.parameter_keys:
-        if key.kind == "lengths":
-            kinds.update({f"{key.name}_{axis}": "length" for axis in "xyz"[: key.size]})
-        else:
+        if key.kind.startswith("table"):
             kinds[key.name] = key.kind
+        kinds.update(dict(key.entries()))
     return kinds

@@ -21,6 +21,7 @@ from rewriter.kinematics._cartesian import CartesianModel, CartesianParameters
 from rewriter.kinematics._newton import DEFAULT_DAMPING, DEFAULT_MAX_ITER, DEFAULT_TOL, damped_newton
 from rewriter.kinematics._planar import PrrrpModel, RrModel, RrrrrModel
 from rewriter.kinematics._prexyt import PrexytModel, PrexytParameters
+from rewriter.kinematics._serial_chain import SerialChainModel, SerialChainParameters
 from rewriter.kinematics._table import Table
 from rewriter.kinematics._xytheta import XythetaModel, XythetaParameters
 
@@ -40,6 +41,8 @@ __all__ = [
     "PrrrpModel",
     "RrModel",
     "RrrrrModel",
+    "SerialChainModel",
+    "SerialChainParameters",
     "Table",
     "VectorParameters",
     "XythetaModel",
@@ -59,6 +62,8 @@ _MODELS: dict[str, dict[int, KinematicModel]] = {
     "rr": {2: RrModel()},
     "rrrrr": {2: RrrrrModel()},
     "prrrp": {2: PrrrpModel()},
+    # Serial arms as frames (ROSY §3.3); the signature's [structure] table gives each joint's kind and axis.
+    "serial-chain": {n: SerialChainModel(n) for n in range(1, 10)},
 }
 
 #: The model names a signature's ``robot.model`` may take.

@@ -42,7 +42,12 @@ class JointKind(enum.StrEnum):
 
 #: How a signature key is read: a length, an angle, a list of lengths, or an
 #: error table indexed by a length or by an angle (the error is always a length).
-KeyKind = Literal["length", "angle", "lengths", "table_by_length", "table_by_angle"]
+#: A ``frame`` is six numbers, ``x y z`` (lengths) then ``rx ry rz`` (angles): a fixed transform.
+KeyKind = Literal["length", "angle", "lengths", "frame", "table_by_length", "table_by_angle"]
+
+#: The suffixes of a ``lengths`` key's vector entries and of a ``frame`` key's.
+_LENGTHS_SUFFIXES = ("x", "y", "z")
+_FRAME_SUFFIXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
 @dataclass(frozen=True)
@@ -51,13 +56,38 @@ class ParamKey:
 
     ``default`` is in SI; ``None`` means the key is required in ``[nominal]``,
     except for tables, which are always optional (absent means no error).
-    ``size`` is the list length of a ``lengths`` key.
+    ``size`` is the list length of a ``lengths`` key (6 for a ``frame``).
+
+    The checks a model declares for its key, which the signature loader
+    applies to both ``[nominal]`` and ``[identified]``: ``positive`` (a
+    length or angle that must be > 0, like a link length), ``max_abs`` (SI:
+    an error angle that must stay below it, like a squareness), ``monotone``
+    (a position table whose error slope stays below 1, so the corrected axis
+    stays monotone).
     """
 
     name: str
     kind: KeyKind
     default: Any = None
     size: int = 1
+    positive: bool = False
+    max_abs: float | None = None
+    monotone: bool = False
+
+    def entries(self) -> tuple[tuple[str, str], ...]:
+        """The vector entries of this key and the kind of each (``length`` or ``angle``).
+
+        A scalar key is one entry by its name; ``lengths`` are ``name_x``…;
+        a ``frame`` ``name_x name_y name_z`` (lengths) and ``name_rx name_ry
+        name_rz`` (angles); tables have none.
+        """
+        if self.kind in ("length", "angle"):
+            return ((self.name, self.kind),)
+        if self.kind == "lengths":
+            return tuple((f"{self.name}_{s}", "length") for s in _LENGTHS_SUFFIXES[: self.size])
+        if self.kind == "frame":
+            return tuple((f"{self.name}_{s}", "length" if i < 3 else "angle") for i, s in enumerate(_FRAME_SUFFIXES))
+        return ()
 
 
 class Parameters(Protocol):
@@ -114,11 +144,16 @@ class InverseResult:
         ``residual <= tol`` of the solve.
     residual : array, shape (...)
         ``max |forward(joints) - poses|`` per point (m or rad, angles wrapped).
+    reasons : object array of str or None, shape (...), optional
+        Why a point did not converge, where the model can say (out of reach
+        by how much, which joint is how close to a singularity, a branch
+        change); ``None`` for the models that only report ``converged``.
     """
 
     joints: NDArray[np.float64]
     converged: NDArray[np.bool_]
     residual: NDArray[np.float64]
+    reasons: NDArray[np.object_] | None = None
 
 
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
@@ -144,6 +179,33 @@ class KinematicModel(ABC):
     parameter_keys: tuple[ParamKey, ...]
     #: Convergence threshold of :meth:`inverse` (SI: m or rad).
     tol: float = DEFAULT_TOL
+    #: Keys of a ``[structure]`` table the model reads (the joint kinds and axes of a serial chain);
+    #: empty for a model whose structure is its name.
+    structure_keys: tuple[str, ...] = ()
+    #: Keys of its own the model reads from the ``[gcode]`` table (a serial chain's orientation convention).
+    gcode_keys: tuple[str, ...] = ()
+
+    def with_structure(self, table: Mapping[str, Any] | None, reader: Any) -> KinematicModel:
+        """The model for a signature's ``[structure]`` table (``None`` when absent).
+
+        ``reader`` is the signature loader: ``reader.fail(key, message)`` makes
+        the located error, ``reader.string``/``numbers``/``required``/``known_keys``
+        read values. A model without structure keys refuses the table.
+        """
+        if table is not None:
+            raise reader.fail("structure", f"model {self.name!r} has no [structure] table (its structure is its name)")
+        return self
+
+    def with_gcode(self, table: Mapping[str, Any], reader: Any) -> KinematicModel:
+        """The model with its own ``[gcode]`` keys (:attr:`gcode_keys`) applied; itself by default."""
+        return self
+
+    def check_reference(self, params: VectorParameters, reader: Any) -> None:
+        """Checks of the model's own G-code options against the nominal parameters (none by default)."""
+
+    def structure_content(self) -> dict[str, Any] | None:
+        """What the structure and the model's G-code options add to a signature's hash (None: nothing)."""
+        return None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({', '.join(self.joint_names)})"
@@ -175,13 +237,17 @@ class KinematicModel(ABC):
         d = self.pose_difference(self.forward(params, joints), np.asarray(poses, dtype=np.float64))
         return np.max(np.abs(d), axis=-1)
 
-    def inverse(self, params: VectorParameters, poses: ArrayLike) -> InverseResult:
+    def inverse(self, params: VectorParameters, poses: ArrayLike, initial: ArrayLike | None = None) -> InverseResult:
         """Joints for poses, closed form where the model has one, else :meth:`inverse_newton`.
 
         Parameters
         ----------
         params : the model's parameter dataclass (SI)
         poses : array, shape (..., p), m and rad
+        initial : array, shape (..., n), optional
+            Joints near the answer whose branch to keep (a joint-space program's
+            commanded joints); the Newton solve starts there. A closed form
+            keeps its own fixed branch and ignores it.
 
         Returns
         -------
@@ -192,7 +258,7 @@ class KinematicModel(ABC):
         poses = self._check_last_axis(poses, len(self.pose_names), "poses")
         joints = self._inverse_closed_form(params, poses)
         if joints is None:
-            return self.inverse_newton(params, poses)
+            return self.inverse_newton(params, poses, initial)
         residual = self.residual(params, joints, poses)
         return InverseResult(joints, residual <= self.tol, residual)
 

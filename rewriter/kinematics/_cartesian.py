@@ -98,9 +98,9 @@ class CartesianModel(KinematicModel):
         self.pose_names = self.joint_names
         self.joint_kinds = (JointKind.PRISMATIC,) * axes
         self.pose_kinds = self.joint_kinds
-        angles = (ParamKey("xy", "angle", 0.0),)
+        angles = (ParamKey("xy", "angle", 0.0, max_abs=np.pi / 4),)
         if axes == 3:
-            angles += (ParamKey("xz", "angle", 0.0), ParamKey("yz", "angle", 0.0))
+            angles += (ParamKey("xz", "angle", 0.0, max_abs=np.pi / 4), ParamKey("yz", "angle", 0.0, max_abs=np.pi / 4))
         self.parameter_keys = angles + (ParamKey("origin", "lengths", (0.0,) * axes, size=axes),)
 
     def parameters(self, values: Mapping[str, Any]) -> CartesianParameters:

@@ -126,8 +126,8 @@ class RrModel(KinematicModel):
     joint_kinds = (JointKind.REVOLUTE, JointKind.REVOLUTE)
     pose_kinds = (JointKind.PRISMATIC, JointKind.PRISMATIC)
     parameter_keys = (
-        ParamKey("OA", "length"),
-        ParamKey("AP", "length"),
+        ParamKey("OA", "length", positive=True),
+        ParamKey("AP", "length", positive=True),
         ParamKey("theta1_offset", "angle", 0.0),
         ParamKey("theta2_offset", "angle", 0.0),
         ParamKey("origin", "lengths", (0.0, 0.0), size=2),
@@ -222,11 +222,11 @@ class RrrrrModel(KinematicModel):
     joint_kinds = (JointKind.REVOLUTE, JointKind.REVOLUTE)
     pose_kinds = (JointKind.PRISMATIC, JointKind.PRISMATIC)
     parameter_keys = (
-        ParamKey("A1A2", "length"),
-        ParamKey("A1B1", "length"),
-        ParamKey("A2B2", "length"),
-        ParamKey("B1P", "length"),
-        ParamKey("B2P", "length"),
+        ParamKey("A1A2", "length", positive=True),
+        ParamKey("A1B1", "length", positive=True),
+        ParamKey("A2B2", "length", positive=True),
+        ParamKey("B1P", "length", positive=True),
+        ParamKey("B2P", "length", positive=True),
         ParamKey("theta1_offset", "angle", 0.0),
         ParamKey("theta2_offset", "angle", 0.0),
         ParamKey("origin", "lengths", (0.0, 0.0), size=2),
@@ -331,9 +331,9 @@ class PrrrpModel(KinematicModel):
     joint_kinds = (JointKind.PRISMATIC, JointKind.PRISMATIC)
     pose_kinds = (JointKind.PRISMATIC, JointKind.PRISMATIC)
     parameter_keys = (
-        ParamKey("a", "length"),
-        ParamKey("A1P", "length"),
-        ParamKey("A2P", "length"),
+        ParamKey("a", "length", positive=True),
+        ParamKey("A1P", "length", positive=True),
+        ParamKey("A2P", "length", positive=True),
         ParamKey("origin", "lengths", (0.0, 0.0), size=2),
     )
 

@@ -69,10 +69,11 @@ class PrexytModel(KinematicModel):
     joint_kinds = (JointKind.PRISMATIC,) * 3
     pose_kinds = (JointKind.PRISMATIC, JointKind.PRISMATIC, JointKind.REVOLUTE)
     parameter_keys = (
-        ParamKey("s", "length"),
+        ParamKey("s", "length", positive=True),
         ParamKey("d1", "length"),
         ParamKey("d3", "length"),
-        ParamKey("leg1_angle", "angle", 0.0),
+        # An orthogonality error of 45° or more is a wrong model, not a calibration result.
+        ParamKey("leg1_angle", "angle", 0.0, max_abs=np.pi / 4),
         ParamKey("tool", "lengths", (0.0, 0.0), size=2),
     )
 

@@ -88,9 +88,9 @@ class XythetaModel(KinematicModel):
         ParamKey("x_r", "length"),
         ParamKey("y_r", "length"),
         ParamKey("xi", "angle", np.pi),
-        ParamKey("alpha", "angle", 0.0),
-        ParamKey("ex", "table_by_length"),
-        ParamKey("ey", "table_by_length"),
+        ParamKey("alpha", "angle", 0.0, max_abs=np.pi / 4),
+        ParamKey("ex", "table_by_length", monotone=True),
+        ParamKey("ey", "table_by_length", monotone=True),
         ParamKey("hax", "table_by_angle"),
         ParamKey("hay", "table_by_angle"),
     )

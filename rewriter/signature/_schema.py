@@ -40,7 +40,8 @@ LENGTH_UNITS: Mapping[str, float] = MappingProxyType({"mm": 1e-3, "um": 1e-6, "i
 #: Radians per angle unit.
 ANGLE_UNITS: Mapping[str, float] = MappingProxyType({"deg": math.pi / 180.0, "rad": 1.0})
 
-_TOP_KEYS = ("schema", "robot", "provenance", "nominal", "identified", "actuator", "gcode", "uncertainty")
+_TOP_KEYS = ("schema", "robot", "provenance", "structure", "nominal", "identified", "actuator", "gcode",
+             "uncertainty")
 _UNCERTAINTY_KEYS = ("names", "covariance")
 _ROBOT_KEYS = ("serial", "model", "description", "length_unit", "angle_unit")
 _ACTUATOR_KEYS = (
@@ -179,6 +180,11 @@ class _Reader:
         if not isinstance(raw_actuators, list) or not all(isinstance(a, dict) for a in raw_actuators):
             raise self.fail("actuator", "must be an array of tables ([[actuator]] sections)")
         model = self.model(robot["model"], len(raw_actuators))
+        # A plug-in model may read a [structure] table and keys of its own in [gcode] (README, "Adding a model").
+        structure = self.table(document["structure"], "structure") if "structure" in document else None
+        model = model.with_structure(structure, self)
+        if "gcode" in document:
+            model = model.with_gcode(self.table(document["gcode"], "gcode"), self)
         nominal_raw = self.table(self.required(document, "nominal", ""), "nominal")
         nominal_values = self.parameters(nominal_raw, model, "nominal", None)
         identified_raw = self.table(document.get("identified", {}), "identified")
@@ -186,6 +192,7 @@ class _Reader:
         self.plausible_parameters(model, nominal_values, identified_values)
         nominal = model.parameters(nominal_values)
         identified = model.parameters(identified_values)
+        model.check_reference(nominal, self)
         actuators = tuple(self.actuator(a, i, model) for i, a in enumerate(raw_actuators))
         self.unique_axes(actuators)
         gcode = self.gcode(document["gcode"], model) if "gcode" in document else None
@@ -205,6 +212,8 @@ class _Reader:
                                                                       gcode.work_offsets.items()}}
                                                     if gcode.work_offsets else {})},
         }
+        if model.structure_content() is not None:  # only for models that have one: other hashes stay as they were
+            content["structure"] = model.structure_content()
         if uncertainty is not None:  # only when present: the hashes of files without one stay as they were
             content["uncertainty"] = {"names": list(uncertainty.names), "covariance": uncertainty.covariance.tolist()}
         return Signature(
@@ -285,18 +294,22 @@ class _Reader:
             return self.number(value, key) * self.angle_scale
         if spec.kind == "lengths":
             return tuple(v * self.length_scale for v in self.numbers(value, key, spec.size))
+        if spec.kind == "frame":
+            numbers = self.numbers(value, key, 6)
+            return tuple(v * (self.length_scale if i < 3 else self.angle_scale) for i, v in enumerate(numbers))
         at_scale = self.angle_scale if spec.kind == "table_by_angle" else self.length_scale
         return self.lookup(value, key, at_scale, self.length_scale)
 
     def check_parameter(self, value: Any, spec: ParamKey, key: str) -> None:
-        """Physical sense beyond types: positive lengths, invertible position tables."""
-        if spec.name == "s" and not value > 0:
-            raise self.fail(key, "must be positive")
-        if spec.name in ("ex", "ey") and value is not None and not value.is_invertible_with(1.0, -1.0):
+        """Physical sense beyond types, as the model declares it on the key (:class:`ParamKey`)."""
+        if spec.positive and not value > 0:
+            raise self.fail(key, f"must be positive (it is {value / self.scale_for(_kind_of(spec)):g})")
+        if spec.monotone and value is not None and not value.is_invertible_with(1.0, -1.0):
             # X - ex(X) must increase with X, or two joint positions give one pose.
             raise self.fail(key, "error slope must stay below 1 (the corrected axis must be monotone)")
-        if spec.name in ("xy", "xz", "yz", "alpha", "leg1_angle") and not abs(value) < math.pi / 4:
-            raise self.fail(key, "an angle error this large (>= 45°) is not a calibration result")
+        if spec.max_abs is not None and not abs(value) < spec.max_abs:
+            limit = math.degrees(spec.max_abs)
+            raise self.fail(key, f"an angle error this large (>= {limit:g}°) is not a calibration result")
 
     def plausible_parameters(self, model: KinematicModel, nominal: Mapping[str, Any],
                              identified: Mapping[str, Any]) -> None:
@@ -314,8 +327,21 @@ class _Reader:
                             self.close_to_nominal(v, base, max(abs(base), LENGTH_SLACK), where, self.length_scale)
                 elif spec.kind == "angle" and section == "identified":
                     self.close_to_nominal(value, nominal[spec.name], MAX_ANGLE_CHANGE, key, self.angle_scale)
+                elif spec.kind == "frame":
+                    self.plausible_frame(value, nominal[spec.name], key, section == "identified")
                 elif spec.kind.startswith("table") and value is not None:
                     self.plausible_table(value, key, spec.kind == "table_by_angle")
+
+    def plausible_frame(self, value: Sequence[float], base: Sequence[float], key: str, identified: bool) -> None:
+        """A frame's lengths as lengths, its angles as angles (identified ones near the nominal)."""
+        for i, (v, b) in enumerate(zip(value, base)):
+            where = f"{key}[{i}]"
+            if i < 3:
+                self.within(v, MAX_LENGTH, where, "a length")
+                if identified:
+                    self.close_to_nominal(v, b, max(abs(b), LENGTH_SLACK), where, self.length_scale)
+            elif identified:
+                self.close_to_nominal(v, b, MAX_ANGLE_CHANGE, where, self.angle_scale)
 
     def within(self, value: float, bound: float, key: str, what: str, scale: float | None = None) -> None:
         """``|value| <= bound`` (SI), or an error in the file's unit (``scale``: SI per unit, lengths by default)."""
@@ -428,7 +454,7 @@ class _Reader:
         space = self.string(self.required(table, "space", "gcode"), "gcode.space", _SPACES)
         names = model.pose_names if space == "cartesian" else model.joint_names
         kinds = model.pose_kinds if space == "cartesian" else model.joint_kinds
-        self.known_keys(table, ("space", "home", "g30", "work_offsets", *names), "gcode")
+        self.known_keys(table, ("space", "home", "g30", "work_offsets", *model.gcode_keys, *names), "gcode")
         words: dict[str, str] = {}
         for name in names:
             if name not in table:
@@ -472,10 +498,7 @@ def _uncertainty_scales(model: KinematicModel, length: float, angle: float) -> d
     """SI per file unit of every name ``[uncertainty]`` may use: vector entries and lead errors."""
     scales: dict[str, float] = {}
     for key in model.parameter_keys:
-        if key.kind == "lengths":
-            scales.update({f"{key.name}_{axis}": length for axis in "xyz"[: key.size]})
-        elif key.kind in ("length", "angle"):
-            scales[key.name] = angle if key.kind == "angle" else length
+        scales.update({entry: angle if kind == "angle" else length for entry, kind in key.entries()})
     scales.update({f"{joint}.lead_error": 1.0 for joint in model.joint_names})
     return scales
 
@@ -515,6 +538,11 @@ MAX_LEAD_ERROR = 0.1  # a screw 10% off its nominal lead is a wrong lead, not a 
 _MARKER_FORBIDDEN = frozenset(";`")
 #: A serial names a robot: this keeps the marker one readable line.
 _MARKER_TEXT_MAX = 64
+
+
+def _kind_of(spec: ParamKey) -> JointKind:
+    """The unit kind of a scalar key, for messages in the file's units."""
+    return JointKind.REVOLUTE if spec.kind == "angle" else JointKind.PRISMATIC
 
 
 def _breaks_a_line(char: str) -> bool:
