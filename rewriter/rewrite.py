@@ -118,6 +118,7 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     binding = binding_for(signature, dialect)
     track_options = _track_options(signature, binding, options)
     track = track_program(program, binding, track_options)
+    _refuse_unstated(program, binding, signature, track.points)
     errors, notes = _issue_errors(program, track.issues, options)
     warnings += notes
     if options.max_deviation is None and not options.undo:
@@ -214,6 +215,27 @@ def _track_options(signature: Signature, binding: Binding, options: RewriteOptio
                         {index[n]: v for n, v in mapping.g30.items()},
                         {system: {index[n]: v for n, v in origin.items()}
                          for system, origin in mapping.work_offsets.items()})
+
+
+def _refuse_unstated(program: Program, binding: Binding, signature: Signature, points: list[Point]) -> None:
+    """Targets before the program states a pose component the model cannot do without (an arm's A B C)."""
+    required = {signature.kinematics.pose_names.index(n) for n in signature.kinematics.requires_stated}
+    if binding.space is not Space.CARTESIAN or not required:
+        return
+    errors: list[LocatedError] = []
+    for point in points:
+        missing = sorted(set(point.free) & required) if point.target is not None else []
+        if missing:
+            letters = " ".join(str(binding.letters[i]) for i in missing)
+            errors.append(CompensationError(
+                program.source.location(point.target.span.start),
+                f"{point.target.command}: the program has not stated {letters} before this target; a "
+                f"{signature.kinematics.name} Cartesian program gives the tool's whole pose (X Y Z and the "
+                "orientation words), since no value of a missing one can be assumed",
+                f"state {letters} on this move or before it, or give --start "
+                f"{','.join(f'{binding.letters[i]}=...' for i in missing)}"))
+    if errors:
+        raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
 
 
 def _start_warnings(program: Program, binding: Binding, points: list[Point], as_written: frozenset[int]) -> list[str]:

@@ -184,6 +184,9 @@ class KinematicModel(ABC):
     structure_keys: tuple[str, ...] = ()
     #: Keys of its own the model reads from the ``[gcode]`` table (a serial chain's orientation convention).
     gcode_keys: tuple[str, ...] = ()
+    #: Pose components a Cartesian program must state before a target is compensated (an arm's tool
+    #: orientation: no value of it can be assumed); the others may be unstated at the start of a program.
+    requires_stated: tuple[str, ...] = ()
 
     def with_structure(self, table: Mapping[str, Any] | None, reader: Any) -> KinematicModel:
         """The model for a signature's ``[structure]`` table (``None`` when absent).

@@ -63,6 +63,8 @@ SINGULAR_LENGTH = 1e-4
 CONTINUATION_STEPS = 12
 #: The largest joint step of one Newton iteration (rad or m): keeps the solve on its branch.
 MAX_STEP = 0.3
+#: A joint that moves more than this in one continuation step (a twelfth of the way) has jumped branch.
+MAX_JUMP = 0.5
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,8 @@ class SerialChainModel(KinematicModel):
     pose_kinds = (JointKind.PRISMATIC,) * 3 + (JointKind.REVOLUTE,) * 3
     structure_keys = ("kinds", "axes")
     gcode_keys = ("orientation", "configuration")
+    # Every component: an arm couples them all, and a guessed orientation would turn the tool.
+    requires_stated = pose_names
 
     def __init__(self, n_joints: int = 6, kinds: Sequence[JointKind] | None = None,
                  axes: Sequence[str] | None = None, orientation: str = "ZYX",
@@ -329,15 +333,23 @@ class SerialChainModel(KinematicModel):
         poses = self._check_last_axis(poses, 6, "poses")
         batch = poses.shape[:-1]
         flat = poses.reshape(-1, 6)
+        lost = np.zeros(len(flat), dtype=bool)
         if initial is None:
             start = self._reference(len(flat))
-            joints = self._continuation(params, start, flat)
+            joints, lost, where = self._continuation(params, start, flat)
         else:
             start = np.asarray(initial, dtype=np.float64).reshape(-1, self.n)
             joints = start.copy()
         joints, residual = self._newton(params, joints, flat, max_iter=50)
+        if initial is None:
+            joints = self._nearest_turns(joints, start[0])
         origin = "the reference configuration" if initial is None else "the commanded joints"
         reasons = self._diagnose(params, flat, joints, start, residual, origin)
+        for i in np.flatnonzero(lost & (residual <= self.tol)):  # reached, but on another branch
+            near = self._singular(params, where[i:i + 1])[0]
+            reasons[i] = ("a branch change: on the way from the reference configuration the arm passes a "
+                          f"singularity ({near or 'near joints ' + self._joint_text(where[i])}), so these joints "
+                          "would not be the program's configuration")
         converged = np.array([r is None for r in reasons], dtype=bool)
         return InverseResult(joints.reshape(batch + (self.n,)), converged.reshape(batch),
                              residual.reshape(batch), np.array(reasons, dtype=object).reshape(batch))
@@ -353,12 +365,19 @@ class SerialChainModel(KinematicModel):
         reference = self.configuration if self.configuration is not None else np.zeros(self.n)
         return np.tile(reference, (k, 1))
 
-    def _continuation(self, params: SerialChainParameters, start: Array, poses: Array) -> Array:
+    def _continuation(self, params: SerialChainParameters, start: Array,
+                      poses: Array) -> tuple[Array, NDArray[np.bool_], Array]:
         """Joints near ``poses`` reached from ``start`` along a straight line and a slerp, (k, n).
 
         Each step moves the target a twelfth of the way and takes a few Newton
         iterations from the last step's joints, so the solve follows its branch.
+        Also returns which points lost it (the determinant changed sign, or a
+        joint jumped by more than :data:`MAX_JUMP` in one step: the path passed
+        a singularity) and the joints just before.
         """
+        sign = np.sign(self._measure(params, start))
+        lost = np.zeros(len(poses), dtype=bool)
+        where = start.copy()
         begin = self.forward(params, start)
         rotation = self.rotations(poses) * self.rotations(begin).inv()
         turn = rotation.as_rotvec()
@@ -369,8 +388,32 @@ class SerialChainModel(KinematicModel):
                 warnings.simplefilter("ignore")
                 angles = orientation.as_euler(self.orientation)
             step = np.concatenate([begin[:, :3] + s * (poses[:, :3] - begin[:, :3]), angles], axis=1)
+            previous = joints
             joints, _ = self._newton(params, joints, step, max_iter=6)
-        return joints
+            jumped = np.max(np.abs(joints - previous), axis=1) > MAX_JUMP
+            now = (jumped | (np.sign(self._measure(params, joints)) != sign)) & ~lost
+            where[now] = previous[now]
+            lost |= now
+        return joints, lost, where
+
+    def _nearest_turns(self, joints: Array, reference: Array) -> Array:
+        """Each revolute joint on the turn nearest the previous target's (the first: the reference's).
+
+        A joint that can go round more than once (A4, A6) reaches a pose at q
+        and at q ± 360°; with a lead error those are different counts, so the
+        choice must be the controller's: LinuxCNC's genserkins starts its
+        solve at the current joints, i.e. the nearest turn to where the arm is.
+        """
+        revolute = np.array([k is JointKind.REVOLUTE for k in self.joint_kinds])
+        out = joints.copy()
+        previous = reference
+        for k in range(len(out)):  # sequential by definition; a few numpy scalars per target
+            if not np.all(np.isfinite(out[k])):
+                continue
+            turns = np.round((previous - out[k]) / (2 * np.pi))
+            out[k] = np.where(revolute, out[k] + 2 * np.pi * turns, out[k])
+            previous = out[k]
+        return out
 
     def _newton(self, params: SerialChainParameters, joints: Array, poses: Array,
                 max_iter: int) -> tuple[Array, Array]:
@@ -404,12 +447,12 @@ class SerialChainModel(KinematicModel):
         else:
             sign_start = sign_end = np.zeros(len(poses))
         for i in range(len(poses)):
-            if unreached[i]:
+            if singular[i] is not None:  # first: near a singularity the solve also fails to reach
+                reasons[i] = f"singular configuration: {singular[i]}"
+            elif unreached[i]:
                 twist = self.error_twist(params, np.nan_to_num(joints[i:i + 1]), poses[i:i + 1])[0]
                 reasons[i] = (f"out of reach: the nearest the arm gets is {np.linalg.norm(twist[:3]) * 1e3:.4g} mm "
                               f"and {np.degrees(np.linalg.norm(twist[3:])):.4g}° away")
-            elif singular[i] is not None:
-                reasons[i] = f"singular configuration: {singular[i]}"
             elif sign_start[i] != sign_end[i]:
                 reasons[i] = ("a branch change: the arm would have to pass a singularity to get there from "
                               f"{origin} (joints {self._joint_text(joints[i])}; the determinant of the Jacobian changes sign)")
