@@ -50,6 +50,8 @@ __all__ = [
     "damped_newton",
     "joint_counts",
     "model_for",
+    "model_names",
+    "register_model",
     "wrap_angle",
 ]
 
@@ -66,8 +68,25 @@ _MODELS: dict[str, dict[int, KinematicModel]] = {
     "serial-chain": {n: SerialChainModel(n) for n in range(1, 10)},
 }
 
-#: The model names a signature's ``robot.model`` may take.
+#: The model names a signature's ``robot.model`` may take (the built-in ones; see :func:`model_names`).
 MODEL_NAMES: tuple[str, ...] = tuple(_MODELS)
+
+
+def register_model(name: str, variants: dict[int, KinematicModel]) -> None:
+    """Make a model known to signatures as ``robot.model = name``, one instance per joint count.
+
+    This is the whole registration of a plug-in model (README, "Adding a
+    robot model"): the signature loader, ``signature show``, ``identify`` and
+    the rewrite read everything else from the model object.
+    """
+    if not variants or not all(isinstance(m, KinematicModel) for m in variants.values()):
+        raise ValueError(f"model {name!r}: give one KinematicModel per joint count")
+    _MODELS[name] = dict(variants)
+
+
+def model_names() -> tuple[str, ...]:
+    """Every registered model name, built-in and plug-in."""
+    return tuple(_MODELS)
 
 
 def joint_counts(name: str) -> tuple[int, ...]:

@@ -21,13 +21,13 @@ from typing import Any
 from rewriter.drive import Actuator
 from rewriter.errors import SignatureError
 from rewriter.kinematics import (
-    MODEL_NAMES,
     JointKind,
     KinematicModel,
     ParamKey,
     Table,
     joint_counts,
     model_for,
+    model_names,
 )
 from rewriter.signature._types import GcodeMapping, ParameterCovariance, Signature
 from rewriter.work_offsets import SYSTEMS as WORK_SYSTEMS
@@ -241,7 +241,7 @@ class _Reader:
         if not serial.strip():
             raise self.fail("robot.serial", "must not be empty")
         self.marker_text(serial, "robot.serial")
-        model = self.string(self.required(table, "model", "robot"), "robot.model", MODEL_NAMES)
+        model = self.string(self.required(table, "model", "robot"), "robot.model", model_names())
         description = self.string(table.get("description", ""), "robot.description")
         self.one_line(description, "robot.description")
         length_unit = self.string(
