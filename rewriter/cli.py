@@ -37,7 +37,7 @@ from rewriter.errors import (  # noqa: F401 - re-exported: tests and callers tak
     RewriterError,
 )
 
-_COMMANDS = ("parse", "rewrite", "simulate", "review", "signature", "identify", "accuracy", "sensitivity")
+_COMMANDS = ("parse", "rewrite", "simulate", "review", "signature", "identify", "accuracy", "sensitivity", "fit")
 
 
 def build_parser() -> argparse.ArgumentParser:
