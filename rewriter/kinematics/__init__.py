@@ -18,6 +18,7 @@ from rewriter.kinematics._base import (
     wrap_angle,
 )
 from rewriter.kinematics._cartesian import CartesianModel, CartesianParameters
+from rewriter.kinematics._mprs3 import Mprs3Model, Mprs3Parameters
 from rewriter.kinematics._newton import DEFAULT_DAMPING, DEFAULT_MAX_ITER, DEFAULT_TOL, damped_newton
 from rewriter.kinematics._planar import PrrrpModel, RrModel, RrrrrModel
 from rewriter.kinematics._prexyt import PrexytModel, PrexytParameters
@@ -35,6 +36,8 @@ __all__ = [
     "InverseResult",
     "JointKind",
     "KinematicModel",
+    "Mprs3Model",
+    "Mprs3Parameters",
     "ParamKey",
     "PrexytModel",
     "PrexytParameters",
@@ -66,6 +69,8 @@ _MODELS: dict[str, dict[int, KinematicModel]] = {
     "prrrp": {2: PrrrpModel()},
     # Serial arms as frames (ROSY §3.3); the signature's [structure] table gives each joint's kind and axis.
     "serial-chain": {n: SerialChainModel(n) for n in range(1, 10)},
+    # The 3-mPRS mobile parallel robot of Lin et al.: three mobile bases on rails, PRS limbs.
+    "mprs3": {6: Mprs3Model()},
 }
 
 #: The model names a signature's ``robot.model`` may take (the built-in ones; see :func:`model_names`).
