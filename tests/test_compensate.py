@@ -35,7 +35,11 @@ def intended_poses(sig: Signature, seed: int, k: int) -> np.ndarray:
     lo = np.array([a.travel[0] for a in sig.actuators])
     hi = np.array([a.travel[1] for a in sig.actuators])
     revolute = np.array([kind is JointKind.REVOLUTE for kind in sig.kinematics.joint_kinds])
-    lo, hi = np.where(revolute, np.maximum(lo, -0.5), lo), np.where(revolute, np.minimum(hi, 0.5), hi)
+    # An arm keeps the branch of its reference configuration: sample around it, on that branch.
+    centre = getattr(sig.kinematics, "configuration", None)
+    centre = np.zeros(len(lo)) if centre is None else centre
+    lo = np.where(revolute, np.maximum(lo, centre - 0.5), lo)
+    hi = np.where(revolute, np.minimum(hi, centre + 0.5), hi)
     # Keep 1 % away from the ends so the compensated joints stay inside too.
     span = hi - lo
     joints = lo + 0.01 * span + 0.98 * span * rng.random((k, len(lo)))

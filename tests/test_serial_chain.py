@@ -308,3 +308,17 @@ def test_signature_show_lists_every_frame_entry(capsys) -> None:
     out = capsys.readouterr().out
     for entry in ("base_x", "a2_z", "a5_rx", "tool_ry"):
         assert entry in out
+
+
+def test_galil_joint_program_keeps_its_branch(tmp_path: Path) -> None:
+    """Joint space in counts: the identified inverse starts at the commanded joints and stays near them."""
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "arm.dmc"
+    assert cli.main(["rewrite", str(root / "examples" / "arm_pick.dmc"), "-s",
+                     str(root / "signatures" / "kr45-example.toml"), "-o", str(out), "-q"]) == 0
+    rows = [[int(v) for v in line.split(";")[0][3:].split(",")] for line in out.read_text().splitlines()
+            if line.startswith("PA ")]
+    written = [[int(v) for v in line.split(";")[0][3:].split(",")] for line in
+               (root / "examples" / "arm_pick.dmc").read_text().splitlines() if line.startswith("PA ")]
+    change = np.abs(np.array(rows) - np.array(written)) * 2.4 / 16384  # degrees
+    assert 0.001 < change.max() < 0.5

@@ -312,7 +312,7 @@ class SerialChainModel(KinematicModel):
     # -- inverse -------------------------------------------------------------------------------
 
     def inverse(self, params: SerialChainParameters, poses: ArrayLike,
-                initial: ArrayLike | None = None) -> InverseResult:
+                initial: ArrayLike | None = None, diagnose: bool = True) -> InverseResult:
         """Joints for poses ``(..., 6)`` on one branch, with the reason where there are none.
 
         Parameters
@@ -323,6 +323,9 @@ class SerialChainModel(KinematicModel):
             Joints to start from and whose branch to keep (a joint-space program's commanded joints).
             Without it, every pose is reached by continuation from the reference ``configuration``
             (zero joints when the signature gives none) and keeps its branch.
+        diagnose : bool
+            Check every solution for singularities and branch changes and say why one fails (the
+            default); without, only the solve's own convergence and the continuation's branch count.
 
         Returns
         -------
@@ -334,6 +337,7 @@ class SerialChainModel(KinematicModel):
         batch = poses.shape[:-1]
         flat = poses.reshape(-1, 6)
         lost = np.zeros(len(flat), dtype=bool)
+        where = np.zeros((0, self.n))
         if initial is None:
             start = self._reference(len(flat))
             joints, lost, where = self._continuation(params, start, flat)
@@ -343,10 +347,13 @@ class SerialChainModel(KinematicModel):
         joints, residual = self._newton(params, joints, flat, max_iter=50)
         if initial is None:
             joints = self._nearest_turns(joints, start[0])
+        if not diagnose:
+            converged = (residual <= self.tol) & ~lost
+            return InverseResult(joints.reshape(batch + (self.n,)), converged.reshape(batch), residual.reshape(batch))
         origin = "the reference configuration" if initial is None else "the commanded joints"
         reasons = self._diagnose(params, flat, joints, start, residual, origin)
-        for i in np.flatnonzero(lost & (residual <= self.tol)):  # reached, but on another branch
-            near = self._singular(params, where[i:i + 1])[0]
+        branch = np.flatnonzero(lost & (residual <= self.tol))  # reached, but on another branch
+        for i, near in zip(branch, self._singular(params, where[branch])):
             reasons[i] = ("a branch change: on the way from the reference configuration the arm passes a "
                           f"singularity ({near or 'near joints ' + self._joint_text(where[i])}), so these joints "
                           "would not be the program's configuration")
@@ -355,7 +362,8 @@ class SerialChainModel(KinematicModel):
                              residual.reshape(batch), np.array(reasons, dtype=object).reshape(batch))
 
     def inverse_joints(self, params: SerialChainParameters, poses: ArrayLike) -> Array:
-        return self.inverse(params, poses).joints
+        """The joints of :meth:`inverse` without its diagnosis (where a commanded pose drives the robot)."""
+        return self.inverse(params, poses, diagnose=False).joints
 
     def inverse_newton(self, params: SerialChainParameters, poses: ArrayLike, initial: ArrayLike | None = None,
                        **_: Any) -> InverseResult:
@@ -446,11 +454,13 @@ class SerialChainModel(KinematicModel):
             sign_end = np.sign(np.linalg.det(self.geometric_jacobian(params, np.nan_to_num(joints))))
         else:
             sign_start = sign_end = np.zeros(len(poses))
-        for i in range(len(poses)):
+        failing = np.flatnonzero(unreached | (sign_start != sign_end) | np.array([m is not None for m in singular]))
+        twists = self.error_twist(params, np.nan_to_num(joints[failing]), poses[failing]) if len(failing) else None
+        for n, i in enumerate(failing):
             if singular[i] is not None:  # first: near a singularity the solve also fails to reach
                 reasons[i] = f"singular configuration: {singular[i]}"
             elif unreached[i]:
-                twist = self.error_twist(params, np.nan_to_num(joints[i:i + 1]), poses[i:i + 1])[0]
+                twist = twists[n]
                 reasons[i] = (f"out of reach: the nearest the arm gets is {np.linalg.norm(twist[:3]) * 1e3:.4g} mm "
                               f"and {np.degrees(np.linalg.norm(twist[3:])):.4g}° away")
             elif sign_start[i] != sign_end[i]:
@@ -465,6 +475,8 @@ class SerialChainModel(KinematicModel):
         singularities; ``|m / (∂m/∂q_j)|`` is how far joint j moves to get there, to first order.
         """
         q = np.nan_to_num(np.asarray(joints, dtype=np.float64).reshape(-1, self.n))
+        if not len(q):
+            return []
         measure = self._measure(params, q)
         steps = np.array([1e-6 if k is JointKind.REVOLUTE else 1e-7 for k in self.joint_kinds])
         gradient = np.stack([(self._measure(params, q + np.eye(self.n)[j] * steps[j])
