@@ -139,6 +139,7 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     binding = binding_for(signature, dialect)
     tracking = track_options(signature, binding, options)
     track = track_program(program, binding, tracking)
+    _refuse_unstated(program, binding, signature, track.points)
     errors, notes = _issue_errors(program, track.issues, options)
     warnings += notes
     if options.max_deviation is None and not options.undo:
@@ -252,6 +253,27 @@ def track_options(signature: Signature, binding: Binding, options: RewriteOption
                         {index[n]: v for n, v in mapping.g30.items()},
                         {system: {index[n]: v for n, v in origin.items()}
                          for system, origin in mapping.work_offsets.items()})
+
+
+def _refuse_unstated(program: Program, binding: Binding, signature: Signature, points: list[Point]) -> None:
+    """Targets before the program states a pose component the model cannot do without (an arm's A B C)."""
+    required = {signature.kinematics.pose_names.index(n) for n in signature.kinematics.requires_stated}
+    if binding.space is not Space.CARTESIAN or not required:
+        return
+    errors: list[LocatedError] = []
+    for point in points:
+        missing = sorted(set(point.free) & required) if point.target is not None else []
+        if missing:
+            letters = " ".join(str(binding.letters[i]) for i in missing)
+            errors.append(CompensationError(
+                program.source.location(point.target.span.start),
+                f"{point.target.command}: the program has not stated {letters} before this target; a "
+                f"{signature.kinematics.name} Cartesian program gives the tool's whole pose (X Y Z and the "
+                "orientation words), since no value of a missing one can be assumed",
+                f"state {letters} on this move or before it, or give --start "
+                f"{','.join(f'{binding.letters[i]}=...' for i in missing)}"))
+    if errors:
+        raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
 
 
 def _start_warnings(program: Program, binding: Binding, points: list[Point], as_written: frozenset[int]) -> list[str]:
@@ -431,7 +453,9 @@ def _limit_errors(program: Program, signature: Signature, batch: _Batch) -> list
     for row in rows_beyond_limits(signature, correction.converged, correction.real_joints):
         target = batch.points[row].target
         if target.span.start not in errors:
-            error = limit_error(program, signature, target, correction.converged[row], correction.real_joints[row])
+            reason = None if correction.reasons is None else correction.reasons[row]
+            error = limit_error(program, signature, target, correction.converged[row], correction.real_joints[row],
+                                reason)
             if error is not None:
                 errors[target.span.start] = error
     return list(errors.values())
@@ -454,9 +478,13 @@ def rows_beyond_limits(signature: Signature, converged: np.ndarray, joints: np.n
 
 
 def limit_error(program: Program, signature: Signature, target: Target, ok: bool,
-                 joints: np.ndarray) -> LocatedError | None:
-    """The error of one row: no convergence, or the first joint outside its travel."""
+                joints: np.ndarray, reason: str | None = None) -> LocatedError | None:
+    """The error of one row: no convergence (with the model's reason when it gives one), or the first joint
+    outside its travel."""
     location = program.source.location(target.span.start)
+    if not ok and reason is not None:
+        return CompensationError(location, f"{target.command}: no joints for this target: {reason}",
+                                 "move the target, or reach it in the configuration the program keeps")
     if not ok:
         # A model that knows why (a grid model: the command leaves its error map) says so.
         explain = getattr(signature.kinematics, "outside_reason", None)

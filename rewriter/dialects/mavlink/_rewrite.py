@@ -90,11 +90,12 @@ def _corrected(source: SourceText, signature: Signature, targets: list[MissionTa
     """
     enu = _enu_of(targets, [_written(t, mapping) for t in targets], mapping)
     poses = enu[:, columns]
-    out, intended, joints, converged, residual = cartesian_fake_targets(signature, poses, undo)
+    out, intended, joints, converged, residual, reasons = cartesian_fake_targets(signature, poses, undo)
     # The models' 1e-12 m is a machine's; kilometres from the origin float64 itself resolves ~1e-13 m.
     converged = converged | (residual <= _RELATIVE_TOLERANCE * np.maximum(1.0, np.abs(poses).max(axis=1)))
     program = Program(source, Dialect.MAVLINK, tuple(t.target for t in targets))
-    raise_all([limit_error(program, signature, targets[row].target, converged[row], joints[row])
+    raise_all([limit_error(program, signature, targets[row].target, converged[row], joints[row],
+                           None if reasons is None else reasons[row])
                for row in rows_beyond_limits(signature, converged, joints)])
     new_enu = enu.copy()
     new_enu[:, columns] = out
