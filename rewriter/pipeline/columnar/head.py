@@ -24,6 +24,7 @@ from rewriter.dialects.gcode.read import runs_in_file_order
 from rewriter.errors import RewriterError
 from rewriter.ir import Dialect, ModalState, MotionKind
 from rewriter.pipeline.binding import binding_for
+from rewriter.pipeline.columnar.lane import modal_after
 from rewriter.pipeline.columnar.shapes import Declined
 from rewriter.pipeline.options import RewriteOptions
 from rewriter.pipeline.rewrite import Continuation, rewrite_text, track_options
@@ -96,10 +97,8 @@ def _head(source: SourceText, line: int, signature: Signature, options: RewriteO
         return None
     if result.continuation is None:
         return None
-    from rewriter.pipeline.columnar.lane import modal_after  # the lane's own reader: the state it goes on in
-
     try:
-        modal = modal_after(signature, text)
+        modal = modal_after(signature, text)  # the lane's own reader: the state it goes on in
     except Declined:
         return None
     return Head(result.text, result.changed, line, len(text.encode("latin-1")), modal, result.continuation,
