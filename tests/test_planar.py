@@ -27,11 +27,6 @@ SIGNATURES = ROOT / "signatures"
 PLANAR = {name: SIGNATURES / f"{name}-example.toml" for name in ("rr", "rrrrr", "prrrp")}
 
 
-@pytest.fixture(autouse=True)
-def only_the_sensitivity_command(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(cli, "_COMMANDS", ("sensitivity",))
-
-
 # -- independent mechanisms ------------------------------------------------------------------
 
 
@@ -328,8 +323,7 @@ INDEPENDENT_INVERSE = {"rr": rr_joints, "rrrrr": five_bar_joints, "prrrp": prrrp
 
 
 @pytest.mark.parametrize("name", PLANAR)
-def test_example_program_lands_within_the_last_printed_digit(tmp_path: Path, name: str, monkeypatch) -> None:
-    monkeypatch.setattr(cli, "_COMMANDS", ("rewrite",))
+def test_example_program_lands_within_the_last_printed_digit(tmp_path: Path, name: str) -> None:
     data = tomllib.loads(PLANAR[name].read_text())
     example, out = ROOT / "examples" / f"{name}_square.ngc", tmp_path / f"{name}_square.ngc"
     # End points only: the interiors are test_path_fidelity.py's subject.
@@ -360,8 +354,7 @@ def test_identify_plan_chooses_only_configurations_the_five_bar_can_take() -> No
     assert np.isfinite(signature.kinematics.forward(signature.nominal, plan.joints)).all()
 
 
-def test_a_target_out_of_the_five_bars_reach_is_a_located_error(tmp_path: Path, capsys, monkeypatch) -> None:
-    monkeypatch.setattr(cli, "_COMMANDS", ("rewrite",))
+def test_a_target_out_of_the_five_bars_reach_is_a_located_error(tmp_path: Path, capsys) -> None:
     program = tmp_path / "far.ngc"
     program.write_text("G21 G90\nG0 X0 Y600\nG1 X0 Y2000 F1000\nM2\n")  # 2 m up: beyond A1B1 + B1P = 1.4 m
     args = ["rewrite", str(program), "-s", str(PLANAR["rrrrr"]), "-o", str(tmp_path / "out.ngc"),
@@ -372,8 +365,7 @@ def test_a_target_out_of_the_five_bars_reach_is_a_located_error(tmp_path: Path, 
     assert not (tmp_path / "out.ngc").exists()
 
 
-def test_a_target_out_of_the_rr_arms_reach_is_a_located_error(tmp_path: Path, capsys, monkeypatch) -> None:
-    monkeypatch.setattr(cli, "_COMMANDS", ("rewrite",))
+def test_a_target_out_of_the_rr_arms_reach_is_a_located_error(tmp_path: Path, capsys) -> None:
     program = tmp_path / "far.ngc"
     program.write_text("G21 G90\nG0 X600 Y0\nG1 X2000 Y0 F1000\nM2\n")  # beyond OA + AP = 1342 mm
     args = ["rewrite", str(program), "-s", str(PLANAR["rr"]), "-o", str(tmp_path / "out.ngc"),

@@ -49,12 +49,6 @@ travel = [0.0, 1000.0]
 """
 
 
-@pytest.fixture(autouse=True)
-def only_the_sensitivity_command(monkeypatch: pytest.MonkeyPatch) -> None:
-    # Other sub-commands are written in parallel; these tests must not depend on them.
-    monkeypatch.setattr(cli, "_COMMANDS", ("sensitivity",))
-
-
 def gantry(tmp_path: Path, xy: float = 0.0, lo: float = 0.0, hi: float = 1000.0) -> Path:
     path = tmp_path / "pp.toml"
     path.write_text(GANTRY_2AX.format(xy=xy, lo=lo, hi=hi))
