@@ -54,6 +54,7 @@ def main() -> int:
             "rewrite": lambda: fuzzing.rewrite_verdict(text, seed, signature),
             "identity": lambda: fuzzing.identity_verdict(text, seed, nominal),
             "lane": lambda: fuzzing.lane_verdict(text, seed, signature, folder),
+            "undo": lambda: fuzzing.undo_verdict(text, seed, signature),
         }
         for name, check in checks.items():
             verdict = check()

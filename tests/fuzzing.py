@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import random
 import re
+from decimal import Decimal
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +26,8 @@ from rewriter.text.source import SourceText
 ROOT = Path(__file__).resolve().parents[1]
 SIGNATURES = ROOT / "signatures"
 #: Seed programs: the examples and the round-trip fixtures (never the corpus: it is not ours to copy).
-SEEDS = sorted([*(ROOT / "examples").glob("*.*"), *(ROOT / "tests" / "data" / "roundtrip").glob("*.*")])
+SEEDS = sorted([*(p for p in (ROOT / "examples").glob("*.*") if p.suffix != ".txt"),  # not the probe log
+                *(ROOT / "tests" / "data" / "roundtrip").glob("*.*")])
 CORPUS = ROOT.parent / "shared" / "corpus"
 
 _NUMBER = re.compile(r"[-+]?\d+\.?\d*")
@@ -52,8 +54,12 @@ def seed_for(path: Path) -> Seed:
     name = path.name
     if path.suffix.lower() in (".waypoints", ".plan", ".mission"):
         return Seed(path, Dialect.MAVLINK, SIGNATURES / "site-example.toml")
-    signature = ("cartesian-example" if "gantry" in name else "xytheta-femto" if "femto" in name
-                 else "prexyt-ets")
+    # An example is named for its robot: arm_pick on the KR45-sized arm, prrrp_square on the PRRRP, ...
+    owners = {"gantry": "cartesian-example", "femto": "xytheta-femto", "arm_": "kr45-example",
+              "mprs3": "mprs3-example", "pcb": "pcb-bedmap", "rrrrr_": "rrrrr-example", "prrrp_": "prrrp-example",
+              "rr_": "rr-example"}
+    signature = next((owner for key, owner in owners.items() if name.startswith(key) or key in name),
+                     "prexyt-ets")
     return Seed(path, dialect, SIGNATURES / f"{signature}.toml")
 
 
@@ -141,6 +147,46 @@ def rewrite_verdict(text: str, seed: Seed, signature: Signature) -> Verdict:
     except Exception as error:  # noqa: BLE001 - this is what the fuzz suite looks for
         return Verdict("internal", f"{type(error).__name__}: {error}"[:300])
     return Verdict("ok")
+
+
+#: A Galil arc every rewrite turns into VP segments: undone, the segments stay (on the nominal arc).
+_GALIL_ARC = re.compile(r"\bCR\b", re.IGNORECASE)
+
+
+def undo_verdict(text: str, seed: Seed, signature: Signature) -> Verdict:
+    """``--undo`` of a rewrite gives the program back, or refuses with a located error; never a bug.
+
+    For Galil, whose numbers are whole counts, "back" is byte for byte (unless a ``CR`` arc was turned into
+    segments); G-code may come back with other decimals and added words, which the tests judge elsewhere.
+    """
+    source = SourceText(text, str(seed.path))
+    try:
+        done = rewrite_text(source, seed.dialect, signature, RewriteOptions())
+    except Exception:  # noqa: BLE001 - rewrite_verdict judges the rewrite itself
+        return Verdict("failed")
+    if not done.changed:
+        return Verdict("ok")
+    try:
+        undone = rewrite_text(SourceText(done.text, str(seed.path)), seed.dialect, signature,
+                              RewriteOptions(undo=True))
+    except RewriterError as error:
+        if error.exit_code == EXIT_INTERNAL:
+            return Verdict("internal", str(error)[:300])
+        return Verdict("failed")
+    except Exception as error:  # noqa: BLE001
+        return Verdict("internal", f"{type(error).__name__}: {error}"[:300])
+    if seed.dialect is Dialect.GALIL and not _GALIL_ARC.search(text) and not _same_program(text, undone.text):
+        return Verdict("undo differs", next((f"{a!r} -> {b!r}" for a, b in zip(text.splitlines(),
+                                                                               undone.text.splitlines()) if a != b),
+                                            "line count"))
+    return Verdict("ok")
+
+
+def _same_program(before: str, after: str) -> bool:
+    """The same bytes around the numbers, and the same values (``000`` and ``0`` are one count)."""
+    if _NUMBER.split(before) != _NUMBER.split(after):
+        return False
+    return [Decimal(n) for n in _NUMBER.findall(before)] == [Decimal(n) for n in _NUMBER.findall(after)]
 
 
 def identity_verdict(text: str, seed: Seed, nominal: Signature) -> Verdict:

@@ -21,7 +21,17 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fuzzing import SEEDS, identity_verdict, lane_verdict, load, mutate, rewrite_verdict, seed_for, signatures
+from fuzzing import (
+    SEEDS,
+    identity_verdict,
+    lane_verdict,
+    load,
+    mutate,
+    rewrite_verdict,
+    seed_for,
+    signatures,
+    undo_verdict,
+)
 from rewriter.cli import main
 
 SIGNATURES = signatures()
@@ -59,6 +69,14 @@ def test_an_identity_signature_gives_every_mutant_back_byte_for_byte(drawn):
 def test_the_lane_gives_the_whole_file_bytes_or_declines(tmp_path_factory, drawn):
     seed, text = _mutant(drawn)
     verdict = lane_verdict(text, seed, SIGNATURES[seed.signature], tmp_path_factory.mktemp("lane"))
+    assert verdict.outcome in ("ok", "failed"), f"{verdict.outcome}: {verdict.detail}"
+
+
+@BOUNDED
+@given(mutants)
+def test_undo_gives_every_rewritten_mutant_back(drawn):
+    seed, text = _mutant(drawn)
+    verdict = undo_verdict(text, seed, SIGNATURES[seed.signature])
     assert verdict.outcome in ("ok", "failed"), f"{verdict.outcome}: {verdict.detail}"
 
 
