@@ -255,3 +255,16 @@ def test_expressions_the_rewriter_cannot_evaluate_exactly_are_unresolved_with_th
     assert "p.dmc:3:1: warning: unresolved target, left as written: PA: PA A is expression '1000/3', which the " \
         "rewriter cannot evaluate: 333.3333333 needs more than the controller's 16 fraction bits" in err
     assert "p.dmc:4:1: warning: unresolved target, left as written: PR: PRA is expression 'x+1'" in err
+
+
+def test_a_position_that_is_not_a_whole_count_is_unresolved_and_left_as_written(tmp_path, capsys):
+    """A count with a fraction (PA 297.68) moves the axis as the controller rounds it, which the rewriter
+    cannot know; as for a constant expression, it is refused, or left exactly as written."""
+    program = write(tmp_path, f"DP 0,0,0\nPA {APPROACH};BG ABC;AM ABC\nPA 135433,216535.5,216535;BG ABC;AM ABC\n")
+    code, _ = rewrite(program)
+    assert code == EXIT_FAILED
+    assert "p.dmc:3:1: unresolved target: PA: PA B is the position '216535.5', which is not a whole count" \
+        in capsys.readouterr().err
+    code, out = rewrite(program, "--unresolved", "warn")
+    assert code == 0
+    assert b"PA 135433,216535.5,216535;BG ABC;AM ABC" in out.read_bytes().split(b"\n")  # the line as it was

@@ -31,7 +31,7 @@ from rewriter.ir import (
     Target,
     Unresolvable,
 )
-from rewriter.pipeline.track import IssueKind, Point, Track, Tracker
+from rewriter.pipeline.track import IssueKind, Point, Track, Tracker, whole_count
 
 _FLOW = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN}
 #: Passes over the program before a fixpoint of label entries and subroutine exits is given up.
@@ -133,6 +133,8 @@ def setting_value(setting: Setting) -> float | str:
     """The value of a setting: its literal, or its constant expression evaluated (else why not)."""
     value = setting.slot.value
     if isinstance(value, NumberLiteral):
+        if not whole_count(value.text):  # as a constant expression's: how the axis rounds is the controller's
+            return f"the position {value.text!r}, which is not a whole count"
         return value.value
     if value.reason is not Unresolvable.EXPRESSION:
         return f"{value.reason.value} {value.text!r}" + (f" ({value.detail})" if value.detail else "")
