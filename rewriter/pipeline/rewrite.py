@@ -189,17 +189,22 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
                          tuple(warnings), program.diagnostics, binding, owners, end)
 
 
+def plain_move(point: Point) -> bool:
+    """An absolute, compensated G0/G1 with every coordinate known and no offset: a reader can go on after it."""
+    target = point.target
+    if target is None or target.kind not in (MotionKind.RAPID, MotionKind.LINEAR) or point.relative:
+        return False
+    offset = point.frame is not None and bool(np.any(point.frame))
+    return not (offset or point.free or point.rebase or point.retract is not None or point.rescale is not None)
+
+
 def _continuation(track: Track, corrected: np.ndarray, planned: list[PlannedTarget],
                   as_written: frozenset[int]) -> Continuation | None:
     """Where the program leaves the machine, when its last point is a plain move a reader can go on from."""
     if not track.settled or not track.points or not planned:
         return None
     index, last, plan = len(track.points) - 1, track.points[-1], planned[-1]
-    if plan.point is not last or last.target is None or index in as_written:
-        return None
-    plain = last.target.kind in (MotionKind.RAPID, MotionKind.LINEAR) and not last.relative
-    offset = last.frame is not None and bool(np.any(last.frame))
-    if not plain or offset or last.free or last.rebase or last.retract is not None or last.rescale is not None:
+    if plan.point is not last or index in as_written or not plain_move(last):
         return None
     return Continuation(tuple(last.nominal.tolist()), tuple(corrected[index].tolist()), plan.pieces[-1], last.units)
 

@@ -30,8 +30,6 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from enum import Enum
 
-from decimal import Decimal, InvalidOperation
-
 import numpy as np
 
 from rewriter.pipeline.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
@@ -513,9 +511,6 @@ class Tracker:
             if isinstance(slot.value, UnresolvedValue):
                 detail = f" ({slot.value.detail})" if slot.value.detail else ""
                 return f"{slot.word or slot.axis} is {slot.value.reason.value} {slot.value.text!r}{detail}"
-            if self.program.dialect is Dialect.GALIL and not whole_count(slot.value.text):
-                # The axis moves by whole counts: how the controller rounds this one is not known offline.
-                return f"{slot.word or slot.axis} is the position {slot.value.text!r}, which is not a whole count"
         frame = self._frame_reason(target)
         if frame:
             return frame
@@ -865,14 +860,6 @@ def _word_number(program: Program, target: Target, letter: str) -> float | None:
     text = re.sub(r"\([^)]*\)|;.*", "", text)
     match = re.search(rf"(?<![A-Za-z]){letter}\s*([-+]?(?:\d+\.?\d*|\.\d+))", text, re.IGNORECASE)
     return float(match.group(1)) if match else None
-
-
-def whole_count(text: str) -> bool:
-    """Whether a Galil literal is a whole number of counts, exactly (``1.00000000000000000001`` is not)."""
-    try:
-        return Decimal(text.replace(" ", "")) % 1 == 0
-    except InvalidOperation:
-        return True  # not a plain decimal (hex, say): the parser judged it already
 
 
 def track_program(program: Program, binding: Binding, options: TrackOptions | None = None) -> Track:

@@ -17,6 +17,7 @@ compensated expression keeps the user's text (:func:`corrected_text`).
 from __future__ import annotations
 
 import re
+from decimal import Decimal, InvalidOperation
 from fractions import Fraction
 
 _TOKEN = re.compile(r"\s*(?:(\d+\.?\d*|\.\d+)|([-+*/()]))")
@@ -49,6 +50,14 @@ def whole_counts(text: str) -> int:
     if value.denominator != 1:
         raise NotConstant(f"its value {float(value):.6g} is not a whole count")
     return int(value)
+
+
+def whole_count(text: str) -> bool:
+    """Whether a literal is a whole number of counts, exactly (``1.00000000000000000001`` is not)."""
+    try:
+        return Decimal(text.replace(" ", "")) % 1 == 0
+    except InvalidOperation:
+        return True  # not a plain decimal (hex, say): the parser judged it already
 
 
 def corrected_text(text: str, correction: int) -> str:

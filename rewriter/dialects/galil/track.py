@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rewriter.dialects.galil.expr import NotConstant, whole_counts
+from rewriter.dialects.galil.expr import NotConstant, whole_count, whole_counts
 from rewriter.dialects.galil.flow import FlowInfo, Snapshot, flow_info, jump_of, merge, same_groups
 from rewriter.dialects.galil.groups import Group, GroupState, Immediate, Jogged, Repeat, Setting, Stopped, Unknown
 from rewriter.ir import (
@@ -28,10 +28,12 @@ from rewriter.ir import (
     MotionKind,
     NumberLiteral,
     Reference,
+    Role,
+    Slot,
     Target,
     Unresolvable,
 )
-from rewriter.pipeline.track import IssueKind, Point, Track, Tracker, whole_count
+from rewriter.pipeline.track import IssueKind, Point, Track, Tracker
 
 _FLOW = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN}
 #: Passes over the program before a fixpoint of label entries and subroutine exits is given up.
@@ -152,6 +154,18 @@ def _word(setting: Setting) -> str:
 
 class GalilTracker(Tracker):
     """The tracker of a Galil program: PA/PR settings move at the BG that starts them."""
+
+    def _why_unresolved(self, target: Target, slots: dict[int, Slot], assume: frozenset[int] = frozenset()) -> str:
+        """As for any dialect, and a literal that is not a whole count: the axis moves by whole counts, and
+        how the controller rounds this one is not known offline (a constant expression's, likewise)."""
+        why = super()._why_unresolved(target, slots, assume)
+        if why:
+            return why
+        geometry = [t for t in target.slots if t.role in (Role.CENTRE, Role.RADIUS, Role.TURNS)]
+        fraction = next((s for s in [*slots.values(), *geometry] if not whole_count(s.value.text)), None)
+        if fraction is None:
+            return ""
+        return f"{fraction.word or fraction.axis} is the position {fraction.value.text!r}, which is not a whole count"
 
     def run(self) -> Track:
         info = flow_info(self.program.items)

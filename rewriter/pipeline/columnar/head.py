@@ -22,13 +22,13 @@ from pathlib import Path
 from rewriter.dialects import parse_program
 from rewriter.dialects.gcode.read import runs_in_file_order
 from rewriter.errors import RewriterError
-from rewriter.ir import Dialect, ModalState, MotionKind
+from rewriter.ir import Dialect, ModalState
 from rewriter.pipeline.binding import binding_for
 from rewriter.pipeline.columnar.lane import modal_after
 from rewriter.pipeline.columnar.shapes import Declined
 from rewriter.pipeline.options import RewriteOptions
-from rewriter.pipeline.rewrite import Continuation, rewrite_text, track_options
-from rewriter.pipeline.track import Point, track_program
+from rewriter.pipeline.rewrite import Continuation, plain_move, rewrite_text, track_options
+from rewriter.pipeline.track import track_program
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText
 
@@ -72,19 +72,12 @@ def head_for(path: Path, signature: Signature, options: RewriteOptions, declined
         points = track_program(program, binding, track_options(signature, binding, options)).points
     except RewriterError:
         return None  # the whole-file pipeline reports it, located
-    ends = [p.target.line for p in points if _plain(p) and p.target.line >= declined.line][:CANDIDATES]
+    ends = [p.target.line for p in points if plain_move(p) and p.target.line >= declined.line][:CANDIDATES]
     for line in ends:
         head = _head(source, line, signature, options)
         if head is not None:
             return head
     return None
-
-
-def _plain(point: Point) -> bool:
-    """A move the lane itself could have read: absolute G0/G1, every coordinate stated or carried."""
-    target = point.target
-    return (target is not None and target.kind in (MotionKind.RAPID, MotionKind.LINEAR) and not point.relative
-            and not point.free and not point.rebase)
 
 
 def _head(source: SourceText, line: int, signature: Signature, options: RewriteOptions) -> Head | None:
