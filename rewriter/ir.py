@@ -152,6 +152,7 @@ class MotionKind(str, Enum):
     OFFSET = "set offset"  # G10 L2/L20, G52: no motion, sets an offset table
     HOME_VIA = "home via"  # G28/G30 intermediate point
     SPLINE = "spline"  # G5, G5.1, G5.2/G5.3 control points
+    LATHE_CYCLE = "lathe cycle"  # G70-G72: a path the controller derives from a contour subroutine
     WAYPOINT = "waypoint"  # MAVLink mission item with a location
     OTHER = "other"
 

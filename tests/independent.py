@@ -211,7 +211,9 @@ def sample(move: Move, count: int) -> np.ndarray:
     points = move.start + np.outer(u, move.end - move.start)
     if move.kind == "arc":
         i, j = move.plane
-        radius = math.hypot(move.start[i] - move.centre[i], move.start[j] - move.centre[j])
+        r0 = math.hypot(move.start[i] - move.centre[i], move.start[j] - move.centre[j])
+        r1 = math.hypot(move.end[i] - move.centre[i], move.end[j] - move.centre[j])
+        radius = r0 + (r1 - r0) * u  # a spiral LinuxCNC accepts: the radius changes evenly with the angle
         a0 = math.atan2(move.start[j] - move.centre[j], move.start[i] - move.centre[i])
         angles = a0 + sweep_of(move) * u
         points[:, i] = move.centre[i] + radius * np.cos(angles)

@@ -7,10 +7,12 @@ example gantry's independent model.
 
 from __future__ import annotations
 
+import json
 import re
 import tomllib
 
 import numpy as np
+import pytest
 from independent import ROOT, gantry_landing
 
 from rewriter.cli import EXIT_FAILED, main
@@ -82,10 +84,103 @@ def test_the_move_after_a_cycle_starts_from_the_retract_level(tmp_path, capsys):
     assert last.startswith("G0 Z") and "X" in last and "Y" in last  # Z10 at the last hole needs X, Y too
 
 
-def test_an_incremental_cycle_is_refused_with_the_reason(tmp_path, capsys):
+def g91_holes(text: str) -> list[tuple[np.ndarray, float]]:
+    """Every hole (x, y, bottom) and R level of a G17 program, with LinuxCNC's G91 cycle rules.
+
+    In G91 a cycle block's X/Y step from the hole before, its R from the Z the tool has before the
+    block, its Z from R; R and the bottom are worked out once for the block's L holes. After each
+    hole the tool is at R (G99), or back at the block's first Z when that is above R (G98).
+    """
+    position, absolute, cycle, retract, sticky, out = np.zeros(3), True, False, "G98", {}, []
+    for line in text.splitlines():
+        line = re.sub(r"\(.*?\)", "", line)
+        words = {m.group(1).upper(): float(m.group(2)) for m in re.finditer(r"([A-Za-z])([-+]?\d*\.?\d+)", line)}
+        codes = {f"G{float(c):g}" for c in re.findall(r"[Gg](\d+(?:\.\d+)?)", line)}
+        absolute = False if "G91" in codes else True if "G90" in codes else absolute
+        retract = "G99" if "G99" in codes else "G98" if "G98" in codes else retract
+        cycle = True if "G81" in codes else False if codes & {"G0", "G1", "G80"} else cycle
+        if not cycle:
+            for i, axis in enumerate("XYZ"):
+                if axis in words:
+                    position[i] = words[axis] if absolute else position[i] + words[axis]
+            continue
+        assert not absolute, "this judge follows G91 cycles only"
+        sticky.update({k: words[k] for k in "RZ" if k in words})
+        level = position[2]
+        clear = level + sticky["R"]
+        for _ in range(int(words.get("L", 1))):
+            position[0] += words.get("X", 0.0)
+            position[1] += words.get("Y", 0.0)
+            out.append((np.array([position[0], position[1], clear + sticky["Z"]]), clear))
+            position[2] = level if retract == "G98" and level > clear else clear
+    return out
+
+
+G91_PROGRAM = """G17 G90 G21 {retract}
+G0 X100 Y100 Z20
+G91 G81 X10 Y5 Z-8 R-5 L3 F100
+G81 X-20 Y10 L2
+G90 G80 G0 Z30
+M2
+"""
+
+
+@pytest.mark.parametrize("retract", ["G98", "G99"])
+def test_an_incremental_cycle_lands_each_of_its_l_holes_written_out_where_they_need_it(tmp_path, retract):
+    text = G91_PROGRAM.format(retract=retract)
+    source, out, report = tmp_path / "in.ngc", tmp_path / "out.ngc", tmp_path / "report.json"
+    source.write_text(text)
+    assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(out), "--report", str(report)]) == 0
+    intended, commanded = g91_holes(text), g91_holes(out.read_text())
+    assert len(intended) == len(commanded) == 5
+    data = gantry_data()
+    for (hole, r), (command, r_command) in zip(intended, commanded):
+        assert np.abs(gantry_landing(data, command) - hole).max() < 1.5e-4
+        assert abs(gantry_landing(data, [command[0], command[1], r_command])[2] - r) < 1.5e-4
+    # The squareness makes the first block's holes need their own steps (the first starts from Z20,
+    # the others from the level the cycle leaves): its L becomes 1 and the two holes after its first
+    # follow as blocks of their own, which the report counts. The second block's two holes start
+    # from a hole at the same depth: in G98 one step serves both, and it keeps its L2; in G99 the
+    # second comes down from an R level on another spot of the squareness, and is written out too.
+    lines = out.read_text().splitlines()
+    assert [line.endswith("L1 F100") for line in lines[3:6]] == [True, False, False]
+    kept = retract == "G98"
+    assert lines[6].startswith("G81 X") and lines[6].endswith(" L2" if kept else " L1")
+    assert len(lines) == len(text.splitlines()) + 3 + (not kept)
+    targets = json.loads(report.read_text())["programs"][0]["targets"]
+    assert [t["lines_added"] for t in targets if t["line"] in (3, 4)] == [0, 1, 1, 0, 0 if kept else 1]
+
+
+def test_an_incremental_cycle_keeps_its_l_where_every_hole_needs_the_same_steps(tmp_path):
+    # A gantry whose only error is where its origin is: the correction is a shift, the steps stay.
+    shifted = tmp_path / "shifted.toml"
+    shifted.write_text(GANTRY.read_text().replace("xy = 0.015", "xy = 0.0").replace("xz = -0.006", "xz = 0.0")
+                       .replace("yz = 0.004", "yz = 0.0").replace("lead_error = 0.120e-3", "lead_error = 0.0")
+                       .replace("lead_error = -0.080e-3", "lead_error = 0.0")
+                       .replace("lead_error = 0.050e-3", "lead_error = 0.0"))
+    text = G91_PROGRAM.format(retract="G98")
+    source, out = tmp_path / "in.ngc", tmp_path / "out.ngc"
+    source.write_text(text)
+    assert main(["rewrite", str(source), "-s", str(shifted), "-o", str(out)]) == 0
+    written = out.read_text().splitlines()
+    assert "G91 G81 X10 Y5 Z-8 R-5 L3 F100" in written and "G81 X-20 Y10 L2" in written
+    assert written[2] == "G0 X99.95 Y100.03 Z20"  # the shift is in the first absolute move
+
+
+def test_an_incremental_cycle_whose_l_is_a_parameter_is_unresolved(tmp_path, capsys):
     source = tmp_path / "in.ngc"
-    source.write_text("G17 G90 G21\nG0 X10 Y10 Z10\nG91 G81 X5 Z-3 R-5 L4 F100\nG90 G80\n")
+    source.write_text("G17 G90 G21\n#1=4\nG0 X10 Y10 Z10\nG91 G81 X5 Z-3 R-5 L#1 F100\nG90 G80\n")
     assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(tmp_path / "out.ngc")]) == EXIT_FAILED
-    err = capsys.readouterr().err
-    assert "in.ngc:3:5: unsupported: G81: a canned cycle in G91" in err
+    assert "in.ngc:4:5: unresolved target: G81: its L (how many holes) is not a plain number" in \
+        capsys.readouterr().err
+    assert not (tmp_path / "out.ngc").exists()
+
+def test_a_lathe_cycle_is_refused_with_the_reason_not_read_as_a_line_without_motion(tmp_path, capsys):
+    # LinuxCNC's G71 roughs along the contour of subroutine Q100: no offline rewrite of its numbers can
+    # compensate the passes the controller derives from it.
+    source = tmp_path / "lathe.ngc"
+    source.write_text("G18 G90 G21 G7\nO100 SUB\nG1 X10 Z0\nG1 X12 Z-20\nO100 ENDSUB\n"
+                      "G0 X15 Z3\nG71 Q100 X15 Z3 D1 I0.5 R0.3\nM2\n")
+    assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(tmp_path / "out.ngc")]) == EXIT_FAILED
+    assert "lathe.ngc:7:1: unsupported: G71: a lathe cycle cuts a path" in capsys.readouterr().err
     assert not (tmp_path / "out.ngc").exists()

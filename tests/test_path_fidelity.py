@@ -254,9 +254,9 @@ def test_galil_cr_arcs_become_vp_segments_on_the_intended_arc(tmp_path):
 def test_the_gcode_corpus_rewrites_for_the_gantry_and_parses_back(tmp_path, mode, capsys):
     # Corpus programs use their own work coordinates (negative Z, inches...): give the gantry
     # the travel to take them, and leave what cannot be known or compensated as written.
-    wide = Path(GANTRY).read_text().replace("travel = [0.0, 600.0]", "travel = [-5000.0, 5000.0]") \
-        .replace("travel = [0.0, 400.0]", "travel = [-5000.0, 5000.0]").replace("travel = [0.0, 150.0]",
-                                                                                 "travel = [-5000.0, 5000.0]")
+    wide = Path(GANTRY).read_text().replace("travel = [0.0, 600.0]", "travel = [-100000.0, 100000.0]") \
+        .replace("travel = [0.0, 400.0]", "travel = [-100000.0, 100000.0]").replace("travel = [0.0, 150.0]",
+                                                                                 "travel = [-100000.0, 100000.0]")
     signature = tmp_path / "wide.toml"
     signature.write_text(wide)
     out = tmp_path / "out"
@@ -315,3 +315,41 @@ def test_an_input_arc_whose_radii_disagree_is_an_input_error_not_an_internal_one
     err = capsys.readouterr().err
     assert f"{source}:3:1: unsupported: G2: the arc's start and end radii differ by 4," in err
     assert "internal error" not in err and not out.exists()
+
+
+# A centre-format arc whose end radius is 0.09 mm short of its start radius: LinuxCNC refuses radii that
+# differ by more than 0.0283 mm *and* 0.1% of the radius (interp_arc.cc), so at 0.09% this is a spiral it
+# runs, the radius shrinking evenly with the angle.
+SPIRAL = START + b"G2 X300 Y100 I100.045 J0 F500\nG1 X300 Y120\n"
+
+
+@pytest.mark.parametrize("mode", ["linearize", "keep"])
+def test_a_spiral_linuxcnc_accepts_is_compensated_along_the_spiral(tmp_path, mode):
+    data = tomllib.loads(Path(GANTRY).read_text())
+    out = rewrite(tmp_path, "spiral.ngc", SPIRAL, GANTRY, "--arcs", mode)
+    intended = gcode_moves(tmp_path / "spiral.ngc")[1]
+    assert radius_mismatch(intended) == pytest.approx(0.09)
+    deviation, _ = arc_path_deviation(tmp_path / "spiral.ngc", out, data)
+    assert deviation <= 0.005 * 1.02
+
+
+def test_an_arc_beyond_linuxcncs_spiral_tolerance_is_refused(tmp_path, capsys):
+    source, out = tmp_path / "bad.ngc", tmp_path / "out.ngc"
+    source.write_bytes(START + b"G2 X300 Y100 I100.2 J0 F500\n")  # 0.4 mm: 0.2% of the radius
+    assert main(["rewrite", str(source), "-s", GANTRY, "-o", str(out)]) == 123
+    assert f"{source}:3:1: unsupported: G2: the arc's start and end radii differ by 0.4," in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_spiral_stays_a_spiral_where_the_correction_is_a_similarity(tmp_path):
+    # Square axes and equal X and Y leads: the correction in the plane is a scale and a shift.
+    text = Path(GANTRY).read_text().replace("xy = 0.015", "xy = 0.0").replace("xz = -0.006", "xz = 0.0") \
+        .replace("yz = 0.004", "yz = 0.0").replace("lead_error = -0.080e-3", "lead_error = 0.120e-3")
+    signature = tmp_path / "similar.toml"
+    signature.write_text(text)
+    data = tomllib.loads(text)
+    out = rewrite(tmp_path, "spiral.ngc", SPIRAL, str(signature), "--arcs", "keep")
+    deviation, written = arc_path_deviation(tmp_path / "spiral.ngc", out, data)
+    assert deviation <= 0.005 * 1.02
+    arcs = [m for m in written if m.kind == "arc"]
+    assert len(arcs) == 1 and radius_mismatch(arcs[0]) == pytest.approx(0.09 / (1 + 0.12e-3), abs=2e-4)

@@ -40,12 +40,12 @@ from rewriter.robot.path import (
     subdivide,
 )
 from rewriter.robot.signature import Signature
-from rewriter.pipeline.track import ARC_KINDS, LINE_KINDS, Point
+from rewriter.pipeline.track import ARC_KINDS, LINE_KINDS, Point, arc_radii_refused
 
 #: Points per arc for the similarity fit and the check of a kept arc.
 ARC_SAMPLES = 33
-#: How well a kept arc's start and end radii must agree, in program units: half of
-#: LinuxCNC's check (0.002 mm / 0.0002 in), leaving room for the printed digits.
+#: How well a kept arc's start and end radii must agree, in program units: well inside
+#: LinuxCNC's check (track.ARC_RADIUS_TOLERANCE), leaving room for the printed digits.
 RADIUS_AGREEMENT = {"mm": 0.001, "in": 0.0001, None: 0.001}
 
 
@@ -277,22 +277,30 @@ def _kept_arcs(batch: ArcBatch, wanted: np.ndarray, commanded: np.ndarray, units
     start = np.take_along_axis(commanded[:, 0], batch.planes, axis=1)
     end = np.take_along_axis(commanded[:, -1], batch.planes, axis=1)
     mapped = ((scale[:, None, None] * rotation) @ batch.centres[:, :, None])[..., 0] + translation
-    centres, near = consistent_centres(start, end, mapped, RADIUS_AGREEMENT[units], limit)
+    spirals = radius_mismatches(np.take_along_axis(batch.starts, batch.planes, axis=1),
+                                np.take_along_axis(batch.ends, batch.planes, axis=1),
+                                batch.centres) > RADIUS_AGREEMENT[units]
+    centres, near = consistent_centres(start, end, mapped, RADIUS_AGREEMENT[units], limit, spirals)
     turns = turns_for(start, end, centres, batch.clockwise, batch.sweeps)
     sweeps = arc_sweeps(start, end, centres, batch.clockwise, turns)
-    return centres, turns, sweeps, (residual <= limit) & near & (turns >= 1)
+    accepted = ~arc_radii_refused(start, end, centres, [units] * len(centres))
+    return centres, turns, sweeps, (residual <= limit) & near & accepted & (turns >= 1)
 
 
 def consistent_centres(start: np.ndarray, end: np.ndarray, centre: np.ndarray, agreement: float,
-                       limit: float) -> tuple[np.ndarray, np.ndarray]:
+                       limit: float, spirals: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Centres (k, 2) whose start and end radii agree, near the corrected ones, and which exist.
 
-    A corrected centre is kept when its radii already agree; otherwise it
-    moves onto the chord's perpendicular bisector, if that is a move of at
-    most ``limit``. (For a nearly full circle the chord is tiny and the
-    bisector far away: such an arc is linearized rather than bent.)
+    A corrected centre is kept when its radii already agree, or when the
+    intended arc is a spiral (``spirals``: the corrected spiral is what is
+    meant); otherwise it moves onto the chord's perpendicular bisector, if
+    that is a move of at most ``limit``. (For a nearly full circle the chord
+    is tiny and the bisector far away: such an arc is linearized rather than
+    bent.)
     """
     agree = radius_mismatches(start, end, centre) <= agreement
+    if spirals is not None:
+        agree |= spirals
     moved = bisector_centres(start, end, centre)
     near = agree | (np.hypot(moved[:, 0] - centre[:, 0], moved[:, 1] - centre[:, 1]) <= limit)
     return np.where(agree[:, None], centre, moved), near

@@ -61,6 +61,7 @@ class PlannedTarget:
     start: tuple[Decimal, ...] | None = None
     centre: tuple[Decimal, Decimal] | None = None
     interior: Interior | None = None
+    added: int = 0  # lines written for it besides its pieces' (a G91 cycle's hole written out as a block)
 
     @property
     def target(self) -> Target:
@@ -77,7 +78,7 @@ class PlannedTarget:
 
     @property
     def lines_added(self) -> int:
-        return len(self.pieces) - 1
+        return len(self.pieces) - 1 + self.added
 
 
 def decimals_for(binding: Binding, index: int, units: str | None) -> int:
@@ -118,6 +119,8 @@ class Planner:
         # The G-code motion mode the rewritten program has where it differs from the original's.
         self.override: str | None = None
         self.override_end = 0
+        self.cycles: dict[int, PlannedTarget] = {}  # the plans of a G91 canned cycle's later points
+        self.cycle_words: tuple[Decimal, Decimal] | None = None  # the Z and R the last G91 cycle block wrote
 
     def run(self) -> list[PlannedTarget]:
         planned = []
@@ -125,7 +128,13 @@ class Planner:
             if point.target is None:
                 self.commanded.append(self._defined(point))
                 continue
-            if point.rebase:
+            if point.repeat is not None:  # a G91 canned cycle: its L holes are planned together
+                if index not in self.cycles:
+                    from rewriter.pipeline.cycles import plan_cycle
+
+                    self.cycles.update(plan_cycle(self, index))
+                plan = self.cycles.pop(index)
+            elif point.rebase:
                 plan = self._rebased(point)
             elif point.retract is not None:
                 plan = self._retracted(point, self.corrected[index])

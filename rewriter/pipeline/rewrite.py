@@ -50,7 +50,7 @@ from rewriter.pipeline.plan import PlannedTarget, decimals_for, plan_edits
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText, Span
 from rewriter.pipeline.track import (
-    ARC_RADIUS_TOLERANCE,
+    written_arcs_refused,
     Issue,
     IssueKind,
     Point,
@@ -228,6 +228,8 @@ def _one_edit_per_place(program: Program, planned: list[PlannedTarget]) -> tuple
     conflicts: list[LocatedError] = []
     edits: list[Edit] = []
     for plan in planned:
+        if plan.point.repeat is not None and plan.point.repeat[0] > 0:
+            continue  # a later hole of a G91 canned cycle: the same run of the line as its first
         key = (plan.target.span.start, plan.target.span.end, plan.point.retract is None)
         first = runs.setdefault(key, plan)
         if first is plan:
@@ -633,18 +635,18 @@ def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
     program = parse_program(SourceText(text, source.path), dialect)
     track = track_program(program, binding, options)
     again = [p for p in track.points if p.target is not None]
-    pieces = [(plan.target, piece) for plan in planned for piece in plan.pieces]
+    pieces = [(plan.point, piece) for plan in planned for piece in plan.pieces]
     if len(again) != len(pieces):
         raise VerificationError(source.path, f"{len(pieces)} statements planned, {len(again)} read back")
     expected = [np.array([float(v) for v in piece]) for _, piece in pieces]
     close = _rows_close([point.nominal for point in again], expected)
     # Only rows that fail or carry an arc need a look, in file order (the first problem is reported).
     for row in (i for i, point in enumerate(again) if not close[i] or point.arc is not None):
-        point, target = again[row], pieces[row][0]
+        point, target = again[row], pieces[row][0].target
         if not close[row]:
             raise VerificationError(
                 source.path, f"line {target.line}: read back {point.nominal.tolist()}, planned {expected[row].tolist()}")
-        _check_arc_radius(source.path, point)
+        _check_arc_radius(source.path, point, pieces[row][0])
     for point, plan in zip([p for p in again if p.arc is not None],
                            [p for p in planned if p.interior is not None and p.interior.keep_arc]):
         _check_arc_sweep(source.path, point, plan)
@@ -677,10 +679,15 @@ def _check_arc_sweep(path: str, point: Point, plan: PlannedTarget) -> None:
                                       f"the program means {np.degrees(plan.interior.arc.sweep):.1f}°")
 
 
-def _check_arc_radius(path: str, point: Point) -> None:
+def _check_arc_radius(path: str, point: Point, planned: Point) -> None:
+    """A read-back arc passes a controller's check and is as round as the program's own (``planned``'s)."""
     plane = list(point.arc.plane)
-    mismatch = float(radius_mismatches(point.start[None, plane], point.nominal[None, plane], point.arc.centre[None])[0])
-    if mismatch > ARC_RADIUS_TOLERANCE[point.units]:
+    start, end, centre = point.start[None, plane], point.nominal[None, plane], point.arc.centre[None]
+    own = 0.0
+    if planned.arc is not None and planned.start is not None:
+        own = radius_mismatches(planned.start[None, plane], planned.nominal[None, plane], planned.arc.centre[None])
+    if written_arcs_refused(start, end, centre, [point.units], own)[0]:
+        mismatch = float(radius_mismatches(start, end, centre)[0])
         raise VerificationError(path, f"line {point.target.line}: the arc's start and end radii differ by "
                                       f"{mismatch:.6g}, more than a controller accepts")
 
@@ -688,7 +695,7 @@ def _check_arc_radius(path: str, point: Point) -> None:
 def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget],
              batch: _Batch, interiors: dict | None = None) -> tuple[TargetReport, ...]:
     planned = [plan for plan in planned if _reported(plan.point)]
-    ends = batch.is_end
+    ends = batch.is_end & np.array([_reported(point) for point in batch.points], dtype=bool)
     intended = batch.correction.intended[ends]
     units = [u for u, end in zip(batch.units, ends) if end]
     # Free coordinates are held where they were corrected (the rows), so their error means something.

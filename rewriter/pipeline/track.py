@@ -25,6 +25,7 @@ on them, and otherwise leaves it as written with a warning
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -74,6 +75,8 @@ _UNSUPPORTED = {
     MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
     MotionKind.SPLINE: "splines (G5.x) are not compensated yet; replace them by line segments",
+    MotionKind.LATHE_CYCLE: "a lathe cycle cuts a path the controller works out from its contour subroutine "
+    "and its stock allowances, which is not compensated; write the passes out as G0/G1/G2/G3 moves",
     MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
     "machine position; move to the point with G0 first",
 }
@@ -85,8 +88,34 @@ _ABSOLUTE = (Reference.ABSOLUTE, Reference.MACHINE)
 _HOME_ZERO = {"HM", "FI"}  # both leave the position at 0 once the move is done (DMC ref. HM, FI)
 
 
-#: A controller's radius check for arcs (LinuxCNC: start and end radius within 0.002 mm / 0.0002 in).
-ARC_RADIUS_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002}
+#: LinuxCNC's check of a centre-format arc (interp_arc.cc ``arc_data_ijk``, interp_internal.hh): start and end
+#: radii that differ by more than 100 times this, or by more than this and 0.1% of the radius, are refused.
+#: Within it the arc is a spiral, its radius changing evenly with the angle (posemath's ``pmCirclePoint``).
+ARC_RADIUS_TOLERANCE = {"mm": 2 * 0.01 * math.sqrt(2), "in": 2 * 0.001 * math.sqrt(2), None: 2 * 0.01 * math.sqrt(2)}
+SPIRAL_RELATIVE_TOLERANCE = 0.001
+#: How far apart the radii of an arc the rewriter writes may be beyond those of the program's own arc: a
+#: circle stays a circle to the printed digits (so a centre left unrewritten is caught, not run as a spiral).
+WRITTEN_ARC_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002}
+
+
+def arc_radii_refused(start: np.ndarray, end: np.ndarray, centre: np.ndarray, units: list) -> np.ndarray:
+    """Which of k arcs (plane points (k, 2), program ``units`` each) a controller refuses for their radii."""
+    from rewriter.robot.path import radius_mismatches
+
+    mismatch = radius_mismatches(start, end, centre)
+    tolerance = np.array([ARC_RADIUS_TOLERANCE[u] for u in units], dtype=float).reshape(mismatch.shape)
+    radius = np.maximum(np.hypot(*(start - centre).T), np.hypot(*(end - centre).T))
+    return (mismatch > 100 * tolerance) | ((mismatch > tolerance) & (mismatch > SPIRAL_RELATIVE_TOLERANCE * radius))
+
+
+def written_arcs_refused(start: np.ndarray, end: np.ndarray, centre: np.ndarray, units: list,
+                         intended: np.ndarray | float = 0.0) -> np.ndarray:
+    """:func:`arc_radii_refused`, and arcs whose radii differ by more than the ``intended`` arcs' did
+    (their radius mismatches) plus :data:`WRITTEN_ARC_TOLERANCE`: what the read-back checks."""
+    from rewriter.robot.path import radius_mismatches
+
+    slack = np.array([WRITTEN_ARC_TOLERANCE[u] for u in units], dtype=float)
+    return arc_radii_refused(start, end, centre, units) | (radius_mismatches(start, end, centre) > intended + slack)
 
 
 class IssueKind(str, Enum):
@@ -183,6 +212,8 @@ class Point:
     rescale: np.ndarray | None = None
     shift: np.ndarray | None = None
     group: object | None = None  # Galil: the BG group this target is (rewriter.dialects.galil.track.GroupPlan)
+    #: A G91 canned cycle: (k, L) for its k-th hole of L (the hole and its R level point both carry it).
+    repeat: tuple[int, int] | None = None
 
 
 @dataclass
@@ -321,6 +352,9 @@ class Tracker:
             self._forget(where)
             self.cycle = {}
             return
+        if target.modal.distance is not Reference.ABSOLUTE:
+            self._canned_steps(target, slots, depth, retract)
+            return
         before = self.nominal[depth] if depth is not None else None
         before_source = self.source[depth] if depth is not None else -1
         hole = dict(slots)
@@ -351,13 +385,72 @@ class Tracker:
         self.cycle["r"] = (r_level, len(self.points) - 1)
         self._after_cycle(target, depth, (before, before_source), r_level, len(self.points) - 1)
 
+    def _canned_steps(self, target: Target, slots: dict[int, Slot], depth: int, retract: Slot | None) -> None:
+        """G73, G81-G89 in G91: L holes, each a step of the plane words from the one before.
+
+        LinuxCNC's rules (canned cycles, G91): the R level is R above the
+        level the tool has before the block, the bottom Z below R; both are
+        worked out once and serve all L holes. Each hole is a pair of points,
+        as in G90, marked with its repeat so that the planner can write the
+        steps again, or write the holes out one block each where they need
+        different corrections.
+        """
+        where = f"the {target.command} at {target.line}:{target.column}"
+        plane = {i for i in slots if i != depth}
+        why = self._why_unresolved(target, slots)
+        if not why and self.nominal[depth] is None:
+            why = f"the level before the cycle is unknown ({self.unknown_why[depth]}): its R is a step from it"
+        if why:
+            self._issue(IssueKind.UNRESOLVED, target.line, target.column, target.command, why)
+            self._forget(where)
+            self.cycle = {}
+            return
+        level, level_source = self.nominal[depth], self.source[depth]
+        r_step = retract.value.value if retract is not None else self.cycle["r_step"]
+        z_step = slots[depth].value.value if depth in slots else self.cycle["z_step"]
+        repeats = _word_number(self.program, target, "L")
+        if repeats is None and _has_word(self.program, target, "L"):
+            self._issue(IssueKind.UNRESOLVED, target.line, target.column, target.command,
+                        "its L (how many holes) is not a plain number, so where the holes are is not known")
+            self._forget(where)
+            self.cycle = {}
+            return
+        clear, repeats = level + r_step, max(int(repeats or 1), 1)
+        given = {i: s for i, s in slots.items() if i in plane}
+        for k in range(repeats):
+            nominal = list(self.nominal)
+            for index, slot in given.items():
+                nominal[index] += slot.value.value
+            nominal[depth] = clear + z_step
+            self.points.append(Point(np.array(nominal, dtype=float), tuple(self.source), target,
+                                     {**given, **({depth: slots[depth]} if depth in slots else {})},
+                                     relative=True, units=target.modal.units, start=np.array(self.nominal, float),
+                                     before=tuple(self.source), repeat=(k, repeats)))
+            hole = len(self.points) - 1
+            self._set(range(len(nominal)), nominal, hole)
+            nominal[depth] = clear
+            self.points.append(Point(np.array(nominal, dtype=float), tuple(self.source), target,
+                                     {depth: retract} if retract is not None else {}, relative=True,
+                                     units=target.modal.units, before=tuple(self.source), retract=depth,
+                                     repeat=(k, repeats)))
+            self._after_cycle(target, depth, (level, level_source), clear, len(self.points) - 1)
+        self.cycle = {"r_step": r_step, "z_step": z_step}  # sticky as numbers: steps in the next G91 block
+
     def _canned_refusal(self, target: Target, depth: int | None, retract: Slot | None) -> str:
         if target.command.upper() == "G76":
             return "G76 threading cycles are not compensated yet; expand them into G33/G1 moves"
-        if target.modal.distance is not Reference.ABSOLUTE:
-            return ("a canned cycle in G91 (its holes step from one another, L times) is not compensated yet; "
-                    "write the holes in G90")
+        relative = target.modal.distance is not Reference.ABSOLUTE
+        if relative and depth is None:
+            return "a canned cycle in G91 whose depth axis is not the robot's is not compensated; write it in G90"
         if depth is None:
+            return ""
+        if relative:
+            if retract is None and "r_step" not in self.cycle:
+                return "a canned cycle in G91 without an R step (and none from a G91 block before)"
+            if depth not in self._robot_slots(target) and "z_step" not in self.cycle:
+                return "a canned cycle in G91 without a Z step (and none from a G91 block before)"
+            if retract is not None and not retract.resolved:
+                return f"R is {retract.value.reason.value} {retract.value.text!r}"
             return ""
         if retract is None and "r" not in self.cycle:
             return "a canned cycle without an R level (and none from the block before)"
@@ -636,10 +729,11 @@ class Tracker:
             else:
                 offsets = np.array([centre_slots[k].value.value if k in centre_slots else 0.0 for k in (0, 1)])
                 centre = offsets + frame[list(plane)] if absolute else p0 + offsets
-            mismatch = float(radius_mismatches(p0[None], p1[None], centre[None])[0])
-            if mismatch > ARC_RADIUS_TOLERANCE[target.modal.units]:
-                raise ValueError(f"the arc's start and end radii differ by {mismatch:.6g}, more than a "
-                                 "controller accepts: check its centre words")
+            if arc_radii_refused(p0[None], p1[None], centre[None], [target.modal.units])[0]:
+                mismatch = float(radius_mismatches(p0[None], p1[None], centre[None])[0])
+                raise ValueError(f"the arc's start and end radii differ by {mismatch:.6g}, more than LinuxCNC "
+                                 "accepts (0.1% of the radius, and at most 2.83 mm or 0.283 in): check its centre "
+                                 "words")
         except ValueError as error:
             self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, str(error))
             self._forget(f"the {target.command} at {target.line}:{target.column}")
@@ -860,6 +954,12 @@ def _word_number(program: Program, target: Target, letter: str) -> float | None:
     text = re.sub(r"\([^)]*\)|;.*", "", text)
     match = re.search(rf"(?<![A-Za-z]){letter}\s*([-+]?(?:\d+\.?\d*|\.\d+))", text, re.IGNORECASE)
     return float(match.group(1)) if match else None
+
+
+def _has_word(program: Program, target: Target, letter: str) -> bool:
+    """Whether the block has a ``letter`` word, outside comments, whatever its value."""
+    text = re.sub(r"\([^)]*\)|;.*", "", program.source.text[target.span.start:target.span.end])
+    return re.search(rf"(?<![A-Za-z]){letter}", text, re.IGNORECASE) is not None
 
 
 def track_program(program: Program, binding: Binding, options: TrackOptions | None = None) -> Track:

@@ -197,7 +197,7 @@ def sample_paths(starts: np.ndarray, ends: np.ndarray, arcs: list[Arc | None], s
         rows = np.array([k for k, arc in enumerate(arcs) if arc is not None and arc.plane == plane])
         centre = np.array([arcs[k].centre for k in rows])
         sweep = np.array([arcs[k].sweep for k in rows])
-        _arc_points(values, rows, plane, starts, centre, sweep, s)
+        _arc_points(values, rows, plane, starts, ends, centre, sweep, s)
     return values
 
 
@@ -207,19 +207,26 @@ def sample_arcs(starts: np.ndarray, ends: np.ndarray, planes: np.ndarray, centre
     values = starts[:, None, :] + s[:, :, None] * (ends - starts)[:, None, :]
     for plane in {tuple(p) for p in np.unique(planes, axis=0).tolist()}:
         rows = np.flatnonzero((planes[:, 0] == plane[0]) & (planes[:, 1] == plane[1]))
-        _arc_points(values, rows, plane, starts, centres[rows], sweeps[rows], s)
+        _arc_points(values, rows, plane, starts, ends, centres[rows], sweeps[rows], s)
     return values
 
 
 def _arc_points(values: np.ndarray, rows: np.ndarray, plane: tuple[int, int], starts: np.ndarray,
-                centre: np.ndarray, sweep: np.ndarray, s: np.ndarray) -> None:
-    """Overwrite the plane coordinates of ``values[rows]`` with points on the arcs."""
+                ends: np.ndarray, centre: np.ndarray, sweep: np.ndarray, s: np.ndarray) -> None:
+    """Overwrite the plane coordinates of ``values[rows]`` with points on the arcs.
+
+    Where the end radius differs from the start's (a spiral the controller
+    accepts), the radius changes evenly with the angle, as LinuxCNC moves
+    it (posemath ``pmCirclePoint``); so every sampled arc ends on its end point.
+    """
     i, j = plane
-    radius = np.hypot(starts[rows, i] - centre[:, 0], starts[rows, j] - centre[:, 1])
+    r0 = np.hypot(starts[rows, i] - centre[:, 0], starts[rows, j] - centre[:, 1])
+    r1 = np.hypot(ends[rows, i] - centre[:, 0], ends[rows, j] - centre[:, 1])
     a0 = np.arctan2(starts[rows, j] - centre[:, 1], starts[rows, i] - centre[:, 0])
     angle = a0[:, None] + sweep[:, None] * s[rows]
-    values[rows, :, i] = centre[:, :1] + radius[:, None] * np.cos(angle)
-    values[rows, :, j] = centre[:, 1:] + radius[:, None] * np.sin(angle)
+    radius = r0[:, None] + (r1 - r0)[:, None] * s[rows]
+    values[rows, :, i] = centre[:, :1] + radius * np.cos(angle)
+    values[rows, :, j] = centre[:, 1:] + radius * np.sin(angle)
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,9 @@ MOTION: dict[str, MotionKind] = {
     "G38.3": MotionKind.PROBE,
     "G38.4": MotionKind.PROBE,
     "G38.5": MotionKind.PROBE,
+    # LinuxCNC's lathe cycles (g-code.adoc G70, G71, G72): finishing and roughing along the contour of the
+    # subroutine Q names.
+    **dict.fromkeys(("G70", "G71", "G71.1", "G71.2", "G72", "G72.1", "G72.2"), MotionKind.LATHE_CYCLE),
     "G73": MotionKind.CANNED,
     "G76": MotionKind.CANNED,
     **{f"G{n}": MotionKind.CANNED for n in range(81, 90)},

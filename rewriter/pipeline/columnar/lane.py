@@ -61,7 +61,7 @@ from rewriter.robot.path import (
 )
 from rewriter.pipeline.plan import decimals_for
 from rewriter.robot.signature import Signature
-from rewriter.pipeline.track import ARC_RADIUS_TOLERANCE
+from rewriter.pipeline.track import written_arcs_refused
 
 if TYPE_CHECKING:
     from rewriter.pipeline.columnar.head import Head
@@ -496,14 +496,14 @@ class Checker:
             raise VerificationError(self.path, f"{len(plan.arc_rows)} arcs planned, {len(arcs.rows)} read back")
         start = np.take_along_axis(at.starts[arcs.rows], arcs.planes, axis=1)
         end = np.take_along_axis(at.nominal[arcs.rows], arcs.planes, axis=1)
-        mismatch = radius_mismatches(start, end, arcs.centres)
-        limit = np.array([ARC_RADIUS_TOLERANCE[u] for u in tables.units[tids[arcs.rows]].tolist()])
+        refused = written_arcs_refused(start, end, arcs.centres, tables.units[tids[arcs.rows]].tolist())
         sweep = arc_sweeps(start, end, arcs.centres, arcs.clockwise)
-        for k in np.flatnonzero((mismatch > limit) | (np.abs(sweep - plan.sweeps) > np.pi / 2))[:1].tolist():
+        for k in np.flatnonzero(refused | (np.abs(sweep - plan.sweeps) > np.pi / 2))[:1].tolist():
             line = first_line + int(at.lines[arcs.rows[k]])
-            if mismatch[k] > limit[k]:
+            if refused[k]:
+                mismatch = radius_mismatches(start[k:k + 1], end[k:k + 1], arcs.centres[k:k + 1])[0]
                 raise VerificationError(self.path, f"line {line}: the arc's start and end radii differ by "
-                                                   f"{mismatch[k]:.6g}, more than a controller accepts")
+                                                   f"{mismatch:.6g}, more than a controller accepts")
             raise VerificationError(self.path, f"line {line}: the kept arc would turn {np.degrees(sweep[k]):.1f}°, "
                                                f"the program means {np.degrees(plan.sweeps[k]):.1f}°")
 
@@ -591,9 +591,9 @@ def _within_magnitude(values: np.ndarray, lines: np.ndarray) -> None:
 
 
 def _check_radii(start: np.ndarray, end: np.ndarray, centre: np.ndarray, units: np.ndarray, lines: np.ndarray) -> None:
-    """An arc the program gives with radii a controller rejects is the whole-file path's to report."""
-    limit = np.array([ARC_RADIUS_TOLERANCE[u] for u in units.tolist()])
-    bad = np.flatnonzero(radius_mismatches(start, end, centre) > limit)
+    """An arc the program gives with radii a controller rejects is the whole-file path's to report, and
+    so is a spiral (radii that differ by more than the printed digits), which its read-back allows for."""
+    bad = np.flatnonzero(written_arcs_refused(start, end, centre, units.tolist()))
     if len(bad):
         raise Declined("an arc whose start and end radii differ", int(lines[bad[0]]))
 
