@@ -176,3 +176,22 @@ def test_offsets_nothing_here_follows_are_errors_with_the_reason(tmp_path, capsy
     source.write_text(text)
     assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(tmp_path / "out.ngc")]) == EXIT_FAILED
     assert why in capsys.readouterr().err
+
+
+def test_the_signature_can_say_the_g92_offset_a_program_starts_with(tmp_path, capsys):
+    # The program clears G92 only after its first move (g76.ngc in the corpus does so): where the frame
+    # then goes depends on the offset it started with, which LinuxCNC keeps between runs.
+    text = "G21 G90 G54\nG0 X10 Y10 Z10\nG92 Z0\nG0 Z-2\nG92.1\nG0 X20 Y20 Z5\n"
+    source, out = tmp_path / "in.ngc", tmp_path / "out.ngc"
+    source.write_text(text)
+    assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(out)]) == EXIT_FAILED
+    assert "[gcode.work_offsets.G92]" in capsys.readouterr().err and not out.exists()
+    signature = tmp_path / "cleared.toml"
+    signature.write_text(GANTRY.read_text() + "\n[gcode.work_offsets.G92]\nx = 0.0\ny = 0.0\nz = 0.0\n")
+    assert main(["rewrite", str(source), "-s", str(signature), "-o", str(out), "--max-deviation", "none"]) == 0, \
+        capsys.readouterr().err
+    origins = {"G54": [0.0, 0.0, 0.0]}
+    intended, commanded = robot_targets(text, origins), robot_targets(out.read_text(), origins)
+    assert np.allclose(intended, [[10, 10, 10], [10, 10, 8], [20, 20, 5]])
+    landed = np.array([gantry_landing(gantry_data(), c) for c in commanded])
+    assert np.abs(landed - np.array(intended)).max() < 1.5e-4

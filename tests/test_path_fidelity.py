@@ -166,7 +166,9 @@ def test_linearized_modal_arcs_become_g1_and_the_mode_is_restored_after(tmp_path
     program = START + b"G2 X120 Y120 I20 J0 F500\nX140 Y100 I0 J-20\nG0 Z60\nG2 X160 Y80 I20 J0\n"
     out = rewrite(tmp_path, "m.ngc", program, GANTRY, "--arcs", "linearize", "--max-deviation", "0.002")
     lines = out.read_bytes().decode().splitlines()[1:]  # after the marker
-    assert not any(re.search(r"G0*[23](?![\d.])|[IJ]-?\d", line) for line in lines)
+    # No arc word is left outside the comments that say which arc each run of chords was.
+    assert not any(re.search(r"G0*[23](?![\d.])|[IJ]-?\d", line.split(";")[0]) for line in lines)
+    assert sum(" ; rewriter linearized " in line for line in lines) == 3
     assert lines[2].startswith("G1 X")
     # Z on this gantry is tilted, so the rapid gains X and Y words; the arc after it was
     # written with its own G2, which is now G1.

@@ -234,6 +234,37 @@ def test_undo_keeps_kept_arcs_as_arcs_on_their_nominal_centres(tmp_path):
             assert abs(got[word] - value) <= 2e-4, (word, want, got)  # a few counts of 5 mm / 2000
 
 
+def test_a_linearized_arc_says_which_line_it_was_and_undo_gives_that_line_back(tmp_path):
+    """Linearized, each arc's first chord line ends with a comment holding the arc's line and how many lines
+    its chords take; undone, the arc's line is back, byte for byte, not chords on the nominal arc."""
+    source = ROOT / "examples" / "gantry_arcs.ngc"
+    done, undone = tmp_path / "done.ngc", tmp_path / "undone.ngc"
+    assert main(["rewrite", str(source), "-s", GANTRY, "--arcs", "linearize", "-o", str(done), "-q"]) == 0
+    original = source.read_text().splitlines()
+    arc_lines = [line for line in original if line.startswith(("G2 ", "G3 "))]
+    written = done.read_text().splitlines()
+    tagged = [line for line in written if " ; rewriter linearized " in line]
+    assert [line.split(" lines: ", 1)[1] for line in tagged] == arc_lines
+    for line in tagged:  # the count is the chord lines: this one and the plain axis-word lines after it
+        count, at = int(line.split(" ; rewriter linearized ")[1].split()[0]), written.index(line)
+        assert all(w.startswith("X") or w.startswith("Y") for w in written[at + 1 : at + count])
+        assert not written[at + count].startswith(("X", "Y"))
+    assert main(["rewrite", str(done), "-s", GANTRY, "--undo", "-o", str(undone), "-q"]) == 0
+    back = undone.read_text().splitlines()
+    assert len(back) == len(original) and [line for line in back if line.startswith(("G2 ", "G3 "))] == arc_lines
+
+
+def test_undo_of_an_arc_tag_whose_chords_were_cut_off_is_a_located_error(tmp_path, capsys):
+    source = ROOT / "examples" / "gantry_arcs.ngc"
+    done = tmp_path / "done.ngc"
+    assert main(["rewrite", str(source), "-s", GANTRY, "--arcs", "linearize", "-o", str(done), "-q"]) == 0
+    lines = done.read_text().splitlines()
+    last = max(i for i, line in enumerate(lines) if " ; rewriter linearized " in line)
+    done.write_text("\n".join(lines[: last + 3]) + "\n")  # the file cut short inside the last arc's chords
+    err = rewrite_fails(capsys, done, "--undo", signature=GANTRY)
+    assert f"{done}:{last + 1}:" in err and "undo error: the arc's tag says its chords take" in err
+
+
 def test_undo_refuses_a_program_compensated_for_another_robot(tmp_path, capsys):
     done = tmp_path / "done.ngc"
     assert main(["rewrite", str(ROOT / "examples" / "gantry_pocket.ngc"), "-s", GANTRY, "-o", str(done)]) == 0

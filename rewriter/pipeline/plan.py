@@ -27,6 +27,7 @@ from rewriter.pipeline.binding import PROGRAM_LENGTH_SCALE, Binding, Space
 from rewriter.text.edits import Edit
 from rewriter.errors import CompensationError, LocatedError
 from rewriter.pipeline.interior import Interior
+from rewriter.pipeline.linearized import tag as linearized_tag
 from rewriter.ir import Computed, Dialect, MotionKind, NumberLiteral, Program, Reference, Role, Slot, Target
 from rewriter.text.numbers import GALIL_MAX, GALIL_MIN, format_like, quantize, style_of
 from rewriter.text.source import Span
@@ -185,10 +186,14 @@ class Planner:
         pieces = [first]
         for end in ends[1:]:
             pieces.append(self._quantised(point, end, pieces[-1]))
+        gcode_arc = point.target.kind in ARC_KINDS and self.program.dialect is Dialect.GCODE
+        if gcode_arc and not (interior is not None and interior.keep_arc) and not self.undo:
+            at = line_end(self.source, point.target.line)  # after added words, before added lines
+            edits.append(Edit(Span(at, at), "", linearized_tag(len(pieces), self.source.line_text(point.target.line))))
         if len(pieces) > 1:
             edits.append(self._insert_pieces(point, pieces))
         centre = None
-        if point.target.kind in ARC_KINDS and self.program.dialect is Dialect.GCODE:
+        if gcode_arc:
             keep = interior is not None and interior.keep_arc
             centre, arc_edits = self._arc_words(point, start, interior) if keep else (None, [])
             edits += arc_edits + self._motion_mode(point, keep)

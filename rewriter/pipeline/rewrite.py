@@ -7,7 +7,7 @@ command line and :mod:`rewriter.text.files` touch the file system.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from decimal import Decimal
 
 import numpy as np
@@ -42,6 +42,7 @@ from rewriter.pipeline.options import (  # noqa: F401 - GALIL_LINE_LENGTH, DEFAU
     RewriteOptions,
     Unresolved,
 )
+from rewriter.pipeline.linearized import restorations as linearized_runs
 from rewriter.pipeline.marker import add_marker, find_marker, remove_marker
 from rewriter.dialects import parse_program
 from rewriter.dialects.gcode.evaluate import EvaluationError
@@ -121,6 +122,58 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
         from rewriter.dialects.mavlink import rewrite_mission
 
         return rewrite_mission(source, signature, options)
+    result = _rewrite(source, dialect, signature, options)
+    if options.undo and dialect is Dialect.GCODE:
+        runs = linearized_runs(source)
+        if runs:
+            return _arcs_restored(result, runs)
+    return result
+
+
+def _arcs_restored(result: RewriteResult, runs: tuple[Edit, ...]) -> RewriteResult:
+    """``--undo``: each linearized arc's original line in place of its undone chords.
+
+    The chords, undone, lie on the nominal arc and end where it ends; the
+    read-back checks that the arc's line ends there too and that nothing
+    else moves.
+    """
+    inside = [e for e in result.edits if not any(r.span.start <= e.span.start and e.span.end <= r.span.end
+                                                 and len(r.span) for r in runs)]
+    edits = effective_edits([*inside, *runs])
+    text = apply_edits(result.source.text, edits)
+    _verify_restored(result, text, runs)
+    return replace(result, text=text, edits=tuple(edits))
+
+
+def _verify_restored(result: RewriteResult, text: str, runs: tuple[Edit, ...]) -> None:
+    """The restored program reads back as the undone one with each run of chords one arc, ending as they did."""
+    source = result.source
+    def targets(body: str) -> list[Point]:
+        program = parse_program(SourceText(body, source.path), Dialect.GCODE)
+        return [p for p in track_program(program, result.binding).points if p.target is not None]
+
+    undone, restored = targets(result.text), targets(text)
+    undone_text = SourceText(result.text, source.path)
+
+    def undone_line(offset: int) -> int:  # where a place of the compensated program is in the undone text
+        moved = offset + sum(len(e.new_text) - len(e.old_text) for e in result.edits if e.span.end <= offset)
+        return undone_text.line_col(moved)[0]
+
+    chords = set()  # the lines of each run but its last, whose chord ends where the arc does
+    for run in runs:
+        chords |= set(range(undone_line(run.span.start), undone_line(run.span.end)))
+    collapsed = [p for p in undone if p.target.line not in chords]
+    if len(collapsed) != len(restored):
+        raise VerificationError(source.path, f"{len(collapsed)} targets undone, {len(restored)} after the arcs' "
+                                             "lines were put back")
+    for a, b in zip(collapsed, restored):
+        if not np.allclose(a.nominal, b.nominal, rtol=0, atol=2e-3 * max(1.0, np.abs(b.nominal).max())):
+            raise VerificationError(source.path, f"line {b.target.line}: the restored arc ends at "
+                                                 f"{b.nominal.tolist()}, its undone chords at {a.nominal.tolist()}")
+
+
+def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options: RewriteOptions) -> RewriteResult:
+    """:func:`rewrite_text` of G-code and Galil programs."""
     identity = signature.is_identity and options.identity_shortcut and not options.undo
     try:
         program = parse_program(source, dialect)

@@ -942,7 +942,8 @@ def _register_text(register: str) -> str:
     """What an unknown offset register is, for a message."""
     if register == "G92":
         return ("the G92 offset in force when the program starts (LinuxCNC keeps it between runs: "
-                "clear it with G92.1 before the first move)")
+                "clear it with G92.1 before the first move, or give it in the signature, "
+                "[gcode.work_offsets.G92], zero on a machine that clears it at start-up)")
     if register in WORK_SYSTEMS:
         return f"the origin of {register}, which the program does not set"
     return f"{register}, set where the machine's position was unknown"

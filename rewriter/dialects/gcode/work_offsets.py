@@ -59,10 +59,12 @@ class WorkOffsets:
 
     def __init__(self, size: int, known: dict[str, dict[int, float]] | None = None) -> None:
         self.size = size
+        known = dict(known or {})
+        start = known.pop("G92", {})  # the G92 offset in force when the program starts, if the signature says
         self.systems: dict[str, list[Level]] = {}
-        for name, values in (known or {}).items():
+        for name, values in known.items():
             self.systems[name] = [Level(values[i]) if i in values else Level.of(name) for i in range(size)]
-        self.axis = [Level.of("G92")] * size  # G92 / G52
+        self.axis = [Level(start[i]) if i in start else Level.of("G92") for i in range(size)]  # G92 / G52
         self.saved: list[Level] | None = None  # G92.2 suspends, G92.3 restores
         self.current = "G54"
         self.reference: list[Level] | None = None  # the offsets at the first robot target

@@ -492,7 +492,7 @@ class _Reader:
                  for key in ("home", "g30") if key in table}
         if "work_offsets" in table:
             systems = self.table(table["work_offsets"], "gcode.work_offsets")
-            self.known_keys(systems, WORK_SYSTEMS, "gcode.work_offsets")
+            self.known_keys(systems, (*WORK_SYSTEMS, "G92"), "gcode.work_offsets")
             homes["work_offsets"] = MappingProxyType({
                 system: MappingProxyType(self.home_position(origin, f"gcode.work_offsets.{system}", words, kind_of))
                 for system, origin in systems.items()})
