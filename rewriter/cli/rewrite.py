@@ -274,7 +274,8 @@ def _process(job: Job) -> FileOutcome:
         return failed(job.path, error)
     report = None
     if job.report and result.binding is not None:
-        report = target_report(signature, tuple(signature.kinematics.pose_names), result.targets)
+        report = target_report(signature, tuple(signature.kinematics.pose_names), result.targets,
+                               (result.runtime_targets, result.runtime_rounding))
     return FileOutcome(
         job.path, Status.CHANGED if result.changed else Status.UNCHANGED, output=job.output or "",
         diff=unified_diff(job.path, source.text, result.text) if job.diff else "",

@@ -179,6 +179,10 @@ class ProgramReport:
     path_deviation_before: float  # the largest over the program (0 when no interior was measured)
     path_deviation_after: float
     lines_added: int
+    #: Galil targets set at run time that the controller corrects, and the worst rounding its arithmetic
+    #: causes in any of them over the actuators' travel, in counts (rewriter.dialects.galil.runtime).
+    runtime_targets: int = 0
+    runtime_rounding_counts: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         """The report as JSON-ready values (the keys are the field names, in this order)."""
@@ -186,8 +190,9 @@ class ProgramReport:
 
 
 def target_report(signature: Signature, pose_names: tuple[str, ...],
-                  targets: tuple[TargetReport, ...]) -> ProgramReport:
-    """The report of one program's targets, in the signature's units."""
+                  targets: tuple[TargetReport, ...], runtime: tuple[int, float] = (0, 0.0)) -> ProgramReport:
+    """The report of one program's targets, in the signature's units; ``runtime`` is the count of run-time
+    targets and their worst rounding in counts."""
     scales, units = pose_units(signature)
     before = np.array([t.error_before for t in targets]).reshape(len(targets), len(pose_names))
     after = np.array([t.error_after for t in targets]).reshape(len(targets), len(pose_names))
@@ -209,6 +214,8 @@ def target_report(signature: Signature, pose_names: tuple[str, ...],
         path_deviation_before=_largest(t.deviation_before for t in targets) / length,
         path_deviation_after=_largest(t.deviation_after for t in targets) / length,
         lines_added=sum(t.lines_added for t in targets),
+        runtime_targets=runtime[0],
+        runtime_rounding_counts=runtime[1],
     )
 
 

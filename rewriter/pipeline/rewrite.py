@@ -13,6 +13,7 @@ from decimal import Decimal
 import numpy as np
 
 from rewriter.robot import drive
+from rewriter.robot.compensate import affine_counts
 from rewriter.pipeline.binding import Binding, Space, binding_for
 from rewriter.pipeline.correction import Correction, correct, landing_error
 from rewriter.text.edits import Edit, apply_edits, effective_edits
@@ -108,6 +109,10 @@ class RewriteResult:
     #: A Galil BG group's edits are in the statements that set its axes, before the target's own place.
     edit_owners: tuple[int | None, ...] = ()
     continuation: Continuation | None = field(default=None, compare=False)
+    #: Galil targets set at run time and corrected in the controller's arithmetic, and the worst rounding
+    #: that arithmetic causes in any of them over the actuators' travel, in counts.
+    runtime_targets: int = 0
+    runtime_rounding: float = 0.0
 
     @property
     def changed(self) -> bool:
@@ -140,6 +145,7 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     tracking = track_options(signature, binding, options)
     track = track_program(program, binding, tracking)
     _refuse_unstated(program, binding, signature, track.points)
+    runtime = _runtime_plan(program, binding, signature, track)
     errors, notes = _issue_errors(program, track.issues, options)
     warnings += notes
     if options.max_deviation is None and not options.undo:
@@ -167,6 +173,8 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
                                           undo=options.undo, as_written=as_written)
         edits, repeat_errors = _one_edit_per_place(program, planned)
     errors += plan_errors + repeat_errors
+    if runtime is not None:
+        edits += runtime.edits
     if dialect is Dialect.GALIL:
         edits = effective_edits(edits)
         errors += _line_length_errors(source, edits, options.line_length)
@@ -186,7 +194,22 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     end = _continuation(track, corrected, planned, as_written) if dialect is Dialect.GCODE and not options.undo \
         else None
     return RewriteResult(source, dialect, text, tuple(edits), reports,
-                         tuple(warnings), program.diagnostics, binding, owners, end)
+                         tuple(warnings), program.diagnostics, binding, owners, end,
+                         runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0)
+
+
+def _runtime_plan(program: Program, binding: Binding, signature: Signature, track: Track):
+    """The edits of a Galil program's run-time targets (rewriter.dialects.galil.runtime); their issues join
+    the track's. ``None`` when the program has none."""
+    if not track.runtime:
+        return None
+    from rewriter.dialects.galil.runtime import plan_runtime
+
+    affine = affine_counts(signature)
+    assert affine is not None  # the tracker records run-time groups only for an affine signature
+    plan = plan_runtime(program, affine, binding.letters, track.runtime)
+    track.issues.extend(plan.issues)
+    return plan
 
 
 def plain_move(point: Point) -> bool:
@@ -250,7 +273,9 @@ def _edit_texts(plan: PlannedTarget) -> list[tuple[int, int, str]]:
 def track_options(signature: Signature, binding: Binding, options: RewriteOptions) -> TrackOptions:
     """``--start`` and the signature's home positions, per model coordinate."""
     mapping = signature.gcode
-    if mapping is None or binding.space is Space.COUNTS:
+    if binding.space is Space.COUNTS:  # Galil: run-time targets are corrected where the correction is affine
+        return TrackOptions(options.start, runtime_affine=not options.undo and affine_counts(signature) is not None)
+    if mapping is None:
         return TrackOptions(options.start)
     names = signature.kinematics.pose_names if binding.space is Space.CARTESIAN else signature.kinematics.joint_names
     index = {name: i for i, name in enumerate(names)}

@@ -111,6 +111,9 @@ class TrackOptions:
     g30: dict[int, float] = field(default_factory=dict)
     #: Work coordinate systems' origins in machine coordinates (``[gcode.work_offsets]``).
     work_offsets: dict[str, dict[int, float]] = field(default_factory=dict)
+    #: Galil: the signature's correction is affine in counts, so a BG group set at run time is recorded
+    #: (``Track.runtime``) for the controller to correct, rather than refused (rewriter.dialects.galil.runtime).
+    runtime_affine: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -194,6 +197,8 @@ class Track:
     #: After the last item every robot coordinate is known, in the frame of the first target (no offset
     #: or rotation in force, no canned cycle level carried): a reader could go on from the last point.
     settled: bool = False
+    #: Galil BG groups set at run time, to be corrected in the controller's arithmetic (``runtime_affine``).
+    runtime: list[object] = field(default_factory=list)
 
 
 class Tracker:

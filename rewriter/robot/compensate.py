@@ -30,6 +30,8 @@ from rewriter.robot.drive import counts_from_joints, joints_from_counts
 from rewriter.robot.signature import Signature
 
 __all__ = [
+    "AffineCounts",
+    "affine_counts",
     "FakeTargets",
     "fake_targets",
     "intended_poses_from_counts",
@@ -160,3 +162,49 @@ def landing_poses_from_commanded_poses(
     joints = signature.kinematics.inverse_joints(signature.nominal, poses)
     counts = counts_from_joints(signature.actuators, joints, real=False)
     return landing_poses_from_counts(signature, counts, direction)
+
+
+@dataclass(frozen=True)
+class AffineCounts:
+    """The whole correction in controller counts when it is exactly affine: ``c' = M @ c + b``.
+
+    Attributes
+    ----------
+    matrix : array, shape (n, n)
+        ``M``: compensated counts per program count (1 + a lead error on the
+        diagonal, squareness terms off it).
+    offset : array, shape (n,), counts
+        ``b``: what an absolute target gains besides (the origin error).
+    travel : array, shape (n,), counts
+        The largest ``|c|`` each axis reaches within its actuator's travel:
+        the range over which the controller arithmetic's rounding is bounded.
+    """
+
+    matrix: NDArray[np.float64]
+    offset: NDArray[np.float64]
+    travel: NDArray[np.float64]
+
+
+def affine_counts(signature: Signature) -> AffineCounts | None:
+    """The correction as an affine map of counts, or ``None`` when it is not exactly affine.
+
+    It is when the model says its forward map is affine for both parameter
+    sets (:meth:`KinematicModel.affine_map`) and no drive has a lookup table
+    (a lead error alone is a scale, PreXYT paper §5). Then, with ``S`` the
+    nominal metres per count and ``G = 1 + lead_error`` per drive, the pose a
+    program means is ``o_n + A_n S c`` and the real robot reaches
+    ``o_i + A_i G S c'``; equating them gives
+    ``c' = (G S)^-1 A_i^-1 (A_n S c + o_n - o_i)``.
+    """
+    model = signature.kinematics
+    nominal, identified = model.affine_map(signature.nominal), model.affine_map(signature.identified)
+    if nominal is None or identified is None or signature.has_tables:
+        return None
+    (a_n, o_n), (a_i, o_i) = nominal, identified
+    scale = np.array([a.joint_per_count for a in signature.actuators])
+    gain = 1.0 + np.array([a.lead_error for a in signature.actuators])
+    inverse = np.linalg.inv(a_i)
+    matrix = (inverse @ a_n * scale[None, :]) / (gain * scale)[:, None]
+    offset = (inverse @ (o_n - o_i)) / (gain * scale)
+    travel = np.array([max(abs(lo), abs(hi)) for lo, hi in (a.travel for a in signature.actuators)]) / scale
+    return AffineCounts(matrix, offset, travel)

@@ -20,6 +20,7 @@ import numpy as np
 from rewriter.dialects.galil.expr import NotConstant, whole_count, whole_counts
 from rewriter.dialects.galil.flow import FlowInfo, Snapshot, flow_info, jump_of, merge, same_groups
 from rewriter.dialects.galil.groups import Group, GroupState, Immediate, Jogged, Repeat, Setting, Stopped, Unknown
+from rewriter.dialects.galil.runtime import RUNTIME_REASONS, RuntimeGroup, runtime_reason
 from rewriter.ir import (
     Event,
     EventKind,
@@ -32,6 +33,7 @@ from rewriter.ir import (
     Slot,
     Target,
     Unresolvable,
+    UnresolvedValue,
 )
 from rewriter.pipeline.track import IssueKind, Point, Track, Tracker
 
@@ -183,14 +185,17 @@ class GalilTracker(Tracker):
             # branch forgets the position, as the conservative rule says.
             self._pass(info, _Edges(), unparsed_motion, conservative=True)
             self._settle()
-        return Track(self.points, self.issues)
+        return Track(self.points, self.issues, runtime=list(self.runtime))
 
     # --- one pass over the program ----------------------------------------------
 
     def _pass(self, info: FlowInfo, previous: _Edges, unparsed_motion: set[int],
               conservative: bool = False) -> _Edges:
         """Follow the program once; label entries and subroutine exits come from ``previous`` and this pass."""
+        runtime_affine = self.options.runtime_affine
         Tracker.__init__(self, self.program, self.binding)
+        self.runtime_affine = runtime_affine
+        self.runtime: list[RuntimeGroup] = []
         self.groups = GroupState()
         self.keys: list[object] = [(-1, 0)]  # per point: (item index, n-th point of the item)
         self.key_index: dict[object, int] = {(-1, 0): 0}
@@ -421,12 +426,70 @@ class GalilTracker(Tracker):
             return
         target = self._group_target(group, settings)
         why = self._why_group_unresolved(group, settings, carried)
+        if why and self.runtime_affine:
+            at_run_time = self._at_run_time(group, settings, carried)
+            if at_run_time is True:
+                return
+            if at_run_time:
+                why = (group.bg.line, group.bg.column, "BG", at_run_time)
         if why:
             line, column, command, message = why
             self._issue(IssueKind.UNRESOLVED, line, column, command, message)
             self._group_as_written(group, settings, carried)
             return
         self._add_group(group, target, settings, repeats)
+
+    def _at_run_time(self, group: Group, settings: dict[int, Setting], carried: dict[int, object]) -> bool | str:
+        """Record a group the controller can correct at run time (an affine signature); False if it is not one.
+
+        It is one when every robot setting is a number or an expression of the
+        program's own variables (at least one of them), all are ``PA`` or all
+        ``PR``, no started axis repeats or has an unknown setting, and for
+        ``PA`` every robot axis it does not set is at a known position. After
+        it every robot axis is unknown offline: what it commands is computed
+        by the controller. A group that is one but for an axis's unknown
+        position gives the reason instead.
+        """
+        numbers: dict[int, float] = {}
+        for index, setting in settings.items():
+            value = setting_value(setting)
+            if not isinstance(value, str):
+                numbers[index] = value
+            elif not isinstance(setting.slot.value, UnresolvedValue) or runtime_reason(setting.slot.value):
+                return False
+        relative = {s.relative for s in settings.values()}
+        if len(numbers) == len(settings) or len(relative) != 1:
+            return False
+        if any(isinstance(c, (Repeat, Unknown)) for c in carried.values()):
+            return False
+        absolute = not relative.pop()
+        for index, letter in enumerate(self.binding.letters):
+            if letter is None or index in settings or not absolute:
+                continue
+            if self.nominal[index] is None:
+                word = _word(next(s for s in settings.values() if s.slot.value.span.start not in
+                                  {settings[i].slot.value.span.start for i in numbers}))
+                return (f"{word} is set at run time, and the correction of a PA also depends on axis {letter}, "
+                        f"which the {group.place} does not set and whose position is unknown "
+                        f"({self.unknown_why[index]}); set it in this move too")
+            numbers[index] = self.nominal[index]
+        started = frozenset(i for a in group.started if (i := self.binding.index(a)) is not None)
+        insert_at = max(s.statement.span.end for s in group.settings.values())
+        self.runtime.append(RuntimeGroup(group.bg, settings, numbers, not absolute, started, insert_at))
+        self._forget(f"the {group.place} moves to a target set at run time")
+        return True
+
+    def _runtime_why(self, setting: Setting) -> str:
+        """Why a value known only at run time is not corrected in the controller ('' for other values)."""
+        value = setting.slot.value
+        if not isinstance(value, UnresolvedValue) or value.reason not in RUNTIME_REASONS:
+            return ""
+        if not self.runtime_affine:
+            return ("; it is known only at run time, and the rewriter writes a correction into the program's "
+                    "arithmetic only where the signature's correction is affine (a Cartesian gantry without "
+                    "lookup tables), which this one's is not")
+        why = runtime_reason(value)
+        return f"; it is known only at run time, and {why}" if why else ""
 
     def _refuse_repeat(self, group: Group, repeats: dict[int, Setting]) -> None:
         """A ``BG`` with no new setting that moves a robot axis its ``PR`` distance again."""
@@ -453,7 +516,7 @@ class GalilTracker(Tracker):
             value = setting_value(setting)
             if isinstance(value, str):
                 return (setting.statement.line, setting.statement.column, setting.statement.command,
-                        f"{_word(setting)} is {value}, started by the {group.place}")
+                        f"{_word(setting)} is {value}, started by the {group.place}{self._runtime_why(setting)}")
         for index, state in sorted(carried.items()):
             letter = self.binding.letters[index]
             if isinstance(state, Unknown):

@@ -229,6 +229,16 @@ class KinematicModel(ABC):
         """Starting joints for the Newton solve: the pose components, by default."""
         return np.array(poses, dtype=np.float64, copy=True)
 
+    def affine_map(self, params: VectorParameters) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """``(A, o)`` when the forward map is exactly ``pose = o + A @ joints`` for every joint value, else ``None``.
+
+        A model whose kinematics are affine (a Cartesian gantry) says so here; a
+        program's run-time targets can then be corrected in the controller's own
+        arithmetic. The default, for every other model, is ``None``.
+        """
+        del params
+        return None
+
     def pose_difference(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
         """``a - b`` per pose component, angle components wrapped to [-pi, pi)."""
         d = np.subtract(a, b)

@@ -131,6 +131,10 @@ class CartesianModel(KinematicModel):
         q = self._check_last_axis(joints, self.axes, "joints")
         return params.origin() + q @ params.axes2base().T
 
+    def affine_map(self, params: CartesianParameters) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(A, o)``: the gantry is ``pose = o + A @ joints`` exactly (squareness and origin, no tables)."""
+        return params.axes2base(), params.origin()
+
     def _inverse_closed_form(self, params: CartesianParameters, poses: NDArray[np.float64]) -> NDArray[np.float64]:
         """Solve ``origin + A q = pose``; A is upper triangular with a positive diagonal."""
         inverse = np.linalg.inv(params.axes2base())
