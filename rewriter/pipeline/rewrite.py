@@ -176,8 +176,11 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     if runtime is not None:
         edits += runtime.edits
     if dialect is Dialect.GALIL:
+        from rewriter.dialects.galil.buffer import overflow_errors
+
         edits = effective_edits(edits)
         errors += _line_length_errors(source, edits, options.line_length)
+        errors += overflow_errors(program, {p.target.span.start: len(p.pieces) for p in planned})
     if errors:
         raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
     # Sorted and checked for overlaps once; sorting an already sorted list again is linear.
