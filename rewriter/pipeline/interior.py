@@ -44,9 +44,10 @@ from rewriter.pipeline.track import ARC_KINDS, LINE_KINDS, Point
 
 #: Points per arc for the similarity fit and the check of a kept arc.
 ARC_SAMPLES = 33
-#: How well a kept arc's start and end radii must agree, in program units: half of
-#: LinuxCNC's check (0.002 mm / 0.0002 in), leaving room for the printed digits.
-RADIUS_AGREEMENT = {"mm": 0.001, "in": 0.0001, None: 0.001}
+#: How well a kept arc's start and end radii must agree, in program units: half of a controller's check
+#: (LinuxCNC: start and end radius within 0.002 mm / 0.0002 in). A Galil CR states only its radius, so the end
+#: follows from it; half a count keeps the end within the rounding of its whole-count radius.
+RADIUS_AGREEMENT = {"mm": 0.001, "in": 0.0001, None: 0.001, "counts": 0.5}
 
 
 @dataclass
@@ -105,6 +106,8 @@ class PathMaps:
     def in_program_units(self, length: float, units: str | None) -> float:
         """A length in SI as program units of the first length coordinate."""
         index = next((i for i, r in enumerate(self.binding.revolute) if not r), 0)
+        if self.binding.space is Space.COUNTS:  # Galil: a count of the first linear drive (counts stay counts in SI)
+            return float(length / self.signature.actuators[index].joint_per_count)
         unit = np.ones((1, len(self.binding.letters)))
         return float(length / to_si(self.binding, unit, [units])[0, index])
 
@@ -172,8 +175,8 @@ def _plan_group(points: list[Point], indices: list[int], units: str | None, maps
         before = _as_written([points[i] for i in indices], [interiors[i].arc for i in indices], units, maps)
         for index, deviation in zip(indices, before):
             interiors[index].deviation_before = float(deviation)
-    if arcs is ArcMode.KEEP:  # Galil CR arcs are always linearized into VP segments
-        keepable = [i for i in indices if interiors[i].arc is not None and points[i].arc.sweep is None]
+    if arcs is ArcMode.KEEP:  # Galil CR arcs too: their r, θ0 and Δθ are rewritten (rewriter.dialects.galil.arcs)
+        keepable = [i for i in indices if interiors[i].arc is not None]
         try_keep_arcs([points[i] for i in keepable], [interiors[i] for i in keepable], units, maps, tolerance)
     if tolerance is None:
         return interiors

@@ -369,8 +369,11 @@ class Planner:
 
     def _circle(self, point: Point, ends: list[np.ndarray], start: tuple[Decimal, ...],
                 interior: Interior | None) -> PlannedTarget:
-        """A Galil ``CR`` becomes ``VP`` segments on the intended arc, measured from the sequence start."""
+        """A Galil ``CR`` kept as an arc gets new ``r,θ0,Δθ`` (rewriter.dialects.galil.arcs); otherwise it
+        becomes ``VP`` segments on the intended arc, measured from the sequence start."""
         target = point.target
+        if interior is not None and interior.keep_arc:
+            return self._kept_circle(point, ends[-1], start, interior)
         origin = tuple(self.commanded[point.origin[i]][i] if point.origin[i] >= 0 else Decimal(0)
                        for i in range(len(start)))
         pieces, texts, previous = [], [], start
@@ -385,6 +388,21 @@ class Planner:
         if len(texts) > 1:
             edits.append(self._after(point, texts[1:]))
         return PlannedTarget(point, tuple(pieces), tuple(edits), start, None, interior)
+
+    def _kept_circle(self, point: Point, end: np.ndarray, start: tuple[Decimal, ...],
+                     interior: Interior) -> PlannedTarget:
+        from rewriter.dialects.galil.arcs import kept_circle
+
+        plane = interior.arc.plane
+        off_plane = [self.binding.letters[i] for i in range(len(start))
+                     if i not in plane and quantize(end[i], 0) != start[i]]
+        if off_plane:
+            self.errors.append(CompensationError(
+                self.source.location(point.target.span.start),
+                f"this CR needs axes {', '.join(map(str, off_plane))} to move as well, which an arc in its plane "
+                "cannot command", "use LM/LI with all of the robot's axes, or --arcs linearize"))
+        edits, stops, centre = kept_circle(point.target, plane, start, interior.centre, end, interior.arc.sweep)
+        return PlannedTarget(point, (stops,), tuple(edits), start, centre, interior)
 
     def _after(self, point: Point, texts: list[str]) -> Edit:
         """Added statements after the target: new lines, or ``;``-joined on a Galil line that goes on."""

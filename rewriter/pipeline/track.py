@@ -86,7 +86,8 @@ _HOME_ZERO = {"HM", "FI"}  # both leave the position at 0 once the move is done 
 
 
 #: A controller's radius check for arcs (LinuxCNC: start and end radius within 0.002 mm / 0.0002 in).
-ARC_RADIUS_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002}
+#: A Galil CR (counts) states only its radius, so its end agrees with it by construction: a count is ample.
+ARC_RADIUS_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002, "counts": 1.0}
 
 
 class IssueKind(str, Enum):

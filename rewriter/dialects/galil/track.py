@@ -192,7 +192,8 @@ class GalilTracker(Tracker):
     def _pass(self, info: FlowInfo, previous: _Edges, unparsed_motion: set[int],
               conservative: bool = False) -> _Edges:
         """Follow the program once; label entries and subroutine exits come from ``previous`` and this pass."""
-        runtime_affine = self.options.runtime_affine
+        # Each pass starts afresh (and with default options); the signature's affinity is the caller's.
+        runtime_affine = getattr(self, "runtime_affine", self.options.runtime_affine)
         Tracker.__init__(self, self.program, self.binding)
         self.runtime_affine = runtime_affine
         self.runtime: list[RuntimeGroup] = []
