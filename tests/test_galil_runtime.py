@@ -68,6 +68,8 @@ PA 120000,160000,40000;BG ABC;AM ABC
 PAA=n*1000;BG A;AM A
 PAB=yb-n
 PAA=3000;PAC=5000;BG ABC;AM ABC
+PA 1000,2000,3000;BG ABC;AM ABC
+PAA=xa;PAC=30000;BG ABC;AM ABC
 EN
 """
 
@@ -195,20 +197,20 @@ def test_every_run_time_target_lands_within_a_micrometre(rewritten: tuple[str, d
     for variables in VARIABLES:
         intended = [gantry_pose(c, real=False) for c in run_program(PROGRAM, variables)]
         landed = [gantry_pose(c, real=True) for c in run_program(text, variables)]
-        assert len(intended) == len(landed) == 7
+        assert len(intended) == len(landed) == 9
         errors = np.linalg.norm(np.array(landed) - np.array(intended), axis=1) * 1000.0
         assert errors.max() < 1.0, (variables, errors)
 
 
 def test_the_report_states_a_rounding_that_bounds_the_one_measured(rewritten: tuple[str, dict]) -> None:
     text, report = rewritten
-    assert report["runtime_targets"] == 5
+    assert report["runtime_targets"] == 6
     stated = report["runtime_rounding_counts"]
     assert 0.5 <= stated < 0.6
     # Each rewritten run-time value against the exact counts computed here from the model: a PA's
     # position, a PR's increment (a relative move's rounding adds to where it starts).
     relative = {1, 3}  # the BGs of PRA=hoff[0] and PR dx,dy
-    run_time = {1, 2, 3, 4, 5, 6}
+    run_time = {1, 2, 3, 4, 5, 6, 8}
     for variables in VARIABLES:
         nominal = run_program(PROGRAM, variables)
         landed = run_program(text, variables)
@@ -237,6 +239,8 @@ def test_the_output_keeps_every_line_but_the_settings(rewritten: tuple[str, dict
         if not re.search(r"P[AR]", old):
             assert old == new
     assert "PRA=@RND[hoff[0]/" in text  # the user's expression is kept, inside the correction
+    # Y is not set by the last move, but squareness couples it to the new Z: it gets a setting of its own.
+    assert re.search(r"PAC=\d+;PAB=\d+;BG ABC", text)
     assert all(len(line) <= 80 for line in after)
 
 

@@ -131,10 +131,11 @@ def plan_runtime(program: Program, affine: AffineCounts, letters: tuple[str | No
         plan.edits += fresh
         plan.rounding = max(plan.rounding, rounding)
         plan.targets += 1
-        plan.issues.append(Issue(
-            IssueKind.NOTE, group.bg.line, group.bg.column, "BG",
-            f"a run-time target, corrected in the controller's arithmetic (worst rounding {rounding:.3f} counts "
-            "over the actuators' travel)"))
+        at_run_time = any(j not in group.numbers for j in group.settings)
+        what = ("a run-time target, corrected in the controller's arithmetic" if at_run_time else
+                "a PR from a position not known offline: its distances get the linear part of the correction")
+        plan.issues.append(Issue(IssueKind.NOTE, group.bg.line, group.bg.column, "BG",
+                                 f"{what} (worst rounding {rounding:.3f} counts over the actuators' travel)"))
     return plan
 
 
@@ -159,6 +160,16 @@ def _plan_group(program: Program, affine: AffineCounts, letters: tuple[str | Non
         if not runtime:
             if setting is not None:  # a literal of this group: its corrected value is a number
                 edits.append(_literal_edit(setting, constant))
+                worst = max(worst, 0.5 if group.relative else 0.0)  # a distance rounded on its own
+            elif any(matrix[i, j] != 0.0 for j in group.settings):
+                # Not set, but coupled to a setting of this move (squareness): it must move too.
+                count = int(round(constant))
+                if group.relative and count == 0:
+                    continue
+                if i not in group.started:
+                    raise _Refused(f"the {group.place} does not start axis {letters[i]}, whose corrected target "
+                                   "depends on this move's settings (squareness); start it with this BG")
+                added.append(f"{'PR' if group.relative else 'PA'}{letters[i]}={count}")
             continue
         place = setting.slot.value.span.start if setting is not None else group.insert_at
         for j in runtime:

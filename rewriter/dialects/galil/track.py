@@ -444,7 +444,8 @@ class GalilTracker(Tracker):
         """Record a group the controller can correct at run time (an affine signature); False if it is not one.
 
         It is one when every robot setting is a number or an expression of the
-        program's own variables (at least one of them), all are ``PA`` or all
+        program's own variables (at least one of them, or a ``PR`` from an
+        unknown position: its distance needs only the linear part), all are ``PA`` or all
         ``PR``, no started axis repeats or has an unknown setting, and for
         ``PA`` every robot axis it does not set is at a known position. After
         it every robot axis is unknown offline: what it commands is computed
@@ -459,8 +460,14 @@ class GalilTracker(Tracker):
             elif not isinstance(setting.slot.value, UnresolvedValue) or runtime_reason(setting.slot.value):
                 return False
         relative = {s.relative for s in settings.values()}
-        if len(numbers) == len(settings) or len(relative) != 1:
+        if len(relative) != 1:
             return False
+        if len(numbers) == len(settings):
+            # Numbers only: then it is a PR from where the robot is not known; only the linear part of the
+            # correction applies to a distance, so the controller's position need not be known.
+            unknown = any(v is None for v, letter in zip(self.nominal, self.binding.letters) if letter)
+            if not (relative == {True} and unknown):
+                return False
         if any(isinstance(c, (Repeat, Unknown)) for c in carried.values()):
             return False
         absolute = not relative.pop()
