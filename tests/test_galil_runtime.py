@@ -269,3 +269,19 @@ def test_an_expression_reading_the_controller_state_is_refused(tmp_path: Path) -
     done = _rewrite(tmp_path, "PA 1000,2000,3000;BG ABC;AM ABC\nPAA=_TPA+100;BG A\n", str(tmp_path / "g.toml"))
     assert done.returncode == 123
     assert "reads the controller's state" in done.stderr
+
+
+def test_a_relative_move_from_an_unknown_place_moves_the_tool_by_the_intended_distance(tmp_path: Path) -> None:
+    (tmp_path / "g.toml").write_text(SIGNATURE)
+    # BG ABC after a PR repeats every distance not set again (DMC-4103 PA): hence the explicit zeros.
+    program = "PR 100000,50000,20000;BG ABC;AM ABC\nPRB=-300000;PRA=0;PRC=0;BG ABC;AM ABC\nEN\n"
+    done = _rewrite(tmp_path, program, str(tmp_path / "g.toml"))
+    assert done.returncode == 0, done.stderr
+    text = (tmp_path / "out.dmc").read_text()
+    assert "PRA=0;" not in text  # squareness: moving Y alone would shift the tool in X
+    for start in (np.zeros(3), np.array([400000.0, 1200000.0, 100000.0])):
+        nominal = [start + c for c in run_program(program, {})]
+        landed = [start + c for c in run_program(text, {})]
+        wanted = np.diff([gantry_pose(c, real=False) for c in [start, *nominal]], axis=0)
+        moved = np.diff([gantry_pose(c, real=True) for c in [start, *landed]], axis=0)
+        assert np.abs(moved - wanted).max() * 1000.0 < 1.0
