@@ -238,7 +238,7 @@ def test_the_output_keeps_every_line_but_the_settings(rewritten: tuple[str, dict
     for old, new in zip(before, after):
         if not re.search(r"P[AR]", old):
             assert old == new
-    assert "PRA=@RND[hoff[0]/" in text  # the user's expression is kept, inside the correction
+    assert "PRA=@RND[hoff[0]-(hoff[0]/" in text  # the user's expression is kept, inside the correction
     # Y is not set by the last move, but squareness couples it to the new Z: it gets a setting of its own.
     assert re.search(r"PAC=\d+;PAB=\d+;BG ABC", text)
     assert all(len(line) <= 80 for line in after)

@@ -9,11 +9,11 @@ statement, around the user's own expression, for the controller to evaluate.
 How it is spelled, and why (reference sections 1.2 and 1.5, DMC-4103 "(,)"):
 
 * Galil evaluates strictly left to right, so every term after the first is
-  parenthesised: ``x/8333.3+x+(y/3820.2)-20.0``.
+  parenthesised: ``x-(x/8334.3)+(y/3820.2)-20.0``.
 * Numbers are 32-bit fixed point with 16 fraction bits: a multiplier such as
   1.00012 is held only to 1/65536, which at 10^6 counts is 15 counts. A term
   is therefore written as a *division* by ``1/k``: ``x/8333.3+x`` is
-  ``x * 1.00012`` with the coefficient's own rounding far below a count,
+  ``x * 1.00012`` (``x-(x/8333.3)`` is ``x * 0.99988``) with the coefficient's own rounding far below a count,
   because a divisor near 8333 is held to 2^-16 of a unit, a relative 10^-9.
 * The result is wrapped in ``@RND[...]`` (a documented function) so the axis
   gets a whole count by the documented rule, not by an undocumented
@@ -145,52 +145,56 @@ class _Refused(Exception):
 
 def _plan_group(program: Program, affine: AffineCounts, letters: tuple[str | None, ...],
                 group: RuntimeGroup) -> tuple[list[Edit], float]:
-    matrix, n = affine.matrix, len(letters)
+    """The edits of one group (settings rewritten, settings added after its last one) and its worst rounding."""
     edits: list[Edit] = []
     added: list[str] = []
     worst = 0.0
-    for i in range(n):
-        if letters[i] is None:
+    for i, letter in enumerate(letters):
+        if letter is None:
             continue
-        runtime = [j for j in group.settings if j not in group.numbers and matrix[i, j] != 0.0]
-        setting = group.settings.get(i)
-        constant = sum(matrix[i, j] * v for j, v in group.numbers.items())
-        if not group.relative:
-            constant += affine.offset[i]
-        if not runtime:
-            if setting is not None:  # a literal of this group: its corrected value is a number
-                edits.append(_literal_edit(setting, constant))
-                worst = max(worst, 0.5 if group.relative else 0.0)  # a distance rounded on its own
-            elif any(matrix[i, j] != 0.0 for j in group.settings):
-                # Not set, but coupled to a setting of this move (squareness): it must move too.
-                count = int(round(constant))
-                if group.relative and count == 0:
-                    continue
-                if i not in group.started:
-                    raise _Refused(f"the {group.place} does not start axis {letters[i]}, whose corrected target "
-                                   "depends on this move's settings (squareness); start it with this BG")
-                added.append(f"{'PR' if group.relative else 'PA'}{letters[i]}={count}")
-            continue
-        place = setting.slot.value.span.start if setting is not None else group.insert_at
-        for j in runtime:
-            if j != i:
-                _check_copy(program, group.settings[j], place, letters[i], group)
-        written = spell([(float(matrix[i, j]), group.settings[j].slot.value.text, float(affine.travel[j]))
-                         for j in runtime], float(constant))
-        worst = max(worst, written.rounding)
-        if not written.text:
-            continue
-        if setting is not None:
-            value = setting.slot.value
-            edits.append(Edit(value.span, value.text, written.text))
-        elif i in group.started:
-            added.append(f"{'PR' if group.relative else 'PA'}{letters[i]}={written.text}")
-        else:
-            raise _Refused(f"the {group.place} does not start axis {letters[i]}, whose corrected target depends "
-                           "on the run-time values of this move (squareness); start it with this BG")
+        edit, setting_text, rounding = _axis(program, affine, letter, i, group)
+        worst = max(worst, rounding)
+        if edit is not None:
+            edits.append(edit)
+        if setting_text is not None:
+            if i not in group.started:
+                raise _Refused(f"the {group.place} does not start axis {letter}, whose corrected target depends "
+                               "on this move's settings (squareness); start it with this BG")
+            added.append(f"{'PR' if group.relative else 'PA'}{letter}={setting_text}")
     if added:
         edits.append(Edit(Span(group.insert_at, group.insert_at), "", "".join(";" + a for a in added)))
     return edits, worst
+
+
+def _axis(program: Program, affine: AffineCounts, letter: str, i: int,
+          group: RuntimeGroup) -> tuple[Edit | None, str | None, float]:
+    """Axis ``i`` of a group: the edit of its setting, or the value of a setting to add; and its rounding."""
+    matrix = affine.matrix
+    runtime = [j for j in group.settings if j not in group.numbers and matrix[i, j] != 0.0]
+    setting = group.settings.get(i)
+    constant = sum(matrix[i, j] * v for j, v in group.numbers.items())
+    if not group.relative:
+        constant += affine.offset[i]
+    if not runtime:
+        if setting is not None:  # a number of this group: its corrected value is a number
+            return _literal_edit(setting, constant), None, 0.5 if group.relative else 0.0
+        if not any(matrix[i, j] != 0.0 for j in group.settings):
+            return None, None, 0.0  # it does not depend on this move: it stays where it is
+        # Not set, but coupled to a setting of this move (squareness): it must move too.
+        count = int(round(constant))
+        return None, (None if group.relative and count == 0 else str(count)), 0.0
+    place = setting.slot.value.span.start if setting is not None else group.insert_at
+    for j in runtime:
+        if j != i:
+            _check_copy(program, group.settings[j], place, letter, group)
+    written = spell([(float(matrix[i, j]), group.settings[j].slot.value.text, float(affine.travel[j]))
+                     for j in runtime], float(constant))
+    if not written.text:
+        return None, None, written.rounding
+    if setting is None:
+        return None, written.text, written.rounding
+    value = setting.slot.value
+    return Edit(value.span, value.text, written.text), None, written.rounding
 
 
 def _literal_edit(setting: Setting, value: float) -> Edit:
@@ -230,33 +234,27 @@ def spell(terms: list[tuple[float, str, float]], constant: float) -> Written:
     """``@RND[...]`` of ``sum(m * (e)) + constant`` in Galil arithmetic, and its worst rounding.
 
     ``terms`` are (coefficient, expression text, largest |value| in counts).
-    A coefficient near 1 is written ``e/D+e`` (``D = 1/(m-1)``), any other as
-    ``e/D`` (``D = 1/m``); each divisor gets the fewest decimals that keep
-    its own error below a thousandth of a count over the travel.
+    A coefficient near 1 is written ``e/D+e`` or ``e-(e/D)`` (``D = 1/|m-1|``),
+    any other ``e/D`` or ``-e/D`` (``D = 1/|m|``), so no divisor is negative;
+    each gets the fewest decimals that keep its own error below a thousandth
+    of a count over the travel.
     """
     terms = sorted(terms, key=lambda t: -abs(t[0]))  # the diagonal (near 1) first: it needs no parentheses
-    parts: list[str] = []
+    parts: list[tuple[bool, str]] = []  # (subtracted, text) of each term that is written
     bound = 0.5  # @RND: the nearest whole count
     for coefficient, expression, travel in terms:
         if 2.0 * travel >= _LIMIT:
             raise _Refused(f"{expression!r} may reach {travel:.0f} counts, and twice that is beyond the "
                            "controller's 32-bit numbers")
         operand = expression.strip() if _SIMPLE.fullmatch(expression.strip()) else f"({expression.strip()})"
-        whole = abs(coefficient - 1.0) < 0.5
-        rest = coefficient - 1.0 if whole else coefficient
-        if abs(rest) * travel <= _NEGLIGIBLE:
-            bound += abs(rest) * travel
-            term = operand if whole else ""
-        else:
-            divisor, error = _divisor(rest, travel)
-            bound += error
-            quotient = f"{operand}/{divisor}"
-            term = f"{quotient}+{operand}" if whole else quotient
-        if term:
-            parts.append(term if not parts else f"({term})")
+        term, error = _term(coefficient, operand, travel)
+        bound += error
+        if term is not None:
+            parts.append(term)
     if not parts:
         raise _Refused("internal: no term")  # callers pass at least one non-zero coefficient
-    body = parts[0] + "".join(f"+{p}" for p in parts[1:])
+    (negative, first), rest = parts[0], parts[1:]
+    body = ("-" if negative else "") + first + "".join(f"{'-' if n else '+'}({t})" for n, t in rest)
     rounded = round(constant, _CONSTANT_DECIMALS)
     if len(terms) == 1 and body == operand and rounded == 0.0:
         return Written("", bound - 0.5)  # the correction is nothing: the value stays as the user wrote it
@@ -268,8 +266,21 @@ def spell(terms: list[tuple[float, str, float]], constant: float) -> Written:
     return Written(f"@RND[{body}]", bound)
 
 
+def _term(coefficient: float, operand: str, travel: float) -> tuple[tuple[bool, str] | None, float]:
+    """One term's text (whether it is subtracted, and what), or ``None`` when it is left out; its worst error."""
+    whole = abs(coefficient - 1.0) < 0.5
+    rest = coefficient - 1.0 if whole else coefficient
+    if abs(rest) * travel <= _NEGLIGIBLE:
+        return ((False, operand) if whole else None), abs(rest) * travel
+    divisor, error = _divisor(abs(rest), travel)
+    quotient = f"{operand}/{divisor}"
+    if whole:
+        return (False, f"{quotient}+{operand}" if rest > 0 else f"{operand}-({quotient})"), error
+    return (rest < 0, quotient), error
+
+
 def _divisor(coefficient: float, travel: float) -> tuple[str, float]:
-    """``1/coefficient`` with the fewest decimals (up to 4) that keep ``x/D`` within 1e-3 counts of
+    """``1/coefficient`` (positive) with the fewest decimals (up to 4) that keep ``x/D`` within 1e-3 counts of
     ``x*coefficient`` for ``|x| <= travel``, held to 2^-16 by the controller; and the worst error."""
     exact = 1.0 / coefficient
     for decimals in range(5):
