@@ -91,11 +91,14 @@ _HOME_ZERO = {"HM", "FI"}  # both leave the position at 0 once the move is done 
 #: LinuxCNC's check of a centre-format arc (interp_arc.cc ``arc_data_ijk``, interp_internal.hh): start and end
 #: radii that differ by more than 100 times this, or by more than this and 0.1% of the radius, are refused.
 #: Within it the arc is a spiral, its radius changing evenly with the angle (posemath's ``pmCirclePoint``).
-ARC_RADIUS_TOLERANCE = {"mm": 2 * 0.01 * math.sqrt(2), "in": 2 * 0.001 * math.sqrt(2), None: 2 * 0.01 * math.sqrt(2)}
+#: A Galil CR (counts) states only its radius, so its end agrees with it by construction: a count is ample,
+#: and there are no spirals.
+ARC_RADIUS_TOLERANCE = {"mm": 2 * 0.01 * math.sqrt(2), "in": 2 * 0.001 * math.sqrt(2), None: 2 * 0.01 * math.sqrt(2),
+                        "counts": 1.0}
 SPIRAL_RELATIVE_TOLERANCE = 0.001
 #: How far apart the radii of an arc the rewriter writes may be beyond those of the program's own arc: a
 #: circle stays a circle to the printed digits (so a centre left unrewritten is caught, not run as a spiral).
-WRITTEN_ARC_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002}
+WRITTEN_ARC_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002, "counts": 1.0}
 
 
 def arc_radii_refused(start: np.ndarray, end: np.ndarray, centre: np.ndarray, units: list) -> np.ndarray:
@@ -105,7 +108,9 @@ def arc_radii_refused(start: np.ndarray, end: np.ndarray, centre: np.ndarray, un
     mismatch = radius_mismatches(start, end, centre)
     tolerance = np.array([ARC_RADIUS_TOLERANCE[u] for u in units], dtype=float).reshape(mismatch.shape)
     radius = np.maximum(np.hypot(*(start - centre).T), np.hypot(*(end - centre).T))
-    return (mismatch > 100 * tolerance) | ((mismatch > tolerance) & (mismatch > SPIRAL_RELATIVE_TOLERANCE * radius))
+    spiral = np.array([u != "counts" for u in units], dtype=bool).reshape(mismatch.shape)
+    relative = spiral & (mismatch <= SPIRAL_RELATIVE_TOLERANCE * radius)
+    return (mismatch > 100 * tolerance) | ((mismatch > tolerance) & ~relative)
 
 
 def written_arcs_refused(start: np.ndarray, end: np.ndarray, centre: np.ndarray, units: list,
@@ -140,6 +145,9 @@ class TrackOptions:
     g30: dict[int, float] = field(default_factory=dict)
     #: Work coordinate systems' origins in machine coordinates (``[gcode.work_offsets]``).
     work_offsets: dict[str, dict[int, float]] = field(default_factory=dict)
+    #: Galil: the signature's correction is affine in counts, so a BG group set at run time is recorded
+    #: (``Track.runtime``) for the controller to correct, rather than refused (rewriter.dialects.galil.runtime).
+    runtime_affine: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -225,6 +233,8 @@ class Track:
     #: After the last item every robot coordinate is known, in the frame of the first target (no offset
     #: or rotation in force, no canned cycle level carried): a reader could go on from the last point.
     settled: bool = False
+    #: Galil BG groups set at run time, to be corrected in the controller's arithmetic (``runtime_affine``).
+    runtime: list[object] = field(default_factory=list)
 
 
 class Tracker:
