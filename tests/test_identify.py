@@ -174,7 +174,7 @@ def test_frame_free_recovers_the_instrument_and_the_robot(tmp_path, monkeypatch)
 
     fit = _library_fit(np.random.default_rng(3), 60, frame_free=True, transform=instrument)
     std = fit.std()
-    frame = dict(zip(fit.frame.names, fit.frame_identified, strict=True))
+    frame = dict(zip(fit.observation.extra_names, fit.extra_identified, strict=True))
     assert abs(frame["frame_x"] * 1e3 - 512.0) < 4 * std["frame_x"] * 1e3
     assert abs(frame["frame_y"] * 1e3 + 233.0) < 4 * std["frame_y"] * 1e3
     assert abs(np.degrees(frame["frame_theta"]) - 31.0) < 4 * np.degrees(std["frame_theta"])

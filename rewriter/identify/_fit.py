@@ -6,7 +6,10 @@ ROSY §6.1 (a minimal parameter set before optimising):
 1. **Residuals** over all rows at once: the measured pose minus the pose the
    candidate robot reaches for the commanded joints (nominal drive's counts,
    real drive, forward model; Tan et al. eq. 4), in the instrument's frame
-   for ``--frame free``; angles wrapped. Each component is divided by its
+   for ``--frame free``, as the row's :mod:`observation <._observation>`
+   sees it (pose components, or a 3-D orientation's rotation vector, or
+   reflectors on the tool; ROSY §6 measures reflectors with a laser
+   tracker); angles wrapped. Each component is divided by its
    noise level (lengths and angles separately), so metres and radians can be
    summed.
 2. **Identifiability** at the start values: the Jacobian's columns are
@@ -16,7 +19,8 @@ ROSY §6.1 (a minimal parameter set before optimising):
    of the columns before it is below :data:`IDENTIFIABLE_TOL` cannot be told
    apart from them: it is left at its start value, named, and the combination
    it forms is reported. Parameters the user named with ``--free`` and the
-   frame come first and must be independent, or the problem is an error.
+   extra unknowns (instrument frame, reflectors) come first and must be
+   independent, or the problem is an error.
 3. **The fit**: ``scipy.optimize.least_squares`` (Levenberg–Marquardt) on the
    identifiable set; then the noise levels are estimated from the residuals
    (with the degrees of freedom the fit used) and the fit is repeated with
@@ -35,7 +39,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from rewriter.errors import RewriterError
-from rewriter.identify._frame import InstrumentFrame
+from rewriter.identify._observation import Observation
 from rewriter.identify._parameters import ParameterSpace, Unit
 from rewriter.robot.kinematics import JointKind
 
@@ -62,16 +66,15 @@ class Problem:
     ----------
     space : ParameterSpace
     commanded : array (k, n), SI joints as commanded (nominal drive)
-    measured : array (k, p), SI poses as measured (unmeasured components are NaN)
-    measured_components : tuple of int, the pose components present in the file
-    frame_free : bool, identify the instrument's rigid transform too
+    measured : array, SI, what the rows measured in the observation's layout: poses (k, p) with
+        unmeasured components NaN, or reflector positions (k, 3 n)
+    observation : Observation, what a row sees and the extra unknowns (instrument frame, reflectors)
     """
 
     space: ParameterSpace
     commanded: NDArray[np.float64]
     measured: NDArray[np.float64]
-    measured_components: tuple[int, ...]
-    frame_free: bool
+    observation: Observation
 
 
 @dataclass(frozen=True)
@@ -94,12 +97,12 @@ class Fit:
     start: NDArray[np.float64]
     identified: NDArray[np.float64]
     fitted: tuple[str, ...]  # robot parameters fitted, in space order
-    covariance: NDArray[np.float64]  # of ``fitted`` then the frame's names, SI
-    frame: InstrumentFrame | None
-    frame_start: NDArray[np.float64]
-    frame_identified: NDArray[np.float64]
+    covariance: NDArray[np.float64]  # of ``fitted`` then the extra names (frame, reflectors), SI
+    observation: Observation
+    extra_start: NDArray[np.float64]  # the instrument frame's and reflectors' values, SI
+    extra_identified: NDArray[np.float64]
     dependencies: tuple[Dependency, ...]
-    residual_before: NDArray[np.float64]  # (k, p), unmeasured components NaN
+    residual_before: NDArray[np.float64]  # (k, c), the observation's columns
     residual_after: NDArray[np.float64]
     noise: dict[str, float]  # estimated 1-sigma per group ("length", "angle")
     evaluations: int
@@ -115,8 +118,9 @@ class _Residuals:
 
     def __init__(self, problem: Problem, free: list[int], base: NDArray[np.float64], weights: NDArray[np.float64]):
         self.problem, self.free, self.base, self.weights = problem, free, base, weights
-        self.frame = InstrumentFrame.for_model(problem.space.signature.kinematics) if problem.frame_free else None
         self.n_robot = len(problem.space.names)
+        # The start robot's poses: every candidate is near it, so a numerical forward model starts there.
+        self.near = problem.space.poses(base[: self.n_robot], problem.commanded)
 
     def full(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         vector = self.base.copy()
@@ -124,17 +128,13 @@ class _Residuals:
         return vector
 
     def raw(self, vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Measured minus predicted, (k, p), SI, angles wrapped."""
+        """Measured minus predicted, (k, c) in the observation's columns, SI, angles wrapped."""
         p = self.problem
-        poses = p.space.poses(vector[: self.n_robot], p.commanded)
-        if self.frame is not None:
-            poses = self.frame.apply(vector[self.n_robot:], poses)
-        model = p.space.signature.kinematics
-        return model.pose_difference(np.nan_to_num(p.measured), poses)
+        poses = p.space.poses(vector[: self.n_robot], p.commanded, self.near)
+        return p.observation.residual(vector[self.n_robot:], poses, p.measured)
 
     def __call__(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        r = self.raw(self.full(x))[:, list(self.problem.measured_components)]
-        return (r / self.weights).ravel()
+        return (self.raw(self.full(x)) / self.weights).ravel()
 
     def jacobian(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         columns = []
@@ -149,15 +149,13 @@ def identify(problem: Problem, free: list[str] | None) -> Fit:
     """Identify ``free`` (default: every parameter the data can identify) from the problem's rows."""
     space = problem.space
     names = list(space.names)
-    frame = InstrumentFrame.for_model(space.signature.kinematics) if problem.frame_free else None
+    observation = problem.observation
     start = space.start()
-    frame_start = np.zeros(0)
-    if frame is not None:
-        frame_start = frame.initial(space.poses(start, problem.commanded), problem.measured)
-    all_names = names + (list(frame.names) if frame else [])
-    base = np.concatenate([start, frame_start])
+    extra_start = observation.start(space.poses(start, problem.commanded), problem.measured)
+    all_names = names + list(observation.extra_names)
+    base = np.concatenate([start, extra_start])
     weights = _initial_weights(problem)
-    n_res = len(problem.commanded) * len(problem.measured_components)
+    n_res = len(problem.commanded) * len(observation.names)
     candidates = [names.index(n) for n in free] if free is not None else list(range(len(names)))
     forced = list(range(len(names), len(all_names))) + (candidates if free is not None else [])
     optional = [] if free is not None else candidates
@@ -165,7 +163,7 @@ def identify(problem: Problem, free: list[str] | None) -> Fit:
         raise IdentificationError(
             f"{len(problem.commanded)} rows give {n_res} measured values, too few for {len(forced)} free "
             f"parameters ({', '.join(all_names[i] for i in forced)}): measure more poses")
-    units = list(space.units) + [_frame_unit(space, k) for k in (frame.kinds if frame else ())]
+    units = list(space.units) + [_frame_unit(space, k) for k in observation.extra_kinds]
     residuals = _Residuals(problem, forced + optional, base, weights)
     _check_plausible(problem, residuals.raw(base))
     jac = residuals.jacobian(base[forced + optional])
@@ -178,14 +176,9 @@ def identify(problem: Problem, free: list[str] | None) -> Fit:
     order = robot_fitted + frame_fitted
     permutation = [fitted.index(i) for i in order]
     covariance = covariance[np.ix_(permutation, permutation)]
-    before = residuals.raw(base)
-    after = residuals.raw(vector)
-    unmeasured = [i for i in range(before.shape[1]) if i not in problem.measured_components]
-    before[:, unmeasured] = np.nan
-    after[:, unmeasured] = np.nan
     return Fit(space, start, vector[: len(names)], tuple(all_names[i] for i in robot_fitted), covariance,
-               frame, frame_start, vector[len(names):], tuple(dependencies), before, after, noise, evaluations,
-               tuple(all_names[i] for i in order))
+               observation, extra_start, vector[len(names):], tuple(dependencies), residuals.raw(base),
+               residuals.raw(vector), noise, evaluations, tuple(all_names[i] for i in order))
 
 
 def _check_plausible(problem: Problem, raw: NDArray[np.float64]) -> None:
@@ -199,12 +192,11 @@ def _check_plausible(problem: Problem, raw: NDArray[np.float64]) -> None:
     kinds = s.kinematics.joint_kinds
     spans = [a.travel[1] - a.travel[0] for a, k in zip(s.actuators, kinds, strict=True)
              if k is JointKind.PRISMATIC and np.isfinite(a.travel[1] - a.travel[0])]
-    lengths = [i for i in problem.measured_components if s.kinematics.pose_kinds[i] is JointKind.PRISMATIC]
-    if not spans or not lengths:
+    if not spans or not any(problem.observation.lengths):
         return
-    miss = float(np.sqrt(np.mean(np.sum(raw[:, lengths] ** 2, axis=1))))
+    miss = float(np.sqrt(np.mean(problem.observation.point_errors(raw) ** 2)))
     if miss > 0.2 * max(spans):
-        frame = "" if problem.frame_free else "; if the instrument has its own origin, use --frame free"
+        frame = "" if problem.observation.frame is not None else "; if the instrument has its own origin, use --frame free"
         raise IdentificationError(
             f"the measured positions are {miss / s.length_scale:.6g} {s.length_unit} (rms) from where the start "
             f"model puts them, more than a fifth of the largest travel: are the rows in {s.length_unit} and "
@@ -217,8 +209,7 @@ def _frame_unit(space: ParameterSpace, kind: str) -> Unit:
 
 
 def _angular(problem: Problem) -> NDArray[np.bool_]:
-    kinds = problem.space.signature.kinematics.pose_kinds
-    return np.array([kinds[i] is JointKind.REVOLUTE for i in problem.measured_components])
+    return ~np.array(problem.observation.lengths)
 
 
 def _initial_weights(problem: Problem) -> NDArray[np.float64]:

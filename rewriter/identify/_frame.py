@@ -5,7 +5,9 @@ A FaroArm, a laser tracker or a camera measures in its own frame. With
 rigid transform ``T``: for a planar robot a rotation ``frame_theta`` about z
 and a shift ``frame_x, frame_y`` (the pose's angle, if any, turns by
 ``frame_theta`` too); for a 3-axis gantry a rotation vector
-``frame_rx, frame_ry, frame_rz`` and a shift ``frame_x, frame_y, frame_z``.
+``frame_rx, frame_ry, frame_rz`` and a shift ``frame_x, frame_y, frame_z``
+(for a pose with a 3-D orientation, the rotation also turns the orientation:
+:mod:`._observation`).
 The start value is the best rigid fit of the start model's positions to the
 measured ones (Kabsch), so the solver starts near the answer even when the
 instrument stands far from the robot's origin or turned by a large angle.
@@ -21,7 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from rewriter.robot.kinematics import JointKind, KinematicModel
 
-__all__ = ["InstrumentFrame"]
+__all__ = ["InstrumentFrame", "kabsch"]
 
 
 @dataclass(frozen=True)
@@ -65,13 +67,20 @@ class InstrumentFrame:
 
     def initial(self, predicted: NDArray[np.float64], measured: NDArray[np.float64]) -> NDArray[np.float64]:
         """The rigid transform that best maps predicted positions onto measured ones (Kabsch)."""
-        a, b = predicted[:, list(self.lengths)], measured[:, list(self.lengths)]
-        ca, cb = a.mean(axis=0), b.mean(axis=0)
-        u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
-        d = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
-        correction = np.diag([1.0] * (a.shape[1] - 1) + [d])
-        rotation = vt.T @ correction @ u.T
-        shift = cb - rotation @ ca
+        rotation, shift = kabsch(predicted[:, list(self.lengths)], measured[:, list(self.lengths)])
         if self.spatial:
             return np.concatenate([shift, Rotation.from_matrix(rotation).as_rotvec()])
         return np.array([shift[0], shift[1], np.arctan2(rotation[1, 0], rotation[0, 0])])
+
+
+def kabsch(a: NDArray[np.float64], b: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The rotation ``R`` and shift ``t`` minimising ``sum |R a_i + t - b_i|²`` (points (k, d), d = 2 or 3).
+
+    Kabsch's SVD solution, with the sign correction that keeps ``R`` a rotation, not a reflection.
+    """
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
+    correction = np.diag([1.0] * (a.shape[1] - 1) + [d])
+    rotation = vt.T @ correction @ u.T
+    return rotation, cb - rotation @ ca

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from rewriter.errors import InputError, LocatedError, Location
 
-__all__ = ["MEASURED_PREFIX", "MeasurementError", "Table", "read_table"]
+__all__ = ["MEASURED_PREFIX", "MeasurementError", "Table", "read_header", "read_table"]
 
 MEASURED_PREFIX = "measured_"
 
@@ -43,11 +43,15 @@ class Table:
         Values as written (the signature's units), per column present.
     lines : array of int, shape (k,)
         The 1-based line of each row in the file, for messages and reports.
+    header_line, header_text : int, str
+        Where the header is, for errors about the columns as a whole.
     """
 
     path: str
     columns: dict[str, NDArray[np.float64]]
     lines: NDArray[np.int64]
+    header_line: int = 1
+    header_text: str = ""
 
     def __len__(self) -> int:
         return int(self.lines.size)
@@ -55,6 +59,22 @@ class Table:
     def stack(self, names: Sequence[str]) -> NDArray[np.float64]:
         """The named columns side by side, shape (k, len(names))."""
         return np.stack([self.columns[n] for n in names], axis=-1) if names else np.zeros((len(self), 0))
+
+    def header_error(self, message: str, hint: str) -> MeasurementError:
+        """An error located at the header line."""
+        return MeasurementError(Location(self.path, self.header_line, 1, self.header_text), message, hint)
+
+
+def read_header(path: str | Path) -> list[str]:
+    """The column names of a measurement file's header (empty when it cannot be read: read_table says why)."""
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return []
+    for line in lines:
+        if line.strip() and not line.lstrip().startswith("#"):
+            return [cell.strip() for cell in line.split(",")]
+    return []
 
 
 def read_table(path: str | Path, required: Sequence[str], optional: Sequence[str] = ()) -> Table:
@@ -77,7 +97,7 @@ def read_table(path: str | Path, required: Sequence[str], optional: Sequence[str
     for i, (number, line) in enumerate(rows[1:]):
         values[i] = _row(name, number, line, header)
     return Table(name, {column: values[:, j] for j, column in enumerate(header)},
-                 np.array([n for n, _ in rows[1:]], dtype=np.int64))
+                 np.array([n for n, _ in rows[1:]], dtype=np.int64), header_line, header_text)
 
 
 def _check_header(path: str, number: int, text: str, header: list[str], required: Sequence[str],

@@ -21,7 +21,6 @@ from numpy.typing import NDArray
 from rewriter.text.files import write_atomically
 from rewriter.identify._fit import Fit, _frame_unit
 from rewriter.identify._parameters import Unit
-from rewriter.robot.kinematics import JointKind
 from rewriter.robot.signature import parse_signature
 
 __all__ = ["correlations", "dump_report", "report", "residual_summary", "signature_text", "write_signature"]
@@ -35,15 +34,14 @@ def _number(value: float) -> float:
 
 
 def residual_summary(fit: Fit, residuals: NDArray[np.float64]) -> dict[str, float]:
-    """RMS and max of the position residual (and of the angle residual, when measured), file units."""
+    """RMS and max of the position residual (each measured point's distance; and of the angle residual, the
+    orientation's angle, when measured), file units."""
     s = fit.space.signature
-    kinds = s.kinematics.pose_kinds
-    lengths = [i for i, k in enumerate(kinds) if k is JointKind.PRISMATIC]
-    angles = [i for i, k in enumerate(kinds) if k is JointKind.REVOLUTE and not np.isnan(residuals[0, i])]
-    position = np.linalg.norm(residuals[:, lengths], axis=1) / s.length_scale
+    position = fit.observation.point_errors(residuals) / s.length_scale
     out = {"residual_rms": float(np.sqrt(np.mean(position**2))), "residual_max": float(position.max())}
-    if angles:
-        angle = np.abs(residuals[:, angles[0]]) / s.angle_scale
+    angle = fit.observation.angle_errors(residuals)
+    if angle is not None:
+        angle = angle / s.angle_scale
         out.update({"residual_rms_angle": float(np.sqrt(np.mean(angle**2))), "residual_max_angle": float(angle.max())})
     return out
 
@@ -91,10 +89,15 @@ def _provenance(doc: Any, fit: Fit, measurements: str, today: datetime.date) -> 
     provenance["rows"] = int(fit.residual_after.shape[0])
     for key, value in residual_summary(fit, fit.residual_after).items():
         provenance[key] = _number(value)
-    if fit.frame is not None:
-        units = [_unit(fit, n) for n in fit.frame.names]
-        provenance["instrument_frame"] = {n: _number(v / u.scale) for n, v, u in
-                                          zip(fit.frame.names, fit.frame_identified, units, strict=True)}
+    extra = {n: _number(v / _unit(fit, n).scale) for n, v in
+             zip(fit.observation.extra_names, fit.extra_identified, strict=True)}
+    if fit.observation.frame is not None:
+        provenance["instrument_frame"] = {n: v for n, v in extra.items() if n in fit.observation.frame.names}
+    reflectors = [n for n in extra if n not in provenance.get("instrument_frame", {})]
+    if reflectors:
+        # Set-up data, not the robot's: where the reflectors sat in the tool frame (length unit).
+        provenance["reflectors"] = {n[:-2]: [extra[n[:-2] + c] for c in ("_x", "_y", "_z")]
+                                    for n in reflectors if n.endswith("_x")}
     left = [d.name for d in fit.dependencies]
     if left:
         provenance["not_identifiable"] = left
@@ -104,7 +107,8 @@ def _unit(fit: Fit, name: str) -> Unit:
     space = fit.space
     if name in space.names:
         return space.units[space.names.index(name)]
-    return _frame_unit(space, fit.frame.kinds[fit.frame.names.index(name)])
+    observation = fit.observation
+    return _frame_unit(space, observation.extra_kinds[observation.extra_names.index(name)])
 
 
 def _uncertainty(doc: Any, fit: Fit) -> None:
@@ -142,11 +146,10 @@ def report(fit: Fit, measurements: str, lines: NDArray[np.int64]) -> dict[str, A
     std = fit.std()
     start = dict(zip(fit.space.names, fit.start, strict=True))
     identified = dict(zip(fit.space.names, fit.identified, strict=True))
-    if fit.frame is not None:
-        start.update(zip(fit.frame.names, fit.frame_start, strict=True))
-        identified.update(zip(fit.frame.names, fit.frame_identified, strict=True))
+    start.update(zip(fit.observation.extra_names, fit.extra_start, strict=True))
+    identified.update(zip(fit.observation.extra_names, fit.extra_identified, strict=True))
     parameters = []
-    for name in list(fit.space.names) + list(fit.frame.names if fit.frame else ()):
+    for name in list(fit.space.names) + list(fit.observation.extra_names):
         unit = _unit(fit, name)
         parameters.append({
             "name": name, "unit": unit.name, "fitted": name in std,
@@ -157,7 +160,8 @@ def report(fit: Fit, measurements: str, lines: NDArray[np.int64]) -> dict[str, A
         "measurements": measurements,
         "rows": int(len(lines)),
         "method": METHOD,
-        "frame": "free" if fit.frame is not None else "robot",
+        "frame": "free" if fit.observation.frame is not None else "robot",
+        "observed": list(fit.observation.names),
         "noise": _noise(fit),
         "parameters": parameters,
         "not_identifiable": [{"name": d.name, "message": d.message, "step": d.step, "looks_like": d.looks_like}
@@ -189,15 +193,13 @@ def _noise(fit: Fit) -> dict[str, float]:
 
 def _rows(fit: Fit, lines: NDArray[np.int64]) -> list[dict[str, Any]]:
     s = fit.space.signature
-    names = s.kinematics.pose_names
-    scales = [s.angle_scale if k is JointKind.REVOLUTE else s.length_scale for k in s.kinematics.pose_kinds]
+    names = fit.observation.names
+    scales = [s.length_scale if length else s.angle_scale for length in fit.observation.lengths]
     rows = []
     for line, before, after in zip(lines, fit.residual_before, fit.residual_after, strict=True):
         rows.append({"line": int(line),
-                     "before": {n: float(v / c) for n, v, c in zip(names, before, scales, strict=True)
-                                if not np.isnan(v)},
-                     "after": {n: float(v / c) for n, v, c in zip(names, after, scales, strict=True)
-                               if not np.isnan(v)}})
+                     "before": {n: float(v / c) for n, v, c in zip(names, before, scales, strict=True)},
+                     "after": {n: float(v / c) for n, v, c in zip(names, after, scales, strict=True)}})
     return rows
 
 

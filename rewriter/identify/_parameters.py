@@ -68,16 +68,20 @@ class ParameterSpace:
                                                                           strict=True))
         return geometry, actuators
 
-    def poses(self, vector: NDArray[np.float64], commanded: NDArray[np.float64]) -> NDArray[np.float64]:
+    def poses(self, vector: NDArray[np.float64], commanded: NDArray[np.float64],
+              near: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """Where the robot with these parameters goes for joints commanded through the nominal drive.
 
         ``commanded`` (k, n) SI joints -> poses (k, p) SI: counts of the nominal
         drive, the real drive of these lead errors (and the start file's tables,
-        which are kept), then the forward model of this geometry.
+        which are kept), then the forward model of this geometry (started at
+        the poses ``near`` of a nearby robot, when given: ``forward_near``).
         """
         geometry, actuators = self.robot(vector)
         counts = commanded / np.array([a.joint_per_count for a in actuators])
-        return self.signature.kinematics.forward(geometry, joints_from_counts(actuators, counts, real=True))
+        joints = joints_from_counts(actuators, counts, real=True)
+        model = self.signature.kinematics
+        return model.forward(geometry, joints) if near is None else model.forward_near(geometry, joints, near)
 
 
 def _key_kinds(signature: Signature) -> dict[str, str]:

@@ -23,9 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rewriter.identify._fit import Problem, _Residuals
-from rewriter.identify._frame import InstrumentFrame
+from rewriter.identify._observation import Observation, observation_for
 from rewriter.identify._parameters import ParameterSpace
-from rewriter.robot.kinematics import JointKind
 from rewriter.robot.signature import Signature
 
 __all__ = ["Plan", "observability", "plan_poses"]
@@ -52,19 +51,23 @@ def observability(jacobian: NDArray[np.float64]) -> dict[str, float]:
     return {"O1": product_root / m, "O2": float(s[-1] / s[0]), "O3": float(s[-1]), "O4": float(s[-1] ** 2 / s[0])}
 
 
+def _observation(signature: Signature, frame_free: bool) -> Observation:
+    """Every pose component measured (the planned poses are measured whole)."""
+    model = signature.kinematics
+    return observation_for(model, tuple(range(len(model.pose_names))), frame_free)
+
+
 def _candidate_rows(signature: Signature, joints: NDArray[np.float64], frame_free: bool) -> NDArray[np.float64]:
     """Jacobian rows per candidate, shape (c, p, m), lengths per length unit, angles per angle unit."""
-    model = signature.kinematics
-    poses = np.zeros((len(joints), len(model.pose_names)))
     space = ParameterSpace.of(signature)
-    problem = Problem(space, joints, poses, tuple(range(len(model.pose_names))), frame_free)
-    weights = np.array([signature.angle_scale if k is JointKind.REVOLUTE else signature.length_scale
-                        for k in model.pose_kinds])
-    n_frame = len(InstrumentFrame.for_model(model).names) if frame_free else 0
-    base = np.concatenate([space.start(), np.zeros(n_frame)])
+    observation = _observation(signature, frame_free)
+    # Measured where the start model goes: the Jacobian is taken at a zero residual, as at the solution.
+    problem = Problem(space, joints, space.poses(space.start(), joints), observation)
+    weights = np.where(observation.lengths, signature.length_scale, signature.angle_scale)
+    base = np.concatenate([space.start(), np.zeros(len(observation.extra_names))])
     free = list(range(base.size))
     residuals = _Residuals(problem, free, base, weights)
-    return residuals.jacobian(base).reshape(len(joints), len(model.pose_names), base.size)
+    return residuals.jacobian(base).reshape(len(joints), len(observation.names), base.size)
 
 
 def plan_poses(signature: Signature, count: int, frame_free: bool = False, seed: int = 0) -> Plan:
@@ -84,8 +87,7 @@ def plan_poses(signature: Signature, count: int, frame_free: bool = False, seed:
     rows = rows / np.where(norms > 0, norms, 1.0)
     chosen = _greedy(rows, count)
     chosen = _exchange(rows, chosen)
-    names = ParameterSpace.of(signature).names + (InstrumentFrame.for_model(signature.kinematics).names
-                                                   if frame_free else ())
+    names = ParameterSpace.of(signature).names + _observation(signature, frame_free).extra_names
     randomly = rng.choice(len(candidates), size=count, replace=False)
     return Plan(candidates[chosen], observability(_stack(rows, chosen)), observability(_stack(rows, randomly)),
                 tuple(names))

@@ -221,6 +221,14 @@ class KinematicModel(ABC):
     def forward(self, params: VectorParameters, joints: ArrayLike) -> NDArray[np.float64]:
         """Poses ``(..., p)`` of joints ``(..., n)``; SI both sides."""
 
+    def forward_near(self, params: VectorParameters, joints: ArrayLike, near: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`forward` for a robot close to one whose poses ``near`` (..., p) are known.
+
+        A model whose forward map is a numerical solve (a parallel robot) starts it there and
+        skips its own search; for the others it is :meth:`forward` (``near`` is ignored).
+        """
+        return self.forward(params, joints)
+
     def _inverse_closed_form(self, params: VectorParameters, poses: NDArray[np.float64]) -> NDArray[np.float64] | None:
         """Closed-form joints ``(..., n)`` for poses ``(..., p)``, or ``None`` when there is none."""
         return None

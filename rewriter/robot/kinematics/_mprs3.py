@@ -154,6 +154,14 @@ class Mprs3Model(KinematicModel):
                 fields.update({f"{key}{i}_{c}": float(v) for c, v in zip("xyz", values[f"{key}{i}"])})
         return Mprs3Parameters(**fields)
 
+    def rotations(self, poses: ArrayLike) -> Any:
+        """The platform orientations of poses ``(k, 6)`` as one scipy ``Rotation`` (``Rz(yaw) · R_xy(tilt)``).
+
+        What ``identify`` composes with an instrument's rotation and ``simulate`` measures orientation
+        errors with: the angle between two orientations, not the difference of their pose components.
+        """
+        return _rotation().from_matrix(platform_rotations(np.asarray(poses, dtype=np.float64).reshape(-1, 6)))
+
     # -- eq. 1: the six constraints -------------------------------------------------------------
 
     def _joints_b(self, params: Mprs3Parameters, joints: Array) -> tuple[Array, Array]:
@@ -175,6 +183,11 @@ class Mprs3Model(KinematicModel):
         """Eq. 1 per limb: ``|A_i - B_i| - l_i`` and ``(A_i - B_i)·u_i`` (m), shape (k, 6); zero where they close."""
         q = np.asarray(joints, dtype=np.float64).reshape(-1, 6)
         p = np.asarray(poses, dtype=np.float64).reshape(-1, 6)
+        # One side stacked m times over (the Newton solve's difference steps): the other repeats with it.
+        if len(p) > len(q):
+            q = np.tile(q, (len(p) // len(q), 1))
+        elif len(q) > len(p):
+            p = np.tile(p, (len(q) // len(p), 1))
         b, u = self._joints_b(params, q)
         limb = self._joints_a(params, p) - b
         return np.concatenate([np.linalg.norm(limb, axis=2) - params.lengths(), np.sum(limb * u, axis=2)], axis=1)
@@ -190,7 +203,10 @@ class Mprs3Model(KinematicModel):
             active = ~(np.max(np.abs(r), axis=1) <= 0.1 * self.tol)
             if not np.any(active):
                 break
-            jac = np.stack([(residual(x + h) - residual(x - h)) / 2e-7 for h in np.eye(6) * 1e-7], axis=-1)
+            # The twelve difference steps in one evaluation of the constraints (each row's own).
+            steps = np.eye(6) * 1e-7
+            values = residual(np.concatenate([x + h for h in steps] + [x - h for h in steps])).reshape(12, len(x), 6)
+            jac = np.stack([(values[j] - values[6 + j]) / 2e-7 for j in range(6)], axis=-1)
             jt = np.swapaxes(jac, 1, 2)
             with np.errstate(invalid="ignore"):
                 step = np.linalg.solve(jt @ jac + 1e-18 * np.eye(6), jt @ r[..., None])[..., 0]
@@ -213,11 +229,32 @@ class Mprs3Model(KinematicModel):
         for s in (0.25, 0.5, 0.75):
             step = mean + s * (flat - mean)
             x, _ = self._solve(lambda pose, q=step: self.constraints(params, q, pose), x, max_iter=8)
-        x, residual = self._solve(lambda pose: self.constraints(params, flat, pose), x)
+        return self._closed(params, flat, x).reshape(batch + (6,))
+
+    def _closed(self, params: Mprs3Parameters, joints: Array, start: Array) -> Array:
+        """Eq. 1 solved for the platform from ``start`` poses (k, 6); NaN where it does not close on the branch."""
+        x, residual = self._solve(lambda pose: self.constraints(params, joints, pose), start)
         platform_below = x[:, 2] <= np.max(params.base_offsets()[:, 2])
-        bad = ~(residual <= self.tol) | platform_below | ~self._outside(params, flat, x)
+        bad = ~(residual <= self.tol) | platform_below | ~self._outside(params, joints, x)
         x[:, 5] = wrap_angle(x[:, 5])
-        return np.where(bad[:, None], np.nan, x).reshape(batch + (6,))
+        return np.where(bad[:, None], np.nan, x)
+
+    def forward_near(self, params: Mprs3Parameters, joints: ArrayLike, near: ArrayLike) -> Array:
+        """:meth:`forward` started at poses ``near`` (k, 6) of nearly the same robot, without the continuation.
+
+        ``identify`` evaluates the forward model thousands of times for parameters a few millimetres
+        from the start: from the start robot's poses Newton needs two or three steps where the
+        continuation takes thirty. Rows with no start pose (NaN) get the full :meth:`forward`.
+        """
+        q = self._check_last_axis(joints, 6, "joints").reshape(-1, 6)
+        start = np.asarray(near, dtype=np.float64).reshape(-1, 6)
+        known = np.all(np.isfinite(start), axis=1)
+        out = np.full_like(q, np.nan)
+        if np.any(known):
+            out[known] = self._closed(params, q[known], start[known])
+        if not np.all(known):
+            out[~known] = self.forward(params, q[~known])
+        return out
 
     def _start_pose(self, params: Mprs3Parameters, joints: Array) -> Array:
         """The platform level, yawed with the base, at the height the legs reach on average."""
