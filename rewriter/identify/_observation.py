@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from rewriter.identify._frame import InstrumentFrame, kabsch
-from rewriter.robot.kinematics import JointKind, KinematicModel
+from rewriter.robot.kinematics import JointKind, KinematicModel, has_orientation
 
 __all__ = ["OrientedObservation", "PoseObservation", "Observation", "ReflectorObservation", "has_orientation",
            "observation_for"]
@@ -48,12 +48,6 @@ __all__ = ["OrientedObservation", "PoseObservation", "Observation", "ReflectorOb
 Array = NDArray[np.float64]
 #: Block-coordinate passes for the reflectors' start values (frame by Kabsch, reflectors by least squares).
 _START_PASSES = 30
-
-
-def has_orientation(model: KinematicModel) -> bool:
-    """Whether the model's pose is ``x y z`` and a 3-D orientation it can turn into rotations."""
-    lengths = [k is JointKind.PRISMATIC for k in model.pose_kinds]
-    return callable(getattr(model, "rotations", None)) and lengths == [True] * 3 + [False] * 3
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from rewriter.robot.kinematics._base import (
     KinematicModel,
     ParamKey,
     VectorParameters,
+    has_orientation,
     wrap_angle,
 )
 from rewriter.robot.kinematics._cartesian import CartesianModel, CartesianParameters
@@ -52,6 +53,7 @@ __all__ = [
     "XythetaModel",
     "XythetaParameters",
     "damped_newton",
+    "has_orientation",
     "joint_counts",
     "model_for",
     "model_names",

@@ -26,6 +26,7 @@ __all__ = [
     "ParamKey",
     "Parameters",
     "VectorParameters",
+    "has_orientation",
     "wrap_angle",
 ]
 
@@ -154,6 +155,13 @@ class InverseResult:
     converged: NDArray[np.bool_]
     residual: NDArray[np.float64]
     reasons: NDArray[np.object_] | None = None
+
+
+def has_orientation(model: KinematicModel) -> bool:
+    """Whether the model's pose is ``x y z`` and a 3-D orientation it turns into rotations
+    (``model.rotations(poses)``, a scipy ``Rotation``): an arm's tool, a parallel platform."""
+    lengths = [k is JointKind.PRISMATIC for k in model.pose_kinds]
+    return callable(getattr(model, "rotations", None)) and lengths == [True] * 3 + [False] * 3
 
 
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rewriter.robot.kinematics._base import JointKind, KinematicModel, VectorParameters
+from rewriter.robot.kinematics._base import JointKind, KinematicModel, VectorParameters, has_orientation
 
 __all__ = [
     "SINGULAR_GAP_RATIO",
@@ -55,7 +55,8 @@ class ZoneErrors:
         Largest distance of a corner pose's position components from the nominal one
         (NaN where a corner has no pose).
     orientation : array, shape (...), rad, or None
-        Largest angle change of a corner (None when the pose has no angle).
+        Largest angle change of a corner (None when the pose has no angle); for a 3-D
+        orientation, the angle of the rotation from the nominal orientation to the corner's.
     worst_corner : int array, shape (..., n)
         The signs (+1/-1) of the corner with the largest position error.
     linearisation_gap : array, shape (...), m
@@ -109,11 +110,26 @@ def zone_errors(
     worst = signs[np.argmax(np.where(np.isfinite(distances), distances, -1.0), axis=-1)]
     gap = np.where(no_pose, np.nan, np.max(np.where(np.isfinite(gaps), gaps, 0.0), axis=-1))
     orientation = None
-    if not np.all(positional):
+    if has_orientation(model):
+        orientation = np.where(no_pose, np.nan, np.max(_turns(model, corners, nominal), axis=-1))
+    elif not np.all(positional):
         orientation = np.where(no_pose, np.nan, np.max(np.abs(moved[..., ~positional]), axis=(-1, -2)))
     with np.errstate(invalid="ignore"):
         singular = no_pose | ~(gap <= SINGULAR_GAP_RATIO * position)
     return ZoneErrors(position, orientation, worst, gap, singular)
+
+
+def _turns(model: KinematicModel, corners: NDArray[np.float64], nominal: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The angle (rad) of the rotation from each nominal orientation to its corners', shape (..., 2^n).
+
+    Of a 3-D orientation the figure is that one angle, not the change of its three Euler angles, which
+    near the middle angle's ±90° say nothing about how far the tool turned.
+    """
+    p = corners.shape[-1]
+    flat = np.nan_to_num(corners.reshape(-1, p))
+    centre = np.repeat(np.nan_to_num(nominal.reshape(-1, p)), corners.shape[-2], axis=0)
+    angles = (model.rotations(flat) * model.rotations(centre).inv()).magnitude()
+    return angles.reshape(corners.shape[:-1])
 
 
 def describe_singularity(model: KinematicModel, params: VectorParameters, joints: ArrayLike) -> str:
