@@ -14,6 +14,8 @@ nothing to the code under test).
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -287,3 +289,17 @@ def test_mprs3_pose_measurements_predict_held_out_poses(tmp_path):
     # taken as known), 0.011 mm mean (0.020 max) identified, the instrument's frame unknown.
     assert np.mean(errors) < 0.03 and np.max(errors) < 0.08
     assert np.mean(errors) < np.mean(nominal_errors) / 10
+
+
+def test_the_shipped_tracker_session_identifies_and_is_its_script_s_output(tmp_path, capsys):
+    root = Path(__file__).resolve().parents[1]
+    folder = root / "examples" / "identify"
+    script = subprocess.run([sys.executable, str(folder / "make_kr45_tracker.py")], capture_output=True, text=True,
+                            check=True)
+    assert script.stdout == (folder / "kr45_tracker.csv").read_text()
+    out = tmp_path / "kr45.toml"
+    assert main(["identify", str(folder / "kr45_tracker.csv"), "-s", str(root / "signatures" / "kr45-nominal.toml"),
+                 "-o", str(out), "--frame", "free"]) == 0
+    provenance = tomllib.loads(out.read_text())["provenance"]
+    assert provenance["residual_rms"] < 0.04 and len(provenance["reflectors"]) == 3
+    assert "tool_x cannot be told apart from r1_z, r2_z, r3_z" in capsys.readouterr().out
