@@ -20,7 +20,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "identify", help="identify a robot's signature from measured poses (least squares, with uncertainty)",
         description="Fit the start signature's geometric parameters and lead errors to measured poses. "
                     "The CSV names the joints as commanded (as 'signature show' lists them) and the measured "
-                    "pose as measured_<component>, in the signature's units. Parameters the rows cannot "
+                    "pose as measured_<component>, in the signature's units; for an arm or the 3-mPRS "
+                    "also laser-tracker rows, the reflectors on the tool as measured_r1_x,...,measured_r3_z "
+                    "(their tool-frame positions are identified too). Parameters the rows cannot "
                     "identify are named and left at their start values.")
     parser.add_argument("measurements", metavar="MEASUREMENTS.csv", nargs="?")
     parser.add_argument("-s", "--signature", required=True, metavar="START.toml",
