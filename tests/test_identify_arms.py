@@ -303,3 +303,21 @@ def test_the_shipped_tracker_session_identifies_and_is_its_script_s_output(tmp_p
     provenance = tomllib.loads(out.read_text())["provenance"]
     assert provenance["residual_rms"] < 0.04 and len(provenance["reflectors"]) == 3
     assert "tool_x cannot be told apart from r1_z, r2_z, r3_z" in capsys.readouterr().out
+
+
+def test_reflector_start_finds_any_tracker_frame_and_the_reflectors_from_exact_rows():
+    """Kabsch and the reflectors' least squares, alternated, from reflectors at the tool point."""
+    from rewriter.identify._observation import observation_for
+    from rewriter.robot.signature import parse_signature
+
+    model = parse_signature(arm.signature_text(arm.NOMINAL, [0.0] * 6)).kinematics
+    q = arm_configurations(np.random.default_rng(3), 30)
+    tools = arm_tool(arm.NOMINAL, np.zeros(6), q)
+    turn, shift = Rotation.from_euler("ZYX", [150.0, 3.0, -2.0], degrees=True), np.array([-900.0, 3100.0, 250.0])
+    measured = reflector_points(in_tracker(tools, turn, shift))
+    poses = np.array([arm.pose_of(t) for t in tools])
+    poses_si = np.concatenate([poses[:, :3] * 1e-3, np.radians(poses[:, 3:])], axis=1)
+    start = observation_for(model, (), True, 3).start(poses_si, measured.reshape(30, -1) * 1e-3)
+    assert np.linalg.norm(start[:3] * 1e3 - shift) < 1e-6
+    assert np.degrees((Rotation.from_rotvec(start[3:6]) * turn.inv()).magnitude()) < 1e-9
+    assert np.max(np.abs(start[6:].reshape(3, 3) * 1e3 - REFLECTORS)) < 1e-6

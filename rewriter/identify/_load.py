@@ -17,9 +17,9 @@ import numpy as np
 
 from rewriter.identify._fit import Problem
 from rewriter.identify._measurements import MEASURED_PREFIX, Table, read_header, read_table
-from rewriter.identify._observation import has_orientation, observation_for
+from rewriter.identify._observation import observation_for
 from rewriter.identify._parameters import ParameterSpace
-from rewriter.robot.kinematics import JointKind
+from rewriter.robot.kinematics import JointKind, has_orientation
 from rewriter.robot.signature import Signature
 
 __all__ = ["measurement_columns", "problem_from_file", "problem_from_table", "reflector_count"]

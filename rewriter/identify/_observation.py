@@ -42,8 +42,7 @@ from scipy.spatial.transform import Rotation
 from rewriter.identify._frame import InstrumentFrame, kabsch
 from rewriter.robot.kinematics import JointKind, KinematicModel, has_orientation
 
-__all__ = ["OrientedObservation", "PoseObservation", "Observation", "ReflectorObservation", "has_orientation",
-           "observation_for"]
+__all__ = ["Observation", "OrientedObservation", "PoseObservation", "ReflectorObservation", "observation_for"]
 
 Array = NDArray[np.float64]
 #: Block-coordinate passes for the reflectors' start values (frame by Kabsch, reflectors by least squares).

@@ -18,7 +18,7 @@ from rewriter.pipeline.binding import GALIL_ALIASES
 from rewriter.errors import InputError
 from rewriter.identify._measurements import MEASURED_PREFIX
 from rewriter.identify._load import measurement_columns
-from rewriter.robot.kinematics import JointKind
+from rewriter.robot.kinematics import JointKind, has_orientation
 from rewriter.robot.signature import Signature
 
 __all__ = ["csv_template", "galil_program", "gcode_program", "whole_counts"]
@@ -43,9 +43,14 @@ def csv_template(signature: Signature, joints: NDArray[np.float64], source: str)
     model = signature.kinematics
     measured = [c for c in required + optional if c.startswith(MEASURED_PREFIX)]
     values = joints / _file_units(signature, model.joint_kinds)
+    # A 3-D orientation is three angles or none (identify refuses one of three); a tracker's rows
+    # name reflectors instead (README, "Six-axis arms and the 3-mPRS").
+    angles = ("the three angle columns may be dropped together, or the measured_ columns replaced by "
+              "measured_r1_x,...,measured_r3_z for reflectors" if has_orientation(model)
+              else "measured_ angle columns may be dropped")
     lines = [f"# measurement template for {signature.serial}: run {source}, measure each pose in",
              f"# {signature.length_unit} and {signature.angle_unit} and fill in the measured_ columns "
-             f"(measured_ angle columns may be dropped), then: rewriter identify THIS.csv -s START.toml -o OUT.toml",
+             f"({angles}), then: rewriter identify THIS.csv -s START.toml -o OUT.toml",
              ",".join(list(model.joint_names) + measured)]
     lines += [",".join([f"{v:.9g}" for v in row] + [""] * len(measured)) for row in values]
     return "\n".join(lines) + "\n"
