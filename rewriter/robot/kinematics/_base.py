@@ -26,6 +26,7 @@ __all__ = [
     "ParamKey",
     "Parameters",
     "VectorParameters",
+    "has_orientation",
     "wrap_angle",
 ]
 
@@ -156,6 +157,13 @@ class InverseResult:
     reasons: NDArray[np.object_] | None = None
 
 
+def has_orientation(model: KinematicModel) -> bool:
+    """Whether the model's pose is ``x y z`` and a 3-D orientation it turns into rotations
+    (``model.rotations(poses)``, a scipy ``Rotation``): an arm's tool, a parallel platform."""
+    lengths = [k is JointKind.PRISMATIC for k in model.pose_kinds]
+    return callable(getattr(model, "rotations", None)) and lengths == [True] * 3 + [False] * 3
+
+
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     """An angle difference wrapped to [-pi, pi)."""
     return (np.asarray(angle, dtype=np.float64) + np.pi) % (2.0 * np.pi) - np.pi
@@ -220,6 +228,14 @@ class KinematicModel(ABC):
     @abstractmethod
     def forward(self, params: VectorParameters, joints: ArrayLike) -> NDArray[np.float64]:
         """Poses ``(..., p)`` of joints ``(..., n)``; SI both sides."""
+
+    def forward_near(self, params: VectorParameters, joints: ArrayLike, near: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`forward` for a robot close to one whose poses ``near`` (..., p) are known.
+
+        A model whose forward map is a numerical solve (a parallel robot) starts it there and
+        skips its own search; for the others it is :meth:`forward` (``near`` is ignored).
+        """
+        return self.forward(params, joints)
 
     def _inverse_closed_form(self, params: VectorParameters, poses: NDArray[np.float64]) -> NDArray[np.float64] | None:
         """Closed-form joints ``(..., n)`` for poses ``(..., p)``, or ``None`` when there is none."""
