@@ -19,6 +19,8 @@ import numpy as np
 
 from independent import distance_to_polyline, gantry_landing
 
+from rewriter.cli import main
+
 ROOT = Path(__file__).resolve().parents[1]
 GANTRY = ROOT / "signatures" / "cartesian-example.toml"
 MM_PER_COUNT = 5.0 / 2000
@@ -60,11 +62,35 @@ def test_an_arc_the_correction_keeps_round_stays_a_cr_on_path(tmp_path: Path) ->
     assert np.abs(real[-1, :2] - np.array([20000, 40000]) * MM_PER_COUNT).max() <= 1.5 * MM_PER_COUNT
 
 
+def _commands(text: str) -> str:
+    """The program without its REM lines (which gclib strips before a download)."""
+    return "\n".join(line for line in text.splitlines() if not line.startswith("REM"))
+
+
 def test_an_arc_the_correction_bends_beyond_the_tolerance_becomes_vp_segments(tmp_path: Path) -> None:
-    text = _rewrite(tmp_path, "--max-deviation", "0.002")
+    text = _commands(_rewrite(tmp_path, "--max-deviation", "0.002"))
     assert "CR" not in text and text.count("VP ") > 10
 
 
 def test_arcs_linearize_makes_vp_segments_at_any_tolerance(tmp_path: Path) -> None:
-    text = _rewrite(tmp_path, "--max-deviation", "0.01", "--arcs", "linearize")
+    text = _commands(_rewrite(tmp_path, "--max-deviation", "0.01", "--arcs", "linearize"))
     assert "CR" not in text and text.count("VP ") > 2
+
+
+def test_a_linearized_cr_is_named_and_undo_refuses_it_unless_forced(tmp_path, capsys):
+    """A CR made VP segments gets a REM note naming it (gclib strips REM lines before a download); --undo
+    cannot tell the segments from the program's own, so it refuses, or with --force undoes the segments."""
+    source = ROOT / "examples" / "gantry_slot.dmc"
+    done, undone = tmp_path / "done.dmc", tmp_path / "undone.dmc"
+    assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(done), "-q"]) == 0
+    lines = done.read_text().splitlines()
+    notes = [n for n, line in enumerate(lines) if line.startswith("REM rewriter linearized CR ")]
+    arcs = [line.split(";")[0] for line in source.read_text().splitlines() if line.startswith("CR ")]
+    assert [lines[n].split(" into ")[0][len("REM rewriter linearized "):] for n in notes] == arcs
+    assert all(lines[n + 1].startswith("VP ") for n in notes)
+    assert main(["rewrite", str(done), "-s", str(GANTRY), "--undo", "-o", str(undone)]) == 123
+    err = capsys.readouterr().err
+    assert f"{done}:{notes[0] + 1}:1: undo error: the rewrite turned {arcs[0]} into " in err and not undone.exists()
+    assert main(["rewrite", str(done), "-s", str(GANTRY), "--undo", "--force", "-o", str(undone), "-q"]) == 0
+    back = undone.read_text()
+    assert "rewriter" not in back and "CR " not in _commands(back) and back.count("VP ") > 100

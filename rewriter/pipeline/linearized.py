@@ -20,10 +20,11 @@ from rewriter.errors import LocatedError
 from rewriter.text.edits import Edit
 from rewriter.text.source import SourceText, Span
 
-__all__ = ["UndoError", "restorations", "tag"]
+__all__ = ["UndoError", "galil_tag", "galil_tags", "restorations", "tag"]
 
 _PREFIX = " ; rewriter linearized "
 _TAG = re.compile(r" ; rewriter linearized (\d+) lines?: (.*)$")
+_GALIL_TAG = re.compile(r"^REM rewriter linearized (.*) into (\d+) VP segments?$")
 
 
 class UndoError(LocatedError):
@@ -60,3 +61,22 @@ def restorations(source: SourceText) -> tuple[Edit, ...]:
         edits.append(Edit(Span(span.start, end), source.text[span.start:end], match.group(2)))
         number = last + 1
     return tuple(edits)
+
+
+def galil_tag(segments: int, statement: str) -> str:
+    """The ``REM`` line before a Galil line whose ``CR`` became ``VP`` segments.
+
+    gclib strips ``REM`` lines before a download (like the marker), so the
+    note costs no controller memory; it names the arc for a reviewer and lets
+    ``--undo`` refuse what it cannot give back: which ``VP`` statements were
+    the arc is not in the program (they may share a line with others).
+    """
+    return f"REM rewriter linearized {statement} into {segments} VP {'segment' if segments == 1 else 'segments'}"
+
+
+def galil_tags(source: SourceText) -> list[tuple[int, re.Match[str]]]:
+    """The lines of a compensated Galil program that are :func:`galil_tag` notes, with what they say."""
+    if "REM rewriter linearized" not in source.text:
+        return []
+    found = ((n, _GALIL_TAG.match(source.line_text(n).strip())) for n in range(1, source.line_count + 1))
+    return [(n, match) for n, match in found if match]

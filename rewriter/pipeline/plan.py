@@ -27,6 +27,7 @@ from rewriter.pipeline.binding import PROGRAM_LENGTH_SCALE, Binding, Space
 from rewriter.text.edits import Edit
 from rewriter.errors import CompensationError, LocatedError
 from rewriter.pipeline.interior import Interior
+from rewriter.pipeline.linearized import galil_tag
 from rewriter.pipeline.linearized import tag as linearized_tag
 from rewriter.ir import Computed, Dialect, MotionKind, NumberLiteral, Program, Reference, Role, Slot, Target
 from rewriter.text.numbers import GALIL_MAX, GALIL_MIN, format_like, quantize, style_of
@@ -401,6 +402,10 @@ class Planner:
         edits = [Edit(span, self.source.text[span.start : span.end], texts[0])]
         if len(texts) > 1:
             edits.append(self._after(point, texts[1:]))
+        if not self.undo:  # a note before the line: which arc became these segments
+            at = self.source.line_span(target.line).start
+            note = galil_tag(len(texts), self.source.text[span.start : span.end].strip())
+            edits.insert(0, Edit(Span(at, at), "", note + self.source.dominant_newline()))
         return PlannedTarget(point, tuple(pieces), tuple(edits), start, None, interior)
 
     def _kept_circle(self, point: Point, end: np.ndarray, start: tuple[Decimal, ...],

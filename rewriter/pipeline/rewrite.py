@@ -43,6 +43,7 @@ from rewriter.pipeline.options import (  # noqa: F401 - GALIL_LINE_LENGTH, DEFAU
     RewriteOptions,
     Unresolved,
 )
+from rewriter.pipeline.linearized import UndoError, galil_tags
 from rewriter.pipeline.linearized import restorations as linearized_runs
 from rewriter.pipeline.marker import add_marker, find_marker, remove_marker
 from rewriter.dialects import parse_program
@@ -127,12 +128,36 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
         from rewriter.dialects.mavlink import rewrite_mission
 
         return rewrite_mission(source, signature, options)
+    if options.undo and dialect is Dialect.GALIL:
+        return _undo_galil(source, signature, options)
     result = _rewrite(source, dialect, signature, options)
     if options.undo and dialect is Dialect.GCODE:
         runs = linearized_runs(source)
         if runs:
             return _arcs_restored(result, runs)
     return result
+
+
+def _undo_galil(source: SourceText, signature: Signature, options: RewriteOptions) -> RewriteResult:
+    """``--undo`` of a Galil program: refused where a ``CR`` became ``VP`` segments, unless ``--force``.
+
+    The segments, undone, lie on the nominal arc, but the arc itself cannot be
+    told from them; with ``--force`` they are undone as segments and the notes go.
+    """
+    tags = galil_tags(source)
+    if tags and not options.force:
+        line, match = tags[0]
+        raise UndoError(source.location(source.line_span(line).start),
+                        f"the rewrite turned {match.group(1)} into {match.group(2)} VP segments; undone they would "
+                        "be segments on the nominal arc, not the arc",
+                        "rewrite the nominal program again, or pass --force to undo the segments")
+    result = _rewrite(source, Dialect.GALIL, signature, options)
+    if not tags:
+        return result
+    notes = [Edit(Span(source.line_span(n).start, source.after_line(n)),
+                  source.text[source.line_span(n).start:source.after_line(n)], "") for n, _ in tags]
+    edits = effective_edits([*result.edits, *notes])
+    return replace(result, text=apply_edits(source.text, edits), edits=tuple(edits))
 
 
 def _arcs_restored(result: RewriteResult, runs: tuple[Edit, ...]) -> RewriteResult:
