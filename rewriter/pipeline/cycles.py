@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 from rewriter.errors import CompensationError
 from rewriter.ir import Role
-from rewriter.pipeline.track import PLANE_AXES
+from rewriter.pipeline.track import PLANE_AXES, Point
 from rewriter.text.edits import Edit
 from rewriter.text.numbers import format_like, quantize
 from rewriter.text.source import Span
@@ -57,8 +57,8 @@ def plan_cycle(planner: Planner, first: int) -> dict[int, PlannedTarget]:
     steps = {i: _step(corrected[first][i], before[i], places[i]) for i in plane}
     holes = [(_advance(before, steps, k + 1, depth, clear + z_word), clear) for k in range(repeats)]
     blocks = [(steps, z_word, r_word)] * repeats
-    written_out = not all(_repeats(planner, first + 2 * k, holes[k - 1][0] if k else before, blocks[0], depth, places,
-                        r_places) for k in range(repeats))
+    written_out = not all(_repeats(planner, first + 2 * k, holes[k - 1][0] if k else before, before[depth],
+                                   blocks[0], depth, places, r_places) for k in range(repeats))
     if written_out:
         holes, blocks = _written_out(planner, first, before, plane, depth, places, r_places)
         edits = _block_edits(planner, hole, *blocks[0], depth) + _l_edit(planner, hole)
@@ -81,9 +81,10 @@ def _step(value: float, base: Decimal, digits: int) -> Decimal:
     return quantize(float(Decimal(repr(float(value))) - base), digits)
 
 
-def _template(point, index: int) -> str:
+def _template(point: Point, index: int) -> str:
+    """How the block writes coordinate ``index``'s number (a written-out block spells it alike)."""
     slot = point.given.get(index)
-    return slot.value.text if slot is not None and hasattr(slot.value, "text") else "0"
+    return slot.value.text if slot is not None else "0"
 
 
 def _advance(before: tuple[Decimal, ...], steps: dict[int, Decimal], count: int, depth: int,
@@ -91,17 +92,16 @@ def _advance(before: tuple[Decimal, ...], steps: dict[int, Decimal], count: int,
     return tuple(bottom if i == depth else v + steps.get(i, Decimal(0)) * count for i, v in enumerate(before))
 
 
-def _repeats(planner: Planner, index: int, previous: tuple[Decimal, ...],
+def _repeats(planner: Planner, index: int, previous: tuple[Decimal, ...], level: Decimal,
              block: tuple[dict[int, Decimal], Decimal, Decimal], depth: int, places: dict[int, int],
              r_places: int) -> bool:
     """Whether repeating the block's words puts hole ``index`` where its own correction does.
 
-    A repeat steps from the hole before, and comes down from the R level and
-    to the bottom worked out once for the block.
+    A repeat steps from the hole before (``previous``), and comes down to the R
+    level and the bottom worked out once, from the block's first ``level``.
     """
     steps, z_word, r_word = block
     corrected = planner.corrected
-    level = planner._base(planner.points[index - 2 * planner.points[index].repeat[0]], depth)
     return (all(_step(corrected[index][i], previous[i], places[i]) == s for i, s in steps.items())
             and _step(corrected[index + 1][depth], level, r_places) == r_word
             and _step(corrected[index][depth], level + r_word, places[depth]) == z_word)
@@ -148,7 +148,7 @@ def _check_other_axes(planner: Planner, first: int, before: tuple[Decimal, ...],
             return
 
 
-def _block_edits(planner: Planner, hole, steps: dict[int, Decimal], z_word: Decimal, r_word: Decimal,
+def _block_edits(planner: Planner, hole: Point, steps: dict[int, Decimal], z_word: Decimal, r_word: Decimal,
                  depth: int) -> list[Edit]:
     """The block's own numbers: its plane steps, its depth step from R and its R step; absent words added."""
     edits, added = [], []
@@ -171,7 +171,7 @@ def _block_edits(planner: Planner, hole, steps: dict[int, Decimal], z_word: Deci
     return edits
 
 
-def _l_edit(planner: Planner, hole) -> list[Edit]:
+def _l_edit(planner: Planner, hole: Point) -> list[Edit]:
     """``L`` becomes 1: the holes after the first follow as blocks of their own."""
     span = hole.target.span
     text = planner.source.text[span.start:span.end]
@@ -180,7 +180,7 @@ def _l_edit(planner: Planner, hole) -> list[Edit]:
     return [Edit(Span(start, end), planner.source.text[start:end], "1")]
 
 
-def _block_text(planner: Planner, hole, steps: dict[int, Decimal], z_word: Decimal, r_word: Decimal,
+def _block_text(planner: Planner, hole: Point, steps: dict[int, Decimal], z_word: Decimal, r_word: Decimal,
                 depth: int) -> str:
     """A written-out hole: its plane steps, depth step and R step, in the order the block writes them."""
     lower = any(s.word[:1].islower() for s in hole.given.values())

@@ -454,18 +454,15 @@ class Tracker:
             return "a canned cycle in G91 whose depth axis is not the robot's is not compensated; write it in G90"
         if depth is None:
             return ""
-        if relative:
-            if retract is None and "r_step" not in self.cycle:
-                return "a canned cycle in G91 without an R step (and none from a G91 block before)"
-            if depth not in self._robot_slots(target) and "z_step" not in self.cycle:
-                return "a canned cycle in G91 without a Z step (and none from a G91 block before)"
-            if retract is not None and not retract.resolved:
-                return f"R is {retract.value.reason.value} {retract.value.text!r}"
-            return ""
-        if retract is None and "r" not in self.cycle:
-            return "a canned cycle without an R level (and none from the block before)"
-        if depth not in self._robot_slots(target) and "bottom" not in self.cycle:
-            return "a canned cycle without a bottom level (and none from the block before)"
+        # Sticky R and bottom: levels from a G90 block, steps from a G91 one (each mode reads its own).
+        r_key, z_key, r_name, z_name, before = (("r_step", "z_step", "an R step", "a Z step", "a G91 block before")
+                                                if relative else
+                                                ("r", "bottom", "an R level", "a bottom level", "the block before"))
+        qualifier = " in G91" if relative else ""
+        if retract is None and r_key not in self.cycle:
+            return f"a canned cycle{qualifier} without {r_name} (and none from {before})"
+        if depth not in self._robot_slots(target) and z_key not in self.cycle:
+            return f"a canned cycle{qualifier} without {z_name} (and none from {before})"
         if retract is not None and not retract.resolved:
             return f"R is {retract.value.reason.value} {retract.value.text!r}"
         return ""
