@@ -475,3 +475,15 @@ def test_the_read_back_catches_an_arc_whose_centre_was_not_rewritten(tmp_path, m
     with pytest.raises(VerificationError, match="radii differ"):
         rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6)
     assert not (tmp_path / "out.ngc").exists()
+
+
+def test_a_g91_step_with_more_decimals_than_the_lane_compares_is_declined_not_an_internal_error(tmp_path):
+    """Found by benchmarks/fuzz.py: a 26-decimal G91 word made the lane raise ValueError (a negative power of
+    ten) instead of leaving the program to the whole-file path, which rewrites it."""
+    path = tmp_path / "steps.ngc"
+    path.write_text("G21\nG90 G0 X160 Y90 C0\nG91\nG1 X80 C5.00000000000000000000000001 F1500\nY80 C5\nG90\nM2\n")
+    with pytest.raises(Declined, match="more digits than the lane compares"):
+        rewrite_file(path, tmp_path / "out.ngc", PREXYT, 5e-6)
+    assert not (tmp_path / "out.ngc").exists()
+    source = SourceText.from_bytes(path.read_bytes(), str(path))
+    assert rewrite_text(source, Dialect.GCODE, PREXYT, RewriteOptions()).changed

@@ -134,7 +134,7 @@ def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
     if options.undo and dialect is Dialect.GCODE:
         runs = linearized_runs(source)
         if runs:
-            return _arcs_restored(result, runs)
+            return _arcs_restored(result, runs, track_options(signature, result.binding, options))
     return result
 
 
@@ -160,27 +160,29 @@ def _undo_galil(source: SourceText, signature: Signature, options: RewriteOption
     return replace(result, text=apply_edits(source.text, edits), edits=tuple(edits))
 
 
-def _arcs_restored(result: RewriteResult, runs: tuple[Edit, ...]) -> RewriteResult:
+def _arcs_restored(result: RewriteResult, runs: tuple[Edit, ...], tracking: TrackOptions) -> RewriteResult:
     """``--undo``: each linearized arc's original line in place of its undone chords.
 
     The chords, undone, lie on the nominal arc and end where it ends; the
     read-back checks that the arc's line ends there too and that nothing
     else moves.
     """
-    inside = [e for e in result.edits if not any(r.span.start <= e.span.start and e.span.end <= r.span.end
-                                                 and len(r.span) for r in runs)]
-    edits = effective_edits([*inside, *runs])
+    outside = [e for e in result.edits if not any(r.span.start <= e.span.start and e.span.end <= r.span.end
+                                                  for r in runs)]
+    edits = effective_edits([*outside, *runs])
     text = apply_edits(result.source.text, edits)
-    _verify_restored(result, text, runs)
+    _verify_restored(result, text, runs, tracking)
     return replace(result, text=text, edits=tuple(edits))
 
 
-def _verify_restored(result: RewriteResult, text: str, runs: tuple[Edit, ...]) -> None:
-    """The restored program reads back as the undone one with each run of chords one arc, ending as they did."""
+def _verify_restored(result: RewriteResult, text: str, runs: tuple[Edit, ...], tracking: TrackOptions) -> None:
+    """The restored program reads back as the undone one with each run of chords one arc, ending as they did
+    (to 0.001 in its units: the undone chord's digits against the arc's own)."""
     source = result.source
+
     def targets(body: str) -> list[Point]:
         program = parse_program(SourceText(body, source.path), Dialect.GCODE)
-        return [p for p in track_program(program, result.binding).points if p.target is not None]
+        return [p for p in track_program(program, result.binding, tracking).points if p.target is not None]
 
     undone, restored = targets(result.text), targets(text)
     undone_text = SourceText(result.text, source.path)
@@ -197,7 +199,7 @@ def _verify_restored(result: RewriteResult, text: str, runs: tuple[Edit, ...]) -
         raise VerificationError(source.path, f"{len(collapsed)} targets undone, {len(restored)} after the arcs' "
                                              "lines were put back")
     for a, b in zip(collapsed, restored):
-        if not np.allclose(a.nominal, b.nominal, rtol=0, atol=2e-3 * max(1.0, np.abs(b.nominal).max())):
+        if not np.allclose(a.nominal, b.nominal, rtol=0, atol=1e-3):
             raise VerificationError(source.path, f"line {b.target.line}: the restored arc ends at "
                                                  f"{b.nominal.tolist()}, its undone chords at {a.nominal.tolist()}")
 

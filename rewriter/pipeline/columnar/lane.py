@@ -778,8 +778,9 @@ class Lane:
         texts = tokens[at.token[given, j]].tolist()
         places = minimum.copy()
         places[given] = np.maximum(decimals_of(texts)[0], minimum[given])
+        q = quantize_scaled(corrected, places)  # first: NotSpellable for more decimals than the lane compares
         scale = 10 ** (SCALE_DECIMALS - places)
-        q = quantize_scaled(corrected, places) * scale
+        q = q * scale
         before = np.concatenate([[self.last_commanded[j]], q[:-1]])
         step = q - before
         if np.any(relative & (step % scale != 0)):
