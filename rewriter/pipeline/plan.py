@@ -188,14 +188,14 @@ class Planner:
         for end in ends[1:]:
             pieces.append(self._quantised(point, end, pieces[-1]))
         gcode_arc = point.target.kind in ARC_KINDS and self.program.dialect is Dialect.GCODE
-        if gcode_arc and not (interior is not None and interior.keep_arc) and not self.undo:
+        keep = interior is not None and interior.keep_arc
+        if gcode_arc and not keep and not self.undo:
             at = line_end(self.source, point.target.line)  # after added words, before added lines
             edits.append(Edit(Span(at, at), "", linearized_tag(len(pieces), self.source.line_text(point.target.line))))
         if len(pieces) > 1:
             edits.append(self._insert_pieces(point, pieces))
         centre = None
         if gcode_arc:
-            keep = interior is not None and interior.keep_arc
             centre, arc_edits = self._arc_words(point, start, interior) if keep else (None, [])
             edits += arc_edits + self._motion_mode(point, keep)
         elif self.program.dialect is Dialect.GCODE:

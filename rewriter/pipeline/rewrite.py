@@ -6,6 +6,8 @@ command line and :mod:`rewriter.text.files` touch the file system.
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import re
 from dataclasses import dataclass, field, replace
 from decimal import Decimal
@@ -154,8 +156,8 @@ def _undo_galil(source: SourceText, signature: Signature, options: RewriteOption
     result = _rewrite(source, Dialect.GALIL, signature, options)
     if not tags:
         return result
-    notes = [Edit(Span(source.line_span(n).start, source.after_line(n)),
-                  source.text[source.line_span(n).start:source.after_line(n)], "") for n, _ in tags]
+    lines = [Span(source.line_span(n).start, source.after_line(n)) for n, _ in tags]  # each note and its break
+    notes = [Edit(span, source.text[span.start:span.end], "") for span in lines]
     edits = effective_edits([*result.edits, *notes])
     return replace(result, text=apply_edits(source.text, edits), edits=tuple(edits))
 
@@ -186,10 +188,13 @@ def _verify_restored(result: RewriteResult, text: str, runs: tuple[Edit, ...], t
 
     undone, restored = targets(result.text), targets(text)
     undone_text = SourceText(result.text, source.path)
+    # Where a place of the compensated program is in the undone text: shifted by the edits that end before it
+    # (result.edits are sorted and do not overlap, so their ends are sorted too).
+    ends = [e.span.end for e in result.edits]
+    shifts = list(itertools.accumulate((len(e.new_text) - len(e.old_text) for e in result.edits), initial=0))
 
-    def undone_line(offset: int) -> int:  # where a place of the compensated program is in the undone text
-        moved = offset + sum(len(e.new_text) - len(e.old_text) for e in result.edits if e.span.end <= offset)
-        return undone_text.line_col(moved)[0]
+    def undone_line(offset: int) -> int:
+        return undone_text.line_col(offset + shifts[bisect.bisect_right(ends, offset)])[0]
 
     chords = set()  # the lines of each run but its last, whose chord ends where the arc does
     for run in runs:
