@@ -80,7 +80,6 @@ class Unresolvable(str, Enum):
     TEMPLATE = "template"  # ${AXIS}, {{A}}, \\ax\\: not DMC until expanded
     HEX = "hex literal"  # Galil $7fff: a literal, but not in counts-as-decimal form
     POLAR = "polar coordinate"  # LinuxCNC @radius ^angle
-    REPEATED = "on a line executed more than once"  # a G-code loop or subroutine body
     OTHER = "other"
 
 

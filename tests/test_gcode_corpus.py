@@ -163,10 +163,9 @@ def test_resolved_and_unresolved_slot_counts_per_corpus_file(capsys):
         resolved = sum(s.resolved for s in slots)
         for slot in slots:
             # A literal reads as a number; a computed or unresolved value does not,
-            # except a polar word, which is a number that cannot be moved as such,
-            # and a literal on a line that runs more than once.
+            # except a polar word, which is a number that cannot be moved as such.
             if isinstance(slot.value, Computed) or (
-                slot.value.reason not in (Unresolvable.POLAR, Unresolvable.REPEATED)
+                slot.value.reason is not Unresolvable.POLAR
                 if not slot.resolved
                 else False
             ):

@@ -174,15 +174,12 @@ def test_the_sawtooth_while_loop_runs_ten_times():
             "o101 endwhile\nM2\n")
     program = parse(text)
     targets = [i for i in program.items if isinstance(i, Target)]
-    again = [i for i in program.items if not isinstance(i, Target) and i.kind is EventKind.JUMP]
-    # G1 X0 runs with the same values every time: a target per run (the rewrite makes one edit if
-    # every run needs the same); the other line is one unresolved target, its later runs jumps.
-    assert [t.line for t in targets] == [1, 5, 6] + [5] * 9
-    assert len(again) == 9
-    five, six = targets[1], targets[2]
-    assert all(s.resolved for s in five.slots) and five.slots[0].value.value == 0.0
-    assert six.slots[0].value.detail == "executed 10 times with different values"
-    assert all(s.value.reason is Unresolvable.REPEATED for s in six.slots)
+    # Every run is a target of its own, with that run's values (the rewrite decides what one edit can do).
+    assert [t.line for t in targets] == [1] + [5, 6] * 10
+    assert not [i for i in program.items if not isinstance(i, Target) and i.kind is EventKind.JUMP]
+    sawtooth = [t for t in targets if t.line == 6]
+    assert [[s.value.value for s in t.slots] for t in sawtooth] == [[k / 10, 1.0] for k in range(10)]
+    assert all(s.resolved for t in targets for s in t.slots)
 
 
 def test_do_while_with_continue():

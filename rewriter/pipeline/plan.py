@@ -26,7 +26,7 @@ import numpy as np
 from rewriter.pipeline.binding import PROGRAM_LENGTH_SCALE, Binding, Space
 from rewriter.text.edits import Edit
 from rewriter.errors import CompensationError, LocatedError
-from rewriter.pipeline.interior import Interior
+from rewriter.pipeline.interior import Interior, arc_of, turns_for
 from rewriter.pipeline.linearized import galil_tag
 from rewriter.pipeline.linearized import tag as linearized_tag
 from rewriter.ir import Computed, Dialect, MotionKind, NumberLiteral, Program, Reference, Role, Slot, Target
@@ -106,8 +106,10 @@ class Planner:
 
     def __init__(self, program: Program, binding: Binding, points: list[Point], corrected: np.ndarray,
                  vias: dict[int, np.ndarray], interiors: dict[int, Interior], undo: bool = False,
-                 as_written: frozenset[int] = frozenset()) -> None:
+                 as_written: frozenset[int] = frozenset(), expressions: dict | None = None) -> None:
         self.program = program
+        # Lines that run with different values, written as one affine expression (rewriter.pipeline.repeated).
+        self.expressions = expressions or {}
         self.as_written = as_written  # point indices whose statements are left as they are
         self.source = program.source
         self.binding = binding
@@ -142,6 +144,8 @@ class Planner:
                 plan = self._retracted(point, self.corrected[index])
             elif index in self.as_written:
                 plan = self._left_as_written(point)
+            elif self.expressions and (point.target.span.start, point.target.span.end) in self.expressions:
+                plan = self._expression(point, self.expressions[(point.target.span.start, point.target.span.end)])
             else:
                 plan = self._target(point, self.corrected[index], self.vias.get(index), self.interiors.get(index))
             self.commanded.append(plan.commanded)
@@ -202,6 +206,31 @@ class Planner:
             edits += self._motion_mode(point, keep=True)
         edits = _merge_insertions(edits)
         return PlannedTarget(point, tuple(pieces), tuple(edits), start, centre, interior)
+
+    def _expression(self, point: Point, line) -> PlannedTarget:
+        """A run of a line whose words are one affine expression for every run: it commands what they compute."""
+        from rewriter.pipeline.repeated import commanded_centre
+
+        n = len(point.nominal)
+        start = tuple(self.commanded[point.before[i]][i] if point.before[i] >= 0 else Decimal(0) for i in range(n))
+        frame = self._frame(point)
+        commanded = [Decimal(repr(float(point.nominal[i]))) if i in point.free else self._base(point, i)
+                     for i in range(n)]
+        for index, word in line.positions.items():
+            commanded[index] = (commanded[index] if point.relative else frame[index]) + Decimal(repr(word.value(point)))
+        centre, interior, edits = None, None, list(line.edits)
+        if point.arc is not None:
+            plane = list(point.arc.plane)
+            plane_centre = commanded_centre(point, line, np.array([float(v) for v in start]))
+            centre = tuple(Decimal(repr(float(c))) for c in plane_centre)
+            arc = arc_of(point)
+            ends = [np.array([[float(v[i]) for i in plane]]) for v in (start, commanded)]
+            turns = int(turns_for(ends[0], ends[1], plane_centre[None], np.array([point.arc.clockwise]),
+                                  np.array([arc.sweep]))[0])
+            interior = Interior(arc=arc, keep_arc=True, centre=plane_centre, turns=turns)
+            edits += self._turns_word(point, turns)
+        edits += self._motion_mode(point, keep=True)
+        return PlannedTarget(point, (tuple(commanded),), tuple(edits), start, centre, interior)
 
     def _rebased(self, point: Point) -> PlannedTarget:
         """G92 / G10 L20: each number moves by as much as the compensated machine is off its nominal place.
@@ -648,12 +677,14 @@ def _merge_insertions(edits: list[Edit]) -> list[Edit]:
 
 def plan_edits(program: Program, binding: Binding, points: list[Point], corrected: np.ndarray,
                vias: dict[int, np.ndarray] | None = None, interiors: dict[int, Interior] | None = None,
-               undo: bool = False, as_written: frozenset[int] = frozenset(),
+               undo: bool = False, as_written: frozenset[int] = frozenset(), expressions: dict | None = None,
                ) -> tuple[list[PlannedTarget], list[LocatedError]]:
     """The planned targets (with their edits) and the errors of a program.
 
-    ``as_written`` are the indices of target points whose statements keep their numbers.
+    ``as_written`` are the indices of target points whose statements keep their numbers; ``expressions``
+    the lines (statement spans) written as one affine expression for every run.
     """
-    planner = Planner(program, binding, points, corrected, vias or {}, interiors or {}, undo, as_written)
+    planner = Planner(program, binding, points, corrected, vias or {}, interiors or {}, undo, as_written,
+                      expressions)
     planned = planner.run()
     return planned, planner.errors

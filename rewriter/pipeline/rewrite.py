@@ -7,6 +7,7 @@ command line and :mod:`rewriter.text.files` touch the file system.
 from __future__ import annotations
 
 import bisect
+from collections import Counter
 import itertools
 import re
 from dataclasses import dataclass, field, replace
@@ -52,6 +53,7 @@ from rewriter.dialects import parse_program
 from rewriter.dialects.gcode.evaluate import EvaluationError
 from rewriter.robot.path import MAX_DEPTH, radius_mismatches
 from rewriter.pipeline.plan import PlannedTarget, decimals_for, plan_edits
+from rewriter.pipeline.repeated import arc_problems
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText, Span
 from rewriter.pipeline.track import (
@@ -209,8 +211,11 @@ def _verify_restored(result: RewriteResult, text: str, runs: tuple[Edit, ...], t
                                                  f"{b.nominal.tolist()}, its undone chords at {a.nominal.tolist()}")
 
 
-def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options: RewriteOptions) -> RewriteResult:
-    """:func:`rewrite_text` of G-code and Galil programs."""
+def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options: RewriteOptions,
+             refused: dict[tuple[int, int], str] | None = None) -> RewriteResult:
+    """:func:`rewrite_text` of G-code and Galil programs; ``refused``: lines (statement spans) that run with
+    different values no edit serves, left as written under ``--unresolved warn`` (with the reason)."""
+    refused = refused or {}
     identity = signature.is_identity and options.identity_shortcut and not options.undo
     try:
         program = parse_program(source, dialect)
@@ -227,7 +232,7 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
         return RewriteResult(source, dialect, source.text, (), (), tuple(warnings), program.diagnostics)
     check_magnitudes(program)  # before any arithmetic: inf and 1e300 would only come back as NaN
     binding = binding_for(signature, dialect)
-    tracking = track_options(signature, binding, options)
+    tracking = replace(track_options(signature, binding, options), refused_runs=refused)
     track = track_program(program, binding, tracking)
     _refuse_unstated(program, binding, signature, track.points)
     runtime = _runtime_plan(program, binding, signature, track)
@@ -248,15 +253,27 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
             raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
     planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
                                       undo=options.undo, as_written=as_written)
-    edits, repeat_errors = _one_edit_per_place(program, planned)
-    if repeat_errors and options.unresolved is Unresolved.WARN:  # those lines run as written, every time
-        spans = {(e.location.line, e.location.column) for e in repeat_errors}
-        as_written |= {i for i, p in enumerate(track.points)
-                       if p.target is not None and (p.target.line, p.target.column) in spans}
-        warnings += [f"{e.location}: warning: left as written: {e.message}" for e in repeat_errors]
-        planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
-                                          undo=options.undo, as_written=as_written)
-        edits, repeat_errors = _one_edit_per_place(program, planned)
+    runs = _runs_per_line(program)
+    edits, conflicts = _one_edit_per_place(planned, runs)
+    expressions: dict = {}
+    why: dict = {}
+    if conflicts and not options.undo and dialect is Dialect.GCODE:  # one affine expression may serve every run
+        def replan(expressions: dict) -> tuple:
+            planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
+                                              as_written=as_written, expressions=expressions)
+            return (planned, plan_errors, *_one_edit_per_place(planned, runs))
+
+        (planned, plan_errors, edits, conflicts), expressions, why = _expressions_for_runs(
+            replan, (planned, plan_errors, edits, conflicts), runs, track.points, corrected, binding, signature,
+            options.max_deviation, source)
+    repeated = _repeat_reasons(conflicts, why, runs)
+    if repeated and options.unresolved is Unresolved.WARN:
+        # Those lines run as written, every run: unresolved targets, after which the machine's place is
+        # forgotten (so nothing later is planned from where they would have left it).
+        return _rewrite(source, dialect, signature, options, {**refused, **repeated})
+    repeat_errors = [CompensationError(program.source.location(key[0]), f"{conflicts[key][0].target.command}: "
+                                       f"{reason}", "one edit cannot serve every run: write the runs out, or "
+                                       "pass --unresolved warn") for key, reason in repeated.items()]
     errors += plan_errors + repeat_errors
     if runtime is not None:
         edits += runtime.edits
@@ -275,7 +292,7 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
     if (edits or options.undo) and options.mark:
         edits = effective_edits(edits + marker_edits)
     text = apply_edits(source.text, edits)
-    _verify(source, dialect, binding, text, planned, tracking)
+    _verify(source, dialect, binding, text, planned, replace(tracking, refused_runs=_moved(refused, edits)))
     reports = () if options.undo or batch is None or not options.report else _reports(
         binding, signature, planned, batch)
     owners = _edit_owners(edits, planned) if reports else ()
@@ -332,28 +349,111 @@ def _edit_owners(edits: list[Edit], planned: list[PlannedTarget]) -> tuple[int |
     return tuple(by_start.get(edit.span.start) for edit in edits)
 
 
-def _one_edit_per_place(program: Program, planned: list[PlannedTarget]) -> tuple[list[Edit], list[LocatedError]]:
-    """Every planned edit once; a line that runs several times (a G-code loop, a subroutine called twice)
-    is one edit only if every run plans the same edits, none included."""
-    runs: dict[tuple[int, int], PlannedTarget] = {}
-    conflicts: list[LocatedError] = []
-    edits: list[Edit] = []
+def _line_key(point: Point) -> tuple[int, int]:
+    return (point.target.span.start, point.target.span.end)
+
+
+def _runs_per_line(program: Program) -> Counter:
+    """How many times each statement (span) runs: a G-code loop or subroutine gives a target per run."""
+    return Counter((item.span.start, item.span.end) for item in program.items if isinstance(item, Target))
+
+
+def _one_edit_per_place(planned: list[PlannedTarget], runs: Counter
+                        ) -> tuple[list[Edit], dict[tuple[int, int], list[PlannedTarget]]]:
+    """Every planned edit once, and the lines that run several times (a G-code loop, a subroutine called
+    twice) whose runs plan different edits (or add lines), or whose edit would also change runs that are not
+    planned (unresolved ones, which must run as written), with their runs: one edit cannot serve them."""
+    by_line: dict[tuple[int, int, bool], list[PlannedTarget]] = {}
     for plan in planned:
         if plan.point.repeat is not None and plan.point.repeat[0] > 0:
             continue  # a later hole of a G91 canned cycle: the same run of the line as its first
-        key = (plan.target.span.start, plan.target.span.end, plan.point.retract is None)
-        first = runs.setdefault(key, plan)
-        if first is plan:
-            edits += plan.edits
-            continue
+        by_line.setdefault((*_line_key(plan.point), plan.point.retract is None), []).append(plan)
+    edits: list[Edit] = []
+    conflicts: dict[tuple[int, int], list[PlannedTarget]] = {}
+    for (start, end, _), plans in by_line.items():
+        first = plans[0]
+        planned_runs = len({id(p.target) for p in plans})
         # A split adds lines after the statement, which then run with every run: only one edit per run.
-        differ = _edit_texts(first) != _edit_texts(plan) or plan.lines_added or first.lines_added
-        if differ and all(e.location.line != plan.target.line for e in conflicts):
-            conflicts.append(CompensationError(
-                program.source.location(plan.target.span.start),
-                f"{plan.target.command}: the line runs more than once, and its runs need different corrections",
-                "one edit cannot serve every run: write the runs out, or pass --unresolved warn"))
+        differ = any(_edit_texts(p) != _edit_texts(first) or p.lines_added for p in plans)
+        unplanned = planned_runs < runs[(start, end)] and bool(_edit_texts(first))
+        if (planned_runs > 1 and differ) or unplanned:
+            conflicts.setdefault((start, end), []).extend(plans)
+        else:
+            edits += first.edits
     return edits, conflicts
+
+
+def _expressions_for_runs(replan, plan: tuple, runs: Counter, points: list[Point], corrected: np.ndarray,
+                          binding: Binding, signature: Signature, tolerance: float | None, source: SourceText
+                          ) -> tuple:
+    """Lines whose runs need different edits, written as one affine expression where it serves them all
+    (rewriter.pipeline.repeated). A plan is (planned, plan errors, edits, conflicts); ``replan(expressions)``
+    makes one. Lines the new plan makes conflict (the machine is now elsewhere before them) are tried too,
+    and a line whose arcs fail as planned is dropped. Returns the last plan, the expressions and why the
+    other lines could not be one."""
+    expressions: dict = {}
+    why: dict = {}
+    tried: set = set()
+    dropped = False
+    while True:
+        fresh = {key: plans for key, plans in plan[3].items()
+                 if key not in tried and not _partly_followed(key, plans, runs)}
+        tried |= fresh.keys()
+        found, reasons = _expression_lines(fresh, points, corrected, binding, signature, source) if fresh else ({}, {})
+        why.update(reasons)
+        expressions.update(found)
+        if not found and not dropped:
+            return plan, expressions, why
+        plan = replan(expressions)
+        # An arc is checked as planned (its start is where the run before leaves the machine).
+        problems = arc_problems({key: [p for p in plan[0] if _line_key(p.point) == key] for key in expressions},
+                                binding, signature, tolerance)
+        why.update(problems)
+        expressions = {key: line for key, line in expressions.items() if key not in problems}
+        dropped = bool(problems)
+
+
+def _expression_lines(conflicts: dict, points: list[Point], corrected: np.ndarray, binding: Binding,
+                      signature: Signature, source: SourceText):
+    """rewriter.pipeline.repeated for the conflicting lines' plain runs (a canned cycle's R level is not one)."""
+    from rewriter.pipeline.repeated import expression_lines
+
+    runs_of = {key: [p.point for p in plans if p.point.retract is None] for key, plans in conflicts.items()}
+    starts_of = {key: [p.start for p in plans if p.point.retract is None] for key, plans in conflicts.items()}
+    indices = {id(point): i for i, point in enumerate(points)}
+    return expression_lines(runs_of, starts_of, indices, corrected, binding, signature, source)
+
+
+def _moved(spans: dict[tuple[int, int], str], edits: list[Edit]) -> dict[tuple[int, int], str]:
+    """Spans of the source (none inside an edit) where they are in the edited text: shifted by the edits
+    that end before them (``edits`` sorted, not overlapping)."""
+    if not spans:
+        return spans
+    ends = [e.span.end for e in edits]
+    shifts = list(itertools.accumulate((len(e.new_text) - len(e.old_text) for e in edits), initial=0))
+    moved = {}
+    for (start, end), reason in spans.items():
+        shift = shifts[bisect.bisect_right(ends, start)]
+        moved[(start + shift, end + shift)] = reason
+    return moved
+
+
+def _repeat_reasons(conflicts: dict, why: dict, runs: Counter) -> dict[tuple[int, int], str]:
+    """Why each line whose runs need different edits is refused."""
+    reasons = {}
+    for key, plans in conflicts.items():
+        if _partly_followed(key, plans, runs):
+            reasons[key] = (f"the line is executed {runs[key]} times, and on some runs where the machine is "
+                            "cannot be followed, so one edit would change runs that must stay as written")
+            continue
+        detail = f" ({why[key]})" if key in why else ""
+        reasons[key] = (f"the line is executed {runs[key]} times with different values, and its runs need "
+                        f"different corrections{detail}")
+    return reasons
+
+
+def _partly_followed(key: tuple[int, int], plans: list[PlannedTarget], runs: Counter) -> bool:
+    return len({id(p.target) for p in plans}) < runs[key]
 
 
 def _edit_texts(plan: PlannedTarget) -> list[tuple[int, int, str]]:

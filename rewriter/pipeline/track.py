@@ -148,6 +148,9 @@ class TrackOptions:
     #: Galil: the signature's correction is affine in counts, so a BG group set at run time is recorded
     #: (``Track.runtime``) for the controller to correct, rather than refused (rewriter.dialects.galil.runtime).
     runtime_affine: bool = False
+    #: G-code lines (statement spans) that run with different values no one edit serves, refused with the
+    #: reason: their targets are unresolved and the machine's place after them forgotten (--unresolved warn).
+    refused_runs: dict[tuple[int, int], str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -314,6 +317,12 @@ class Tracker:
                                "nothing before the run can know")
             return
         refusal = self._refusal(target)
+        if not refusal and self.options.refused_runs:
+            refusal = self.options.refused_runs.get((target.span.start, target.span.end))
+            if refusal:
+                self._issue(IssueKind.UNRESOLVED, target.line, target.column, target.command, refusal)
+                self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)
+                return
         if refusal:
             self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, refusal)
             self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots)

@@ -13,8 +13,8 @@ evaluated (:class:`~rewriter.dialects.gcode.evaluate.EvaluationError`).
 
 A program with parameters, expressions or O-words is then run offline
 (:mod:`rewriter.dialects.gcode.flow`): its items come in execution order, its
-computed values are :class:`~rewriter.ir.Computed`, and a target on a line
-that runs more than once is unresolved (one edit cannot serve every run).
+computed values are :class:`~rewriter.ir.Computed`, and a line that runs more
+than once gives a target per run.
 """
 
 from __future__ import annotations
@@ -147,8 +147,9 @@ def _evaluated(
         return replace(
             in_file_order, diagnostics=(*in_file_order.diagnostics, diagnostic)
         )
-    runs = {line.number: count for line, count in zip(lines, runner.runs)}
-    items = _one_edit_per_line(extractor.items, runs)
+    # Every run of a line is a target of its own: the rewrite makes one edit per line where every run
+    # needs the same, or one expression serves them all (rewriter.pipeline.repeated), and says where not.
+    items = extractor.items
     notes = [
         Diagnostic(
             first,
@@ -163,67 +164,6 @@ def _evaluated(
     ]
     diagnostics = list(dict.fromkeys(extractor.diagnostics))  # a loop repeats its lines' notes
     return Program(source, Dialect.GCODE, tuple(items), tuple(diagnostics + notes))
-
-
-def _one_edit_per_line(items: list[Item], runs: dict[int, int]) -> list[Item]:
-    """A target on a line that runs more than once with different values cannot be one edit.
-
-    Its first run stays a target (with every slot unresolved, saying how
-    many times it ran); each later run is a JUMP event, so the tracker
-    forgets where the machine is, as after any target it cannot follow.
-    A line that runs with the same values every time stays a target at every
-    run: the rewrite makes its one edit when every run needs the same
-    (``rewriter.pipeline.rewrite``), and says where they differ.
-    """
-    runs_of: dict[tuple[int, int], list[Target]] = {}
-    for item in items:
-        if isinstance(item, Target) and runs.get(item.line, 1) > 1:
-            runs_of.setdefault((item.line, item.column), []).append(item)
-    out: list[Item] = []
-    first_at: dict[tuple[int, int], int] = {}
-    for item in items:
-        if not isinstance(item, Target) or runs.get(item.line, 1) <= 1:
-            out.append(item)
-            continue
-        if _same_values(runs_of[(item.line, item.column)]):
-            out.append(item)  # every run is followed; the rewrite makes one edit if all runs need the same
-            continue
-        key = (item.line, item.column)
-        if key in first_at:
-            out.append(
-                Event(item.line, item.column, item.span, EventKind.JUMP, f"(line {item.line} again)")
-            )
-        else:
-            first_at[key] = len(out)
-            out.append(item)
-    for key, index in first_at.items():
-        executions = runs_of[key]
-        out[index] = _repeated(executions[0], len(executions), _same_values(executions))
-    return out
-
-
-def _same_values(executions: list[Target]) -> bool:
-    def values(target: Target) -> tuple[object, ...]:
-        return tuple(s.value.value if s.resolved else None for s in target.slots)
-
-    first = values(executions[0])
-    return None not in first and all(values(t) == first for t in executions[1:])
-
-
-def _repeated(target: Target, count: int, same: bool) -> Target:
-    detail = (
-        f"executed {count} times with the same values; the rewriter makes one edit per line"
-        " only for a line that runs once"
-        if same
-        else f"executed {count} times with different values"
-    )
-    slots = tuple(
-        replace(s, value=UnresolvedValue(s.value.text, s.value.span, Unresolvable.REPEATED, detail))
-        if s.resolved
-        else s
-        for s in target.slots
-    )
-    return replace(target, slots=slots)
 
 
 class _Extractor:

@@ -1,0 +1,90 @@
+"""Lines that run with different values (a subroutine called for each hole) on an affine signature.
+
+One literal edit cannot serve every run; on a gantry the correction is one
+affine expression around the line's own (rewriter.pipeline.repeated). The
+landing is judged from the *output file*: the parser evaluates its
+expressions run by run, and the commanded points go through the gantry
+equations written out in ``tests/independent.py``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+from independent import ROOT, gantry_landing, gcode_moves, parsed, sample
+
+from rewriter.cli import main
+from rewriter.ir import Computed, Dialect
+
+GANTRY = ROOT / "signatures" / "cartesian-example.toml"
+PREXYT = ROOT / "signatures" / "prexyt-ets.toml"
+COUNTERBORES = ROOT / "tests" / "data" / "gantry_counterbores.ngc"
+
+
+def _rewrite(tmp_path, text: str, *options: str) -> tuple[int, str]:
+    source, out = tmp_path / "p.ngc", tmp_path / "out.ngc"
+    source.write_text(text)
+    code = main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(out), "-q", *options])
+    return code, out.read_text() if out.exists() else ""
+
+
+def test_every_run_of_every_line_lands_within_a_micrometre_and_keeps_its_expressions(tmp_path):
+    out = tmp_path / "out.ngc"
+    assert main(["rewrite", str(COUNTERBORES), "-s", str(GANTRY), "-o", str(out), "-q"]) == 0
+    intended, commanded = gcode_moves(COUNTERBORES), gcode_moves(out)
+    assert len(intended) == len(commanded) == 2 + 3 * 6  # every run of the subroutine's six lines
+    data = tomllib.loads(GANTRY.read_text())
+    ends = np.array([m.end for m in commanded])
+    wanted = np.array([m.end for m in intended])
+    assert np.abs(gantry_landing(data, ends) - wanted).max() < 1e-3  # mm
+    assert np.abs(gantry_landing(data, wanted) - wanted).max() > 0.05  # what the correction is for
+    # One text for every run: the expressions are kept, the parameters and O-words untouched.
+    before, after = COUNTERBORES.read_text().splitlines(), out.read_text().splitlines()[1:]  # after the marker
+    assert len(before) == len(after)
+    for a, b in zip(parsed(COUNTERBORES, Dialect.GCODE).targets, parsed(out, Dialect.GCODE).targets):
+        for old, new in zip(a.slots, b.slots):
+            if isinstance(old.value, Computed):  # `X[#1 - #4]` -> `X[#1 - #4-0.000119986*[#1 - #4]+...]`
+                kept = old.value.text[:-1] if old.value.appendable else "[" + old.value.text
+                assert new.value.text.startswith(kept) and new.value.text != old.value.text
+    assert [b for b in before if b.lstrip().startswith(("o", "("))] == \
+           [a for a in after if a.lstrip().startswith(("o", "("))]
+
+
+def test_the_arcs_stay_arcs_on_their_intended_path(tmp_path):
+    out = tmp_path / "out.ngc"
+    assert main(["rewrite", str(COUNTERBORES), "-s", str(GANTRY), "-o", str(out), "-q"]) == 0
+    data = tomllib.loads(GANTRY.read_text())
+    arcs = [(a, b) for a, b in zip(gcode_moves(COUNTERBORES), gcode_moves(out)) if a.kind == "arc"]
+    assert len(arcs) == 6 and all(b.kind == "arc" for _, b in arcs)
+    for intended, commanded in arcs:
+        landed = gantry_landing(data, sample(commanded, 200))
+        assert np.linalg.norm(landed - sample(intended, 200), axis=1).max() < 5e-3  # --max-deviation 5 µm
+
+
+def test_a_line_that_leaves_out_an_axis_the_correction_needs_is_refused_with_the_reason(tmp_path, capsys):
+    text = COUNTERBORES.read_text().replace("  G1 X#1 Y#2 Z[30 - #3]\n", "  G1 X#1 Y#2\n")
+    code, written = _rewrite(tmp_path, text)
+    err = capsys.readouterr().err
+    assert code != 0 and written == ""
+    assert f"{tmp_path / 'p.ngc'}:10:1: compensation error: G1: the line is executed 3 times" in err
+    assert "the X correction differs between runs" in err  # X depends on Z through the squareness
+    assert "Traceback" not in err
+
+
+def test_with_unresolved_warn_the_refused_line_runs_as_written_and_the_rest_is_compensated(tmp_path, capsys):
+    text = COUNTERBORES.read_text().replace("  G1 X#1 Y#2 Z[30 - #3]\n", "  G1 X#1 Y#2\n")
+    code, written = _rewrite(tmp_path, text, "--unresolved", "warn")
+    assert code == 0
+    lines = written.splitlines()[1:]  # after the marker
+    assert lines[9] == "  G1 X#1 Y#2" and lines[10] != "  G0 X#1 Y#2 Z35"
+    assert "left as written" in capsys.readouterr().err
+
+
+def test_a_parallel_table_is_not_affine_so_the_lines_are_refused(tmp_path, capsys):
+    text = "G21 G90\nG0 X160 Y90 C0\no1 sub\nG1 X[#1] Y100 C0 F100\no1 endsub\no1 call [170]\no1 call [180]\nM2\n"
+    source = tmp_path / "p.ngc"
+    source.write_text(text)
+    assert main(["rewrite", str(source), "-s", str(PREXYT), "-o", str(tmp_path / "o.ngc"), "-q"]) != 0
+    err = capsys.readouterr().err
+    assert "executed 2 times with different values" in err and "correction is affine" in err
