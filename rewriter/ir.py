@@ -107,6 +107,10 @@ class Role(str, Enum):
     SWEEP = "sweep"  # Galil CR delta-theta, degrees
     TURNS = "turns"  # G-code P on G2/G3
     RETRACT = "retract"  # canned-cycle R level (follows the depth axis)
+    # G5/G5.1 control points as offsets (g-code.adoc G5, G5.1): I J from the curve's start, P Q from its end.
+    START_CONTROL = "control point from the start"
+    END_CONTROL = "control point from the end"
+    WEIGHT = "weight"  # G5.2 P: the control point's NURBS weight
 
 
 @dataclass(frozen=True, slots=True)

@@ -331,13 +331,17 @@ def test_home_via_point_and_plain_home():
     assert [(e.kind, e.command) for e in program.events] == [(EventKind.HOME, "G28")]
 
 
-def test_spline_blocks_have_positions_only():
-    text = "G5.2 X3.53 Y-1.50 P2\n     X5.33 Y-11.01 P1\nG5.3\nG5 X1 Y1 I1 J0 P0 Q1\n"
+def test_spline_blocks_carry_their_control_words_as_slots():
+    """G5.2 continuation lines are targets of their own (each is a control point); G5's I J P Q and G5.2's
+    P are slots with their roles (LinuxCNC interp_convert.cc convert_spline / convert_nurbs)."""
+    text = "G5.2 X3.53 Y-1.50 P2\n     X5.33 Y-11.01 P1\nG5.3\nG5 X1 Y1 I1 J0 P0 Q1\nG5.1 X2 I1 J1\n"
     targets = parse(text).targets
-    assert [(t.command, t.kind, [s.axis for s in t.slots]) for t in targets] == [
-        ("G5.2", MotionKind.SPLINE, ["X", "Y"]),
-        ("G5.2", MotionKind.SPLINE, ["X", "Y"]),
-        ("G5", MotionKind.SPLINE, ["X", "Y"]),
+    assert [(t.command, t.kind, [(s.axis, s.role.name) for s in t.slots]) for t in targets] == [
+        ("G5.2", MotionKind.SPLINE, [("X", "POSITION"), ("Y", "POSITION"), ("P", "WEIGHT")]),
+        ("G5.2", MotionKind.SPLINE, [("X", "POSITION"), ("Y", "POSITION"), ("P", "WEIGHT")]),
+        ("G5", MotionKind.SPLINE, [("X", "POSITION"), ("Y", "POSITION"), ("I", "START_CONTROL"),
+                                   ("J", "START_CONTROL"), ("P", "END_CONTROL"), ("Q", "END_CONTROL")]),
+        ("G5.1", MotionKind.SPLINE, [("X", "POSITION"), ("I", "START_CONTROL"), ("J", "START_CONTROL")]),
     ]
 
 

@@ -105,8 +105,9 @@ def slot_role(letter: str, motion: str, kind: MotionKind) -> Role | None:
 
     Positions are the axis letters, except E on G76, which is a taper
     (g-code.adoc G76). Arcs add I J K centre, R radius and P turns; canned
-    cycles add R, the retract level on the plane's depth axis. Other letters
-    (F S T P-dwell Q L D H, the spline offsets of G5) are not slots.
+    cycles add R, the retract level on the plane's depth axis; splines their
+    control words (G5 I J P Q, G5.1 I J, G5.2 P the weight). Other letters
+    (F S T P-dwell Q L D H) are not slots.
     """
     if letter in AXES:
         if motion == "G76" and letter == "E":
@@ -118,7 +119,18 @@ def slot_role(letter: str, motion: str, kind: MotionKind) -> Role | None:
         return _ARC_ROLES.get(letter)
     if kind is MotionKind.CANNED and letter == "R" and motion != "G76":
         return Role.RETRACT
+    if kind is MotionKind.SPLINE:
+        return _SPLINE_ROLES.get(motion, {}).get(letter)
     return None
+
+
+#: LinuxCNC's interp_convert.cc (convert_spline, convert_nurbs): G5 adds I J to the start and P Q to the
+#: end; G5.1 adds I J to the start; G5.2's P is the weight of the control point its X Y give.
+_SPLINE_ROLES = {
+    "G5": {"I": Role.START_CONTROL, "J": Role.START_CONTROL, "P": Role.END_CONTROL, "Q": Role.END_CONTROL},
+    "G5.1": {"I": Role.START_CONTROL, "J": Role.START_CONTROL},
+    "G5.2": {"P": Role.WEIGHT},
+}
 
 
 _ARC_ROLES = {
