@@ -123,6 +123,7 @@ class Planner:
         self.override_end = 0
         self.cycles: dict[int, PlannedTarget] = {}  # the plans of a G91 canned cycle's later points
         self.cycle_words: tuple[Decimal, Decimal] | None = None  # the Z and R the last G91 cycle block wrote
+        self.spline_kept = True  # the last G5 stays a G5 (so a G5 after it may still omit I J)
 
     def run(self) -> list[PlannedTarget]:
         planned = []
@@ -188,8 +189,13 @@ class Planner:
         for end in ends[1:]:
             pieces.append(self._quantised(point, end, pieces[-1]))
         gcode_arc = point.target.kind in ARC_KINDS and self.program.dialect is Dialect.GCODE
-        keep = interior is not None and interior.keep_arc
-        if gcode_arc and not keep and not self.undo:
+        # A G5/G5.1 kept or linearized as rewriter.pipeline.splines decided (a G5.2 control point is a target).
+        spline = point.spline is not None and point.spline.code != "G5.2"
+        if spline:
+            keep = interior is None or interior.keep
+        else:
+            keep = interior is not None and interior.keep_arc
+        if (gcode_arc or spline) and not keep and not self.undo:
             at = line_end(self.source, point.target.line)  # after added words, before added lines
             edits.append(Edit(Span(at, at), "", linearized_tag(len(pieces), self.source.line_text(point.target.line))))
         if len(pieces) > 1:
@@ -198,6 +204,10 @@ class Planner:
         if gcode_arc:
             centre, arc_edits = self._arc_words(point, start, interior) if keep else (None, [])
             edits += arc_edits + self._motion_mode(point, keep)
+        elif spline:
+            edits += (self._spline_words(point, interior) if keep and interior is not None else [])
+            edits += self._motion_mode(point, keep)
+            self.spline_kept = keep
         elif self.program.dialect is Dialect.GCODE:
             edits += self._motion_mode(point, keep=True)
         edits = _merge_insertions(edits)
@@ -517,6 +527,30 @@ class Planner:
                 (word, format_like(float(value), "0", min_decimals=p)) for word, value, p in missing]))
         return centre, edits
 
+    def _spline_words(self, point: Point, interior: Interior) -> list[Edit]:
+        """A kept G5/G5.1's control words, mapped (rewriter.pipeline.splines): each written as its literal
+        was, a missing one added where it is not zero, and a G5's I J where it omitted them but the G5
+        before it (whose P Q it would mirror) became chords."""
+        words, plane = point.spline.slots, point.spline.plane
+        edits: list[Edit] = []
+        missing = []
+        for letter, value in interior.offsets.items():
+            index = plane[0] if letter in "IP" else plane[1]
+            slot = words.get(letter)
+            if slot is None:
+                if point.spline.implicit and self.spline_kept:
+                    continue  # the controller mirrors the P Q just written on the G5 before
+                places = decimals_for(self.binding, index, point.units)
+                number = quantize(value, places)
+                if number != 0 or point.spline.implicit:
+                    missing.append((letter, format_like(float(number), "0", min_decimals=places)))
+                continue
+            places = self._places(_template(slot), index, point.units)
+            edits += self._written(slot, quantize(value, places), places)[0]
+        if missing:
+            edits.append(self._append_words(point.target, missing))
+        return edits
+
     def _turns_word(self, point: Point, turns: int) -> list[Edit]:
         """Write the kept arc's P when its full turns changed (see interior.turns_for)."""
         if turns == point.arc.turns:
@@ -540,7 +574,7 @@ class Planner:
             self.override = None
         explicit = has_motion_code(self.source, line.start, line.end)
         edits: list[Edit] = []
-        if target.kind in ARC_KINDS and not keep:
+        if (target.kind in ARC_KINDS or target.kind is MotionKind.SPLINE) and not keep:
             edits += self._linearized_words(point, explicit)
             self.override, self.override_end = "G1", line.end
         elif self.override is not None and not explicit:
@@ -564,8 +598,11 @@ class Planner:
             at = self._offset(target)
             edits.append(Edit(Span(at, at), "", "G1 "))
         words = point.arc
-        doomed = [*words.centre_slots.values(), *([words.radius] if words.radius else [])]
-        doomed += [s for s in target.slots if s.role is Role.TURNS]
+        if words is None:  # a spline: its control words go
+            doomed = list(point.spline.slots.values())
+        else:
+            doomed = [*words.centre_slots.values(), *([words.radius] if words.radius else [])]
+            doomed += [s for s in target.slots if s.role is Role.TURNS]
         edits += [delete_word(self.source, slot) for slot in doomed]
         return edits
 

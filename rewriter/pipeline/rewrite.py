@@ -48,6 +48,7 @@ from rewriter.pipeline.options import (  # noqa: F401 - GALIL_LINE_LENGTH, DEFAU
 from rewriter.pipeline.linearized import UndoError, galil_tags
 from rewriter.pipeline.linearized import restorations as linearized_runs
 from rewriter.pipeline.marker import add_marker, find_marker, remove_marker
+from rewriter.pipeline.splines import SplineInterior, plan_splines
 from rewriter.dialects import parse_program
 from rewriter.dialects.gcode.evaluate import EvaluationError
 from rewriter.robot.path import MAX_DEPTH, radius_mismatches
@@ -237,9 +238,17 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
         errors += _circles_need_a_tolerance(program, track.points)
     interiors = undo_interiors(track.points, binding, signature) if options.undo else plan_interiors(
         track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
+    splines, refused = plan_splines(program, track.points, binding, signature, options.max_deviation,
+                                    options.arcs, options.undo)
+    interiors.update(splines)
     errors += _unreached_errors(program, signature, track.points, interiors, options.max_deviation)
     corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
     as_written = frozenset() if batch is None else batch.dependent
+    if options.unresolved is Unresolved.WARN:  # a refused spline runs as written
+        as_written |= {index for index, _ in refused}
+        warnings += [f"{e.location}: warning: not compensated, left as written: {e.message}" for _, e in refused]
+    else:
+        errors += [error for _, error in refused]
     warnings += _start_warnings(program, binding, track.points, as_written)
     if batch is not None and not options.undo:
         errors += _limit_errors(program, signature, batch)
@@ -818,15 +827,19 @@ def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget
         emitted[i, list(plan.point.free)] = original[i, list(plan.point.free)]
     before = landing_error(binding, signature, original, units, intended)
     after = landing_error(binding, signature, emitted, units, intended)
+    # A spline's path is measured where it is planned (rewriter.pipeline.splines), against its own curve.
     segments = [Commanded(plan.point, plan.interior, _floats(plan.start), np.array([_floats(p) for p in plan.pieces]),
                           None if plan.centre is None else _floats(plan.centre))
-                for plan in planned if plan.interior is not None]
+                for plan in planned if plan.interior is not None and not isinstance(plan.interior, SplineInterior)]
     deviations = iter(commanded_deviations(segments, PathMaps(binding, signature)))
     reports = []
     for i, plan in enumerate(planned):
         interior = plan.interior
         kind, before_path, after_path = "none", None, None
-        if interior is not None:
+        if isinstance(interior, SplineInterior):
+            kind = "spline kept" if interior.keep else "spline linearized"
+            after_path = interior.deviation_after
+        elif interior is not None:
             kind = "line" if interior.arc is None else ("arc kept" if interior.keep_arc else "arc linearized")
             before_path, after_path = interior.deviation_before, next(deviations)
         reports.append(TargetReport(

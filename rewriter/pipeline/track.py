@@ -63,6 +63,7 @@ _COMPENSATED = {
     MotionKind.ARC_CCW,
     MotionKind.CIRCLE,
     MotionKind.CANNED,
+    MotionKind.SPLINE,
 }
 #: Motions whose interior the controller interpolates (a line in its own space);
 #: rapids and Galil's independent PA/PR moves have no defined path between end points.
@@ -74,7 +75,6 @@ CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}
 _UNSUPPORTED = {
     MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
-    MotionKind.SPLINE: "splines (G5.x) are not compensated yet; replace them by line segments",
     MotionKind.LATHE_CYCLE: "a lathe cycle cuts a path the controller works out from its contour subroutine "
     "and its stock allowances, which is not compensated; write the passes out as G0/G1/G2/G3 moves",
     MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
@@ -182,6 +182,26 @@ class ArcWords:
     sweep: float | None = None  # Galil CR gives its sweep (radians) instead of an end point
 
 
+@dataclass(frozen=True, slots=True)
+class SplineWords:
+    """A G5/G5.1/G5.2 target's curve as the program gives it, absolute, in program units (robot frame).
+
+    ``controls`` are the control points between the start and the end, in
+    the XY plane (``plane`` are their model coordinates): G5 two, G5.1 one;
+    a G5.2 line is itself one control point of its NURBS block, so it has
+    none. ``slots`` maps a word letter (I J P Q) to its slot; ``implicit``
+    is a G5 without I J, whose first control point mirrors the previous
+    G5's P Q (g-code.adoc G5; interp_convert.cc keeps them as ``cycle_i``/``cycle_j``).
+    """
+
+    code: str  # "G5", "G5.1" or "G5.2"
+    plane: tuple[int, int]
+    controls: tuple[np.ndarray, ...]
+    slots: dict[str, Slot]
+    implicit: bool = False
+    weight: float = 1.0  # G5.2: this control point's P
+
+
 @dataclass(slots=True)
 class Point:
     """A robot position the program reaches or defines, in program units.
@@ -222,6 +242,7 @@ class Point:
     group: object | None = None  # Galil: the BG group this target is (rewriter.dialects.galil.track.GroupPlan)
     #: A G91 canned cycle: (k, L) for its k-th hole of L (the hole and its R level point both carry it).
     repeat: tuple[int, int] | None = None
+    spline: SplineWords | None = None  # a G5/G5.1/G5.2 target's curve (rewriter.pipeline.splines)
 
 
 @dataclass
@@ -257,6 +278,9 @@ class Tracker:
         self.offsets = WorkOffsets(n, self.options.work_offsets)  # G-code: the frame of every number
         # Canned cycles: the sticky bottom and R levels (robot frame, and the point whose commanded value they are).
         self.cycle: dict[str, tuple[float, int]] = {}
+        # G5: the P Q (program units) of the G5 just before, which a G5 without I J mirrors.
+        self.spline_pq: np.ndarray | None = None
+        self._previous_pq: np.ndarray | None = None  # spline_pq as it was before the target being tracked
         self.units = "mm"  # G-code: the units the carried positions are in (a program without G20/G21: mm)
         self.points: list[Point] = []
         self.issues: list[Issue] = []
@@ -301,6 +325,7 @@ class Tracker:
             return
         if target.kind is not MotionKind.CANNED:
             self.cycle = {}  # Z and R are sticky only from one cycle block to the next
+        previous_pq, self.spline_pq = self.spline_pq, None  # only a G5 right after a G5 may omit I J
         if target.kind in (MotionKind.DEFINE, MotionKind.OFFSET):
             self._on_define(target, robot_slots)
             return
@@ -323,6 +348,7 @@ class Tracker:
         if target.kind is MotionKind.CANNED:
             self._canned(target, robot_slots)
             return
+        self._previous_pq = previous_pq
         why = self._why_unresolved(target, robot_slots)
         free = self._start_window(target, robot_slots) if why else None
         if free is not None and target.kind in (MotionKind.RAPID, MotionKind.LINEAR) \
@@ -540,6 +566,41 @@ class Tracker:
         if target.kind in ARC_KINDS and not self._arc_in_robot_plane(target):
             return (f"the arc's plane {target.modal.plane} is not the robot's: an arc whose plane has an "
                     "axis outside the signature cannot be compensated")
+        if target.kind is MotionKind.SPLINE:
+            return self._spline_refusal(target)
+        return ""
+
+    def _spline_refusal(self, target: Target) -> str:
+        """What LinuxCNC itself refuses in a spline block, or what the rewriter cannot follow ('' if neither).
+
+        From interp_convert.cc (convert_spline, convert_nurbs) and g-code.adoc G5, G5.1, G5.2: splines are
+        in the XY plane (G17) and move X and Y only; G5 needs P and Q, and I J both or neither; G5.1 needs
+        I or J; every G5.2 control point needs a positive weight P.
+        """
+        code = target.command.upper()
+        words = {s.axis.upper(): s for s in target.slots}
+        if target.modal.plane != "XY":
+            return f"{code} needs the XY plane (G17); LinuxCNC refuses it in the {target.modal.plane} plane"
+        others = [s.word or s.axis for s in target.positions() if s.axis.upper() not in ("X", "Y")]
+        if others:
+            return f"{code} moves X and Y only; LinuxCNC refuses the {others[0]} word on it"
+        if any(self.binding.index(a) is None for a in ("X", "Y")):
+            return f"{code} moves X and Y, which are not both axes of the robot's signature"
+        if code == "G5":
+            if "P" not in words or "Q" not in words:
+                return "G5 needs both P and Q (the second control point, from the end)"
+            if ("I" in words) != ("J" in words):
+                return "G5 needs both I and J, or neither (then it mirrors the previous G5's P Q)"
+        if code == "G5.1" and "I" not in words and "J" not in words:
+            return "G5.1 needs I or J (its control point, from the start)"
+        if code == "G5.2":
+            weight = words.get("P")
+            if weight is None or (weight.resolved and weight.value.value <= 0):
+                return ("every control point of a G5.2 NURBS block needs a positive weight P "
+                        "(LinuxCNC: 'Must specify positive weight P for every Control Point')")
+            if target.reference is not Reference.ABSOLUTE:
+                return ("a G5.2 NURBS block in G91: LinuxCNC measures every control point from where the "
+                        "block starts, not from the one before; write the block in G90")
         return ""
 
     def _left_as_written(self, target: Target, slots: dict[int, Slot]) -> None:
@@ -606,7 +667,8 @@ class Tracker:
         Coordinates in ``assume`` count as known (to ask whether they alone
         make it unknown).
         """
-        geometry = [t for t in target.slots if t.role in (Role.CENTRE, Role.RADIUS, Role.TURNS)]
+        geometry = [t for t in target.slots if t.role in (Role.CENTRE, Role.RADIUS, Role.TURNS, Role.START_CONTROL,
+                                                          Role.END_CONTROL, Role.WEIGHT)]
         for slot in [*slots.values(), *geometry]:
             if isinstance(slot.value, UnresolvedValue):
                 detail = f" ({slot.value.detail})" if slot.value.detail else ""
@@ -614,11 +676,13 @@ class Tracker:
         frame = self._frame_reason(target)
         if frame:
             return frame
-        if target.kind in ARC_KINDS:
+        if target.kind in ARC_KINDS or target.kind is MotionKind.SPLINE:
             unknown = [i for i, v in enumerate(self.nominal) if v is None and i not in assume]
             if unknown:
-                return (f"the arc starts where axis {self.binding.letters[unknown[0]]} is unknown "
-                        f"({self.unknown_why[unknown[0]]}), so its centre is unknown")
+                what = "arc" if target.kind in ARC_KINDS else "spline"
+                needs = "its centre is unknown" if target.kind in ARC_KINDS else "its control points are unknown"
+                return (f"the {what} starts where axis {self.binding.letters[unknown[0]]} is unknown "
+                        f"({self.unknown_why[unknown[0]]}), so {needs}")
         if target.kind is MotionKind.CIRCLE and self.origin is None:
             return "CR without a VM before it: the start of the vector sequence is unknown"
         if target.reference is Reference.SEQUENCE and self.origin is None:
@@ -676,6 +740,11 @@ class Tracker:
                                   frame)
             if arc is None:
                 return
+        spline = None
+        if target.kind is MotionKind.SPLINE:  # _why_unresolved made sure the start is known
+            spline = self._spline_words(target, np.array(self.nominal, dtype=float), np.array(nominal, dtype=float))
+            if spline is None:
+                return
         start = None if any(v is None for v in self.nominal) else np.array(self.nominal, dtype=float)
         origin = tuple(self.origin[1]) if self.origin is not None and target.kind is MotionKind.CIRCLE else None
         held = np.array([0.0 if v is None else v for v in nominal], dtype=float)  # free coordinates: 0
@@ -683,9 +752,36 @@ class Tracker:
                                  relative=relative, units=target.modal.units, arc=arc, start=start,
                                  origin=origin, before=tuple(self.source), free=free,
                                  free_why=self.unknown_why[min(free)] if free else "",
-                                 frame=frame if np.any(frame) else None))
+                                 frame=frame if np.any(frame) else None, spline=spline))
         # A free coordinate stays unstated, and where it was set (if ever) stays its base.
         self._set([i for i in range(len(nominal)) if i not in free], nominal, len(self.points) - 1)
+
+    def _spline_words(self, target: Target, start: np.ndarray, end: np.ndarray) -> SplineWords | None:
+        """The spline's control points, absolute (interp_convert.cc convert_spline: I J from the start,
+        P Q from the end, a missing I J the negated P Q of the G5 before), or None after an issue."""
+        code = target.command.upper()
+        plane = (self.binding.index("X"), self.binding.index("Y"))
+        words = {s.axis.upper(): s for s in target.slots if s.role is not Role.POSITION}
+        p0, p1 = start[list(plane)], end[list(plane)]
+
+        def offset(first: str, second: str) -> np.ndarray:
+            return np.array([words[w].value.value if w in words else 0.0 for w in (first, second)])
+
+        if code == "G5.2":
+            return SplineWords(code, plane, (), words, weight=float(words["P"].value.value))
+        implicit = code == "G5" and "I" not in words
+        if implicit and self._previous_pq is None:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
+                        "G5 without I and J takes its first control point from the P Q of the G5 before it, "
+                        "and the move before this one is not a G5; give I and J")
+            self._forget(f"the {target.command} at {target.line}:{target.column}")
+            return None
+        first = p0 - self._previous_pq if implicit else p0 + offset("I", "J")
+        if code == "G5.1":
+            return SplineWords(code, plane, (first,), words)
+        pq = offset("P", "Q")
+        self.spline_pq = pq
+        return SplineWords(code, plane, (first, p1 + pq), words, implicit)
 
     def _arc_in_robot_plane(self, target: Target) -> bool:
         if target.kind is MotionKind.CIRCLE:

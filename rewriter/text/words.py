@@ -11,12 +11,12 @@ from __future__ import annotations
 import re
 
 from rewriter.text.edits import Edit
-from rewriter.ir import Slot, Target
+from rewriter.ir import MotionKind, Slot, Target
 from rewriter.text.source import SourceText, Span
 
 # A G-code comment: ( ... ) or ; to the end of the line.
 _COMMENT = re.compile(r"\([^)]*\)?|;.*")
-_ARC_CODE = re.compile(r"(?i)(?<![A-Za-z0-9#<_.])g\s*(0*[23](?:\.\d*)?)(?![\d.])")
+_ARC_CODE = re.compile(r"(?i)(?<![A-Za-z0-9#<_.])g\s*(0*[235](?:\.\d*)?)(?![\d.])")
 # Codes that set the modal motion mode (RS-274/NGC group 1).
 _MOTION_CODE = re.compile(r"(?i)(?<![A-Za-z0-9#<_.])g\s*0*(?:[0-3]|33|38\.\d|5(?:\.\d)?|7[36]|8\d)(?![\d])")
 
@@ -26,14 +26,14 @@ def _without_comments(text: str) -> str:
     return _COMMENT.sub(lambda m: " " * len(m.group()), text)
 
 
-def arc_code_span(source: SourceText, target: Target) -> Span | None:
-    """The span of a G2/G3 word on the target's line, or None on a modal line.
+def arc_code_span(source: SourceText, target: Target, tenths: tuple[int, ...] = (20, 30)) -> Span | None:
+    """The span of a G2/G3 word (``tenths``: G5/G5.1 are 50, 51) on the target's line, or None on a modal line.
 
     The whole number counts: LinuxCNC reads a code to one decimal, so ``G2.000001`` is G2 too.
     """
     line = source.line_span(target.line)
     for match in _ARC_CODE.finditer(_without_comments(source.text[line.start : line.end])):
-        if round(float(match.group(1)) * 10) in (20, 30):
+        if round(float(match.group(1)) * 10) in tenths:
             return Span(line.start + match.start(), line.start + match.end())
     return None
 
@@ -44,8 +44,8 @@ def has_motion_code(source: SourceText, start: int, end: int) -> bool:
 
 
 def motion_code_edit(source: SourceText, target: Target, code: str) -> Edit | None:
-    """Replace the line's G2/G3 by ``code`` (case as written), or None if it has none."""
-    span = arc_code_span(source, target)
+    """Replace the line's G2/G3 (a spline's G5/G5.1) by ``code`` (case as written), or None if it has none."""
+    span = arc_code_span(source, target, (50, 51) if target.kind is MotionKind.SPLINE else (20, 30))
     if span is None:
         return None
     old = source.text[span.start : span.end]
