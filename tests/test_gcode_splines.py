@@ -288,3 +288,29 @@ def test_nurbs_on_a_non_affine_signature_is_refused_with_its_reason(tmp_path, ca
     code, out = rewrite(tmp_path, source, PREXYT, "--unresolved", "warn")
     assert code == 0
     assert "G5.2 X140 Y130 P1\nX150 Y120 P1" in out.read_text()  # left as written
+
+
+def test_a_g5_that_mirrored_a_linearized_g5_writes_its_own_i_and_j(tmp_path):
+    """The XYΘ stage: the first G5 is off its path by more than 5 µm kept, so it becomes chords; the second
+    omitted I J (mirroring the first's P Q), and after chords a controller refuses that, so it gains them."""
+    source = tmp_path / "mirror.ngc"
+    source.write_text("G21 G90 G17\nG0 X0 Y0 C0\nG5 I1 J2 P-0.01 Q0.01 X3 Y3\nG5 P-0.01 Q0.01 X3.02 Y3.02\nM2\n")
+    code, out = rewrite(tmp_path, source, SIGNATURES / "xytheta-femto.toml")
+    assert code == 0
+    lines = out.read_text().splitlines()
+    assert "rewriter linearized" in lines[3] and lines[3].startswith("G1 ")
+    kept = [line for line in lines if line.startswith("G5 ")]
+    assert len(kept) == 1 and re.search(r"\bI-?[\d.]+ J-?[\d.]+", kept[0])
+    rewritten = moves(out.read_text(), "XYC")  # this reader, like LinuxCNC, needs a G5 before a G5 without I J
+    assert [m["kind"] for m in rewritten][-1] == "G5"
+
+
+def test_the_streaming_lane_declines_splines(tmp_path):
+    from rewriter.pipeline.columnar import Declined, rewrite_file
+    from rewriter.robot.signature import load_signature
+
+    path = tmp_path / "p.ngc"
+    path.write_text("G21 G90\nG0 X10 Y10 Z10\nG1 X20 Y20 F100\nG5 I1 J1 P-1 Q1 X30 Y30\nG1 X25 Y25 Z12\n")
+    with pytest.raises(Declined, match="spline"):
+        rewrite_file(path, tmp_path / "out.ngc", load_signature(GANTRY), 5e-6)
+    assert not (tmp_path / "out.ngc").exists()

@@ -56,6 +56,7 @@ from rewriter.pipeline.plan import PlannedTarget, decimals_for, plan_edits
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText, Span
 from rewriter.pipeline.track import (
+    WRITTEN_ARC_TOLERANCE,
     written_arcs_refused,
     Issue,
     IssueKind,
@@ -772,6 +773,26 @@ def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
     for point, plan in zip([p for p in again if p.arc is not None],
                            [p for p in planned if p.interior is not None and p.interior.keep_arc]):
         _check_arc_sweep(source.path, point, plan)
+    kept = [p for p in planned if isinstance(p.interior, SplineInterior) and p.interior.keep]
+    for point, plan in zip([p for p in again if p.spline is not None and p.spline.code != "G5.2"], kept,
+                           strict=True):
+        _check_spline_controls(source.path, point, plan)
+
+
+def _check_spline_controls(path: str, point: Point, plan: PlannedTarget) -> None:
+    """A kept G5/G5.1 reads back with the control points planned: the commanded start plus the mapped I J,
+    the commanded end plus the mapped P Q (to the printed digits, as arcs' radii are)."""
+    plane = list(point.spline.plane)
+    offsets = plan.interior.offsets
+    start, end = _floats(plan.start)[plane], _floats(plan.commanded)[plane]
+    expected = [start + np.array([offsets["I"], offsets["J"]])]
+    if point.spline.code == "G5":
+        expected.append(end + np.array([offsets["P"], offsets["Q"]]))
+    slack = WRITTEN_ARC_TOLERANCE[point.units]
+    for read, wanted in zip(point.spline.controls, expected, strict=True):
+        if np.abs(read - wanted).max() > slack:
+            raise VerificationError(path, f"line {plan.target.line}: the spline's control point reads back at "
+                                          f"{read.tolist()}, planned {wanted.tolist()}")
 
 
 def _rows_close(read: list[np.ndarray], planned: list[np.ndarray]) -> list[bool]:

@@ -47,6 +47,7 @@ from rewriter.pipeline.options import ArcMode
 from rewriter.pipeline.track import Point
 from rewriter.robot.path import MAX_DEPTH
 from rewriter.robot.signature import Signature
+from rewriter.text.numbers import quantize
 
 #: Points per curve (or per chord) at which a path is compared with the intended one.
 SAMPLES = 33
@@ -141,15 +142,21 @@ def _nurbs_refusal(point: Point, binding: Binding, signature: Signature, maps: P
 
 
 def _lifted(binding: Binding, point: Point, *commanded: np.ndarray) -> bool:
-    """Whether commanded rows differ from the first outside the XY plane by half a written digit or more."""
+    """Whether commanded rows would be written differently from the first outside the XY plane.
+
+    Written, not merely different: two values a hair apart on either side of a rounding boundary would
+    give the spline's line a word (a C, a Z) that LinuxCNC refuses on it.
+    """
     from rewriter.pipeline.plan import decimals_for  # plan writes the splines this module plans
 
     plane = set(point.spline.plane)
+    frame = point.frame if point.frame is not None else np.zeros(len(commanded[0]))
     for i in range(len(commanded[0])):
         if i in plane or binding.letters[i] is None:
             continue
-        half = 0.5 * 10.0 ** -decimals_for(binding, i, point.units)
-        if any(abs(row[i] - commanded[0][i]) >= half for row in commanded[1:]):
+        places = decimals_for(binding, i, point.units)
+        written = {quantize(float(row[i] - frame[i]), places) for row in commanded}
+        if len(written) > 1:
             return True
     return False
 
@@ -169,7 +176,9 @@ def _plan_curve(point: Point, binding: Binding, maps: PathMaps, affine: AffineCo
     offsets = {}
     words = point.spline.slots
     for letter, k, vector in (("I", 0, first), ("J", 1, first), ("P", 0, last), ("Q", 1, last)):
-        if letter in words or (letter in "IJ" and point.spline.code == "G5.1"):
+        # Every I J: a G5.1 may omit one that is now needed, and a G5 that mirrors a G5 which becomes
+        # chords must write its own (rewriter.pipeline.plan decides which are written).
+        if letter in words or letter in "IJ":
             offsets[letter] = float(vector[plane[k]])
     commanded = np.array([start, start + first, *([end + last] if point.spline.code == "G5" else []), end])
     # A G5 without I J: the controller mirrors the P Q written on the G5 before, which went through the
