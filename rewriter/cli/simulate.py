@@ -264,5 +264,5 @@ def _extra_footer(extra: TargetFigures, unit: str, angle: str) -> list[str]:
 def _path(value: float | None, interior: str) -> str:
     if value is None:
         return "-"
-    return f"{value:.6f}" + (" (arc kept)" if interior == "arc kept" else
-                             " (arc linearized)" if interior == "arc linearized" else "")
+    # "arc kept", "arc linearized", "spline kept", "spline linearized" are shown; a line's is the default.
+    return f"{value:.6f}" + (f" ({interior})" if interior not in ("line", "none") else "")

@@ -859,7 +859,7 @@ def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget
         kind, before_path, after_path = "none", None, None
         if isinstance(interior, SplineInterior):
             kind = "spline kept" if interior.keep else "spline linearized"
-            after_path = interior.deviation_after
+            before_path, after_path = interior.deviation_before, interior.deviation_after
         elif interior is not None:
             kind = "line" if interior.arc is None else ("arc kept" if interior.keep_arc else "arc linearized")
             before_path, after_path = interior.deviation_before, next(deviations)

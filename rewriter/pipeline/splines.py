@@ -187,12 +187,14 @@ def _plan_curve(point: Point, binding: Binding, maps: PathMaps, affine: AffineCo
     commanded[:, offplane] = start[offplane]  # a spline commands X and Y only
     interior = SplineInterior(offsets=offsets)
     u = np.linspace(0.0, 1.0, SAMPLES)
+    wanted = bezier(nominal, u)
+    interior.deviation_before = float(maps.deviation(wanted, wanted, units).max())  # the curve as written
     if _lifted(binding, point, start, end, *(start + first, end + last)):
         interior.keep, interior.why = False, "the correction moves the axes outside the XY plane along this curve"
     elif arcs is ArcMode.LINEARIZE and not undo:
         interior.keep, interior.why = False, "--arcs linearize"
     elif tolerance is not None and not undo:
-        interior.deviation_after = float(maps.deviation(bezier(commanded, u), bezier(nominal, u), units).max())
+        interior.deviation_after = float(maps.deviation(bezier(commanded, u), wanted, units).max())
         if interior.deviation_after > tolerance:
             interior.keep = False
             interior.why = "the corrected curve is off its path by more than --max-deviation"
