@@ -207,6 +207,19 @@ def test_prexyt_small_curves_are_kept_with_mapped_control_words(tmp_path):
     assert prexyt_geometric_deviation(original, original) > 0.5
 
 
+def test_gantry_undo_gives_the_spline_words_back(tmp_path):
+    code, out = rewrite(tmp_path, DATA / "gantry.ngc", GANTRY)
+    assert code == 0
+    back = tmp_path / "back.ngc"
+    assert main(["rewrite", str(out), "-s", str(GANTRY), "--undo", "-o", str(back), "-q"]) == 0
+    original = (DATA / "gantry.ngc").read_text().splitlines()
+    restored = back.read_text().splitlines()
+    curves = [i for i, line in enumerate(original) if re.match(r"\s*(G5|X\d+ +Y\d+ +P)", line)]
+    assert len(curves) == 10
+    for i in curves:  # undone numbers are written with the decimals they had: the same text
+        assert restored[i] == original[i]
+
+
 def test_prexyt_linearized_spline_is_restored_by_undo(tmp_path):
     code, out = rewrite(tmp_path, DATA / "prexyt.ngc", PREXYT)
     assert code == 0
@@ -285,6 +298,7 @@ def test_nurbs_on_a_non_affine_signature_is_refused_with_its_reason(tmp_path, ca
     assert code not in (0, 125)
     err = capsys.readouterr().err
     assert "nurbs.ngc:3:1: " in err and "exact only for an affine correction" in err
+    assert err.count("G5.2:") == 1  # one error for the block, not one per control point
     code, out = rewrite(tmp_path, source, PREXYT, "--unresolved", "warn")
     assert code == 0
     assert "G5.2 X140 Y130 P1\nX150 Y120 P1" in out.read_text()  # left as written

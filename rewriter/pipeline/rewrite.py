@@ -245,12 +245,13 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
     errors += _unreached_errors(program, signature, track.points, interiors, options.max_deviation)
     corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
     as_written = frozenset() if batch is None else batch.dependent
+    warnings += _start_warnings(program, binding, track.points, as_written)
     if options.unresolved is Unresolved.WARN:  # a refused spline runs as written
         as_written |= {index for index, _ in refused}
-        warnings += [f"{e.location}: warning: not compensated, left as written: {e.message}" for _, e in refused]
+        warnings += [f"{e.location}: warning: not compensated, left as written: {e.message}"
+                     for _, e in refused if e is not None]
     else:
-        errors += [error for _, error in refused]
-    warnings += _start_warnings(program, binding, track.points, as_written)
+        errors += [error for _, error in refused if error is not None]
     if batch is not None and not options.undo:
         errors += _limit_errors(program, signature, batch)
         if errors and not np.isfinite(batch.correction.values).all():

@@ -95,24 +95,27 @@ def control_polygon(point: Point) -> np.ndarray:
 
 def plan_splines(program: Program, points: list[Point], binding: Binding, signature: Signature,
                  tolerance: float | None, arcs: ArcMode, undo: bool = False,
-                 ) -> tuple[dict[int, SplineInterior], list[tuple[int, LocatedError]]]:
+                 ) -> tuple[dict[int, SplineInterior], list[tuple[int, LocatedError | None]]]:
     """The interior of every G5/G5.1 target by point index, and the spline targets the rewrite refuses.
 
-    A refusal comes with its point index, so that ``--unresolved warn`` can leave that statement as written.
+    A refusal comes with its point index, so that ``--unresolved warn`` can leave that statement as written;
+    the later control points of a refused NURBS block come with ``None`` (one error a block is enough).
     """
     maps = PathMaps(binding, signature, undo=undo)
     affine: dict[str | None, AffineCorrection | None] = {}  # per unit system
     interiors: dict[int, SplineInterior] = {}
-    refused: list[tuple[int, LocatedError]] = []
+    refused: list[tuple[int, LocatedError | None]] = []
     for index, point in enumerate(points):
         if point.spline is None or point.start is None or point.target is None:
             continue
         location = program.source.location(point.target.span.start)
         if point.spline.code == "G5.2":
             why = _nurbs_refusal(point, binding, signature, maps, undo)
+            same_block = bool(refused) and refused[-1][0] == index - 1 and points[index - 1].spline is not None \
+                and points[index - 1].spline.code == "G5.2"
             if why:
-                refused.append((index, UnsupportedConstruct(location, f"G5.2: {why}",
-                                                            "or pass --unresolved warn to leave it as written")))
+                refused.append((index, None if same_block else UnsupportedConstruct(
+                    location, f"G5.2: {why}", "or pass --unresolved warn to leave it as written")))
             continue
         if point.units not in affine:
             affine[point.units] = None if undo else affine_correction(binding, signature, point.units)
