@@ -39,7 +39,7 @@ from math import comb
 import numpy as np
 
 from rewriter.errors import LocatedError, UnsupportedConstruct
-from rewriter.ir import MotionKind, Program
+from rewriter.ir import Program
 from rewriter.pipeline.affine import AffineCorrection, affine_correction
 from rewriter.pipeline.binding import Binding
 from rewriter.pipeline.interior import Interior, PathMaps
@@ -61,8 +61,8 @@ class SplineInterior(Interior):
     """What the rewrite commands for one G5/G5.1: the curve kept with new control words, or chords.
 
     ``offsets`` are the new values (program units, unquantised) of the
-    control words, by letter; a G5 without I J has none for them (the
-    controller mirrors the P Q written on the G5 before).
+    control words, by letter, I J always (a line may lack them: the
+    planner writes them only where they are needed).
     """
 
     keep: bool = True
@@ -110,7 +110,7 @@ def plan_splines(program: Program, points: list[Point], binding: Binding, signat
             continue
         location = program.source.location(point.target.span.start)
         if point.spline.code == "G5.2":
-            why = _nurbs_refusal(point, binding, signature, maps, undo)
+            why = _nurbs_refusal(point, binding, signature, maps)
             same_block = bool(refused) and refused[-1][0] == index - 1 and points[index - 1].spline is not None \
                 and points[index - 1].spline.code == "G5.2"
             if why:
@@ -130,7 +130,7 @@ def plan_splines(program: Program, points: list[Point], binding: Binding, signat
     return interiors, refused
 
 
-def _nurbs_refusal(point: Point, binding: Binding, signature: Signature, maps: PathMaps, undo: bool) -> str:
+def _nurbs_refusal(point: Point, binding: Binding, signature: Signature, maps: PathMaps) -> str:
     """Why a G5.2 control point cannot be compensated exactly by mapping it, or ''."""
     exact = affine_correction(binding, signature, point.units) is not None
     if not exact:
@@ -236,8 +236,4 @@ def _chords(interior: SplineInterior, nominal: np.ndarray, maps: PathMaps, units
     interior.reached = worst <= tolerance
 
 
-def is_spline(point: Point) -> bool:
-    return point.target is not None and point.target.kind is MotionKind.SPLINE
-
-
-__all__ = ["SplineInterior", "bezier", "control_polygon", "is_spline", "plan_splines"]
+__all__ = ["SplineInterior", "bezier", "control_polygon", "plan_splines"]
