@@ -49,6 +49,7 @@ from rewriter.pipeline.options import (  # noqa: F401 - GALIL_LINE_LENGTH, DEFAU
 from rewriter.pipeline.linearized import UndoError, galil_tags
 from rewriter.pipeline.linearized import restorations as linearized_runs
 from rewriter.pipeline.marker import add_marker, find_marker, remove_marker
+from rewriter.pipeline.splines import SplineInterior, plan_splines
 from rewriter.dialects import parse_program
 from rewriter.dialects.gcode.evaluate import EvaluationError
 from rewriter.robot.path import MAX_DEPTH, radius_mismatches
@@ -57,6 +58,7 @@ from rewriter.pipeline.repeated import arc_problems
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText, Span
 from rewriter.pipeline.track import (
+    WRITTEN_ARC_TOLERANCE,
     written_arcs_refused,
     Issue,
     IssueKind,
@@ -212,10 +214,10 @@ def _verify_restored(result: RewriteResult, text: str, runs: tuple[Edit, ...], t
 
 
 def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options: RewriteOptions,
-             refused: dict[tuple[int, int], str] | None = None) -> RewriteResult:
-    """:func:`rewrite_text` of G-code and Galil programs; ``refused``: lines (statement spans) that run with
+             refused_lines: dict[tuple[int, int], str] | None = None) -> RewriteResult:
+    """:func:`rewrite_text` of G-code and Galil programs; ``refused_lines``: lines (statement spans) that run with
     different values no edit serves, left as written under ``--unresolved warn`` (with the reason)."""
-    refused = refused or {}
+    refused_lines = refused_lines or {}
     identity = signature.is_identity and options.identity_shortcut and not options.undo
     try:
         program = parse_program(source, dialect)
@@ -232,7 +234,7 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
         return RewriteResult(source, dialect, source.text, (), (), tuple(warnings), program.diagnostics)
     check_magnitudes(program)  # before any arithmetic: inf and 1e300 would only come back as NaN
     binding = binding_for(signature, dialect)
-    tracking = replace(track_options(signature, binding, options), refused_runs=refused)
+    tracking = replace(track_options(signature, binding, options), refused_runs=refused_lines)
     track = track_program(program, binding, tracking)
     _refuse_unstated(program, binding, signature, track.points)
     runtime = _runtime_plan(program, binding, signature, track)
@@ -242,10 +244,19 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
         errors += _circles_need_a_tolerance(program, track.points)
     interiors = undo_interiors(track.points, binding, signature) if options.undo else plan_interiors(
         track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
+    splines, refused = plan_splines(program, track.points, binding, signature, options.max_deviation,
+                                    options.arcs, options.undo)
+    interiors.update(splines)
     errors += _unreached_errors(program, signature, track.points, interiors, options.max_deviation)
     corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
     as_written = frozenset() if batch is None else batch.dependent
     warnings += _start_warnings(program, binding, track.points, as_written)
+    if options.unresolved is Unresolved.WARN:  # a refused spline runs as written
+        as_written |= {index for index, _ in refused}
+        warnings += [f"{e.location}: warning: not compensated, left as written: {e.message}"
+                     for _, e in refused if e is not None]
+    else:
+        errors += [error for _, error in refused if error is not None]
     if batch is not None and not options.undo:
         errors += _limit_errors(program, signature, batch)
         if errors and not np.isfinite(batch.correction.values).all():
@@ -270,7 +281,7 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
     if repeated and options.unresolved is Unresolved.WARN:
         # Those lines run as written, every run: unresolved targets, after which the machine's place is
         # forgotten (so nothing later is planned from where they would have left it).
-        return _rewrite(source, dialect, signature, options, {**refused, **repeated})
+        return _rewrite(source, dialect, signature, options, {**refused_lines, **repeated})
     repeat_errors = [CompensationError(program.source.location(key[0]), f"{conflicts[key][0].target.command}: "
                                        f"{reason}", "one edit cannot serve every run: write the runs out, or "
                                        "pass --unresolved warn") for key, reason in repeated.items()]
@@ -292,7 +303,7 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
     if (edits or options.undo) and options.mark:
         edits = effective_edits(edits + marker_edits)
     text = apply_edits(source.text, edits)
-    _verify(source, dialect, binding, text, planned, replace(tracking, refused_runs=_moved(refused, edits)))
+    _verify(source, dialect, binding, text, planned, replace(tracking, refused_runs=_moved(refused_lines, edits)))
     reports = () if options.undo or batch is None or not options.report else _reports(
         binding, signature, planned, batch)
     owners = _edit_owners(edits, planned) if reports else ()
@@ -863,6 +874,26 @@ def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
     for point, plan in zip([p for p in again if p.arc is not None],
                            [p for p in planned if p.interior is not None and p.interior.keep_arc]):
         _check_arc_sweep(source.path, point, plan)
+    kept = [p for p in planned if isinstance(p.interior, SplineInterior) and p.interior.keep]
+    for point, plan in zip([p for p in again if p.spline is not None and p.spline.code != "G5.2"], kept,
+                           strict=True):
+        _check_spline_controls(source.path, point, plan)
+
+
+def _check_spline_controls(path: str, point: Point, plan: PlannedTarget) -> None:
+    """A kept G5/G5.1 reads back with the control points planned: the commanded start plus the mapped I J,
+    the commanded end plus the mapped P Q (to the printed digits, as arcs' radii are)."""
+    plane = list(point.spline.plane)
+    offsets = plan.interior.offsets
+    start, end = _floats(plan.start)[plane], _floats(plan.commanded)[plane]
+    expected = [start + np.array([offsets["I"], offsets["J"]])]
+    if point.spline.code == "G5":
+        expected.append(end + np.array([offsets["P"], offsets["Q"]]))
+    slack = WRITTEN_ARC_TOLERANCE[point.units]
+    for read, wanted in zip(point.spline.controls, expected, strict=True):
+        if np.abs(read - wanted).max() > slack:
+            raise VerificationError(path, f"line {plan.target.line}: the spline's control point reads back at "
+                                          f"{read.tolist()}, planned {wanted.tolist()}")
 
 
 def _rows_close(read: list[np.ndarray], planned: list[np.ndarray]) -> list[bool]:
@@ -918,15 +949,19 @@ def _reports(binding: Binding, signature: Signature, planned: list[PlannedTarget
         emitted[i, list(plan.point.free)] = original[i, list(plan.point.free)]
     before = landing_error(binding, signature, original, units, intended)
     after = landing_error(binding, signature, emitted, units, intended)
+    # A spline's path is measured where it is planned (rewriter.pipeline.splines), against its own curve.
     segments = [Commanded(plan.point, plan.interior, _floats(plan.start), np.array([_floats(p) for p in plan.pieces]),
                           None if plan.centre is None else _floats(plan.centre))
-                for plan in planned if plan.interior is not None]
+                for plan in planned if plan.interior is not None and not isinstance(plan.interior, SplineInterior)]
     deviations = iter(commanded_deviations(segments, PathMaps(binding, signature)))
     reports = []
     for i, plan in enumerate(planned):
         interior = plan.interior
         kind, before_path, after_path = "none", None, None
-        if interior is not None:
+        if isinstance(interior, SplineInterior):
+            kind = "spline kept" if interior.keep else "spline linearized"
+            before_path, after_path = interior.deviation_before, interior.deviation_after
+        elif interior is not None:
             kind = "line" if interior.arc is None else ("arc kept" if interior.keep_arc else "arc linearized")
             before_path, after_path = interior.deviation_before, next(deviations)
         reports.append(TargetReport(
