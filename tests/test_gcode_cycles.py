@@ -184,3 +184,22 @@ def test_a_lathe_cycle_is_refused_with_the_reason_not_read_as_a_line_without_mot
     assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(tmp_path / "out.ngc")]) == EXIT_FAILED
     assert "lathe.ngc:7:1: unsupported: G71: a lathe cycle cuts a path" in capsys.readouterr().err
     assert not (tmp_path / "out.ngc").exists()
+
+
+def test_from_below_r_the_retract_level_is_r_whether_or_not_g98_or_g99_is_set(tmp_path, capsys):
+    # LinuxCNC raises the tool to R first and takes R as the level to go back to: G98 and G99 agree.
+    text = "G17 G90 G21\nG0 X10 Y10 Z4\nG81 X20 Y20 Z1 R5 F100\nX30 Y40\nG80\nG1 X50 Y50 F100\n"
+    source, out = tmp_path / "in.ngc", tmp_path / "out.ngc"
+    source.write_text(text)
+    assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(out)]) == 0, capsys.readouterr().err
+    data = gantry_data()
+    lines = out.read_text().splitlines()
+    r_level = float(re.search(r"R([-+]?\d*\.?\d+)", lines[3]).group(1))  # the tool stays at R: Z is not written
+    words = {m.group(1): float(m.group(2)) for m in re.finditer(r"([XYZ])([-+]?\d*\.?\d+)", lines[-1])}
+    assert "Z" not in words  # the G1 starts at R (Z5), whose X and Y corrections it carries
+    assert np.abs(gantry_landing(data, [words["X"], words["Y"], r_level]) - [50, 50, 5]).max() < 1.5e-4
+    # From above R, which level it is depends on the mode: without one the G1 after it is left as written.
+    source.write_text(text.replace("Z4", "Z8"))
+    assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(out)]) == 0
+    assert "depends on G98/G99, which the program has not set" in capsys.readouterr().err
+    assert out.read_text().splitlines()[-1] == "G1 X50 Y50 F100"

@@ -88,3 +88,12 @@ def test_a_parallel_table_is_not_affine_so_the_lines_are_refused(tmp_path, capsy
     assert main(["rewrite", str(source), "-s", str(PREXYT), "-o", str(tmp_path / "o.ngc"), "-q"]) != 0
     err = capsys.readouterr().err
     assert "executed 2 times with different values" in err and "correction is affine" in err
+
+
+def test_undo_refuses_an_expression_correction_and_says_what_to_do(tmp_path, capsys):
+    out, undone = tmp_path / "out.ngc", tmp_path / "undone.ngc"
+    assert main(["rewrite", str(COUNTERBORES), "-s", str(GANTRY), "-o", str(out), "-q"]) == 0
+    assert main(["rewrite", str(out), "-s", str(GANTRY), "-o", str(undone), "--undo", "-q"]) != 0
+    err = capsys.readouterr().err
+    assert "out.ngc:7:1: compensation error: G0: the line is executed 3 times" in err
+    assert "rewrite the original program instead" in err and not undone.exists()

@@ -282,9 +282,12 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
         # Those lines run as written, every run: unresolved targets, after which the machine's place is
         # forgotten (so nothing later is planned from where they would have left it).
         return _rewrite(source, dialect, signature, options, {**refused_lines, **repeated})
+    hint = ("--undo takes a line that runs with different values back only where every run needs the same "
+            "edit (a correction written as one expression for every run is not taken off): rewrite the original "
+            "program instead" if options.undo else
+            "one edit cannot serve every run: write the runs out, or pass --unresolved warn")
     repeat_errors = [CompensationError(program.source.location(key[0]), f"{conflicts[key][0].target.command}: "
-                                       f"{reason}", "one edit cannot serve every run: write the runs out, or "
-                                       "pass --unresolved warn") for key, reason in repeated.items()]
+                                       f"{reason}", hint) for key, reason in repeated.items()]
     errors += plan_errors + repeat_errors
     if runtime is not None:
         edits += runtime.edits

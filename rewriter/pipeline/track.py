@@ -511,10 +511,14 @@ class Tracker:
 
     def _after_cycle(self, target: Target, depth: int, before: tuple[float | None, int], r_level: float,
                      retract: int) -> None:
-        """Where the tool is after the cycle along the depth axis: R (G99), or back where it was (G98)."""
+        """Where the tool is after the cycle along the depth axis: R (G99), or back where it was (G98).
+
+        From at or below R both are R, G98/G99 set or not: LinuxCNC first raises the tool to R and takes
+        that as the level to go back to (interp_cycles.cc ``convert_cycle_xy``: ``if (old_cc < r) old_cc = r``).
+        """
         mode = target.modal.retract
         level, source = before
-        if mode == "G99" or (mode == "G98" and level is not None and level <= r_level):
+        if mode == "G99" or (level is not None and level <= r_level):
             self._set([depth], [r_level if i == depth else None for i in range(len(self.nominal))], retract)
         elif mode == "G98" and level is not None:
             self.nominal[depth], self.source[depth] = level, source  # the level before the block
