@@ -37,3 +37,14 @@ def test_inch_programs_get_the_offset_in_inches():
 def test_a_parallel_table_is_not_affine():
     signature = load_signature(SIGNATURES / "prexyt-ets.toml")
     assert affine_correction(binding_for(signature, Dialect.GCODE), signature, "mm") is None
+
+
+def test_read_off_the_correction_it_agrees_with_the_analytic_counts_map_of_galil_run_time_targets():
+    from rewriter.robot.compensate import affine_counts
+
+    signature = load_signature(SIGNATURES / "cartesian-example.toml")
+    counts = affine_counts(signature)
+    read_off = affine_correction(binding_for(signature, Dialect.GALIL), signature, None)
+    assert counts is not None and read_off is not None
+    assert np.allclose(read_off.matrix, counts.matrix, rtol=0, atol=1e-11)
+    assert np.allclose(read_off.offset, counts.offset, rtol=0, atol=1e-6)  # counts

@@ -234,7 +234,8 @@ class _Builder:
         stays = np.array([(self.corrected[point.before[index], index] if point.before[index] >= 0 else float(start[index]))
                           - _frame(point, index) for point, start in zip(self.runs, self.starts)])
         known = np.array([index not in point.free for point in self.runs])
-        return float(np.max(np.abs(wanted - stays)[known], initial=0.0))
+        moved = np.abs(wanted - stays)[known]
+        return math.inf if np.isnan(moved).any() else float(np.max(moved, initial=0.0))  # unknown: it may move
 
     # --- fitting ----------------------------------------------------------------------
 
