@@ -183,6 +183,10 @@ class ProgramReport:
     #: causes in any of them over the actuators' travel, in counts (rewriter.dialects.galil.runtime).
     runtime_targets: int = 0
     runtime_rounding_counts: float = 0.0
+    #: G-code under cutter compensation (G41/G42): the largest gradient of the correction in the plane, in
+    #: the signature's length per unit of tool radius, where the targets (the contour) were corrected and
+    #: the tool's centre runs one radius away (rewriter.pipeline.cutter); None without it.
+    cutter_gradient: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The report as JSON-ready values (the keys are the field names, in this order)."""
@@ -190,7 +194,8 @@ class ProgramReport:
 
 
 def target_report(signature: Signature, pose_names: tuple[str, ...],
-                  targets: tuple[TargetReport, ...], runtime: tuple[int, float] = (0, 0.0)) -> ProgramReport:
+                  targets: tuple[TargetReport, ...], runtime: tuple[int, float] = (0, 0.0),
+                  cutter_gradient: float | None = None) -> ProgramReport:
     """The report of one program's targets, in the signature's units; ``runtime`` is the count of run-time
     targets and their worst rounding in counts."""
     scales, units = pose_units(signature)
@@ -216,6 +221,7 @@ def target_report(signature: Signature, pose_names: tuple[str, ...],
         lines_added=sum(t.lines_added for t in targets),
         runtime_targets=runtime[0],
         runtime_rounding_counts=runtime[1],
+        cutter_gradient=cutter_gradient,
     )
 
 

@@ -55,6 +55,7 @@ from rewriter.dialects.gcode.evaluate import EvaluationError
 from rewriter.robot.path import MAX_DEPTH, radius_mismatches
 from rewriter.pipeline.plan import PlannedTarget, decimals_for, plan_edits
 from rewriter.pipeline.repeated import arc_problems
+from rewriter.pipeline.cutter import cutter_gradient
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText, Span
 from rewriter.pipeline.track import (
@@ -121,6 +122,9 @@ class RewriteResult:
     #: that arithmetic causes in any of them over the actuators' travel, in counts.
     runtime_targets: int = 0
     runtime_rounding: float = 0.0
+    #: G-code under cutter compensation: the largest gradient of the correction in its plane, per unit of
+    #: tool radius (rewriter.pipeline.cutter); None without cutter compensation.
+    cutter_gradient: float | None = None
 
     @property
     def changed(self) -> bool:
@@ -312,9 +316,23 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
     owners = _edit_owners(edits, planned) if reports else ()
     end = _continuation(track, corrected, planned, as_written) if dialect is Dialect.GCODE and not options.undo \
         else None
+    cutter = None if options.undo or dialect is not Dialect.GCODE else cutter_gradient(track.points, binding,
+                                                                                       signature)
+    if cutter is not None:
+        warnings.append(_cutter_note(program, signature, *cutter))
     return RewriteResult(source, dialect, text, tuple(edits), reports,
                          tuple(warnings), program.diagnostics, binding, owners, end,
-                         runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0)
+                         runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0,
+                         None if cutter is None else cutter[2])
+
+
+def _cutter_note(program: Program, signature: Signature, first: Point, count: int, gradient: float) -> str:
+    """What correcting the programmed contour means under cutter compensation, in numbers."""
+    target = first.target
+    return (f"{program.source.location(target.span.start)}: note: cutter compensation ({target.modal.cutter}) is in "
+            f"force for {count} target(s): each is corrected at its programmed point on the contour, while the "
+            "controller puts the tool's centre one tool radius away, where the correction differs by up to "
+            f"{gradient * 1e3:.3g} µm per mm of tool radius ({gradient * 1e4:.3g} µm for a 10 mm radius)")
 
 
 def _runtime_plan(program: Program, binding: Binding, signature: Signature, track: Track):

@@ -346,6 +346,8 @@ class _Extractor:
                 changes["coordinate_system"] = name
             elif name in ("G98", "G99"):
                 changes["retract"] = name
+            elif name in ("G40", "G41", "G42", "G41.1", "G42.1"):
+                changes["cutter"] = None if name == "G40" else name
         if line.motions:
             name = line.motions[-1][0]
             changes["motion_mode"] = None if name == "G5.3" else name

@@ -234,6 +234,8 @@ class ShapeBook:
 
     def _target(self, target: Target, line: str, after: ModalState, barrier: bool) -> Transition:
         binding = self.binding
+        if target.modal.cutter is not None:  # the whole-file pipeline says what correcting the contour implies
+            return self._new(after, f"cutter compensation ({target.modal.cutter})")
         if any(not isinstance(s.value, NumberLiteral) for s in target.slots):
             return self._new(after, f"a {target.command} with a computed or polar word")
         arc = target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW) and target.command in ("G2", "G3")

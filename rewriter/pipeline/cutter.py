@@ -1,0 +1,65 @@
+"""Cutter radius compensation (G41/G42, G41.1/G42.1): what the correction at the programmed contour implies.
+
+With cutter compensation in force the controller moves the tool's centre one
+tool radius off the programmed contour, and works that offset out itself. The
+rewriter corrects the *programmed* points (the contour), as for any target,
+so the tool's centre gets the correction evaluated one radius away from where
+it is. The difference is at most the correction's gradient in the plane
+times the radius; this module measures that gradient at every compensated
+target (the correction's Jacobian by central differences, through the one
+correction of :mod:`rewriter.pipeline.correction`), so the rewrite can say
+what it costs per millimetre of tool radius.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rewriter.pipeline.binding import Binding
+from rewriter.pipeline.correction import correct
+from rewriter.pipeline.track import PLANE_AXES, Point
+from rewriter.robot.signature import Signature
+
+#: The central-difference step, in program units: the correction is smooth on this scale (a gantry's is
+#: affine; a parallel table's curves over hundreds of millimetres).
+_STEP = 0.5
+
+
+def cutter_gradient(points: list[Point], binding: Binding, signature: Signature) -> tuple[Point, int, float] | None:
+    """The first target under cutter compensation, how many there are, and the largest gradient of the
+    correction in their plane (program length per program length; 0.0002 is 0.2 µm per mm of tool radius)."""
+    under = [p for p in points if p.target is not None and p.target.modal.cutter is not None and not p.free]
+    if not under:
+        return None
+    lengths = [i for i, revolute in enumerate(binding.revolute) if not revolute]
+    worst = 0.0
+    for units in {p.units for p in under}:
+        group = [p for p in under if p.units == units]
+        for plane in {p.target.modal.plane for p in group}:
+            rows = [p for p in group if p.target.modal.plane == plane]
+            columns = [binding.index(axis) for axis in PLANE_AXES[plane]]
+            if None in columns:
+                continue  # the plane's axes are not the robot's: the tool's offset does not move it
+            worst = max(worst, _largest_gradient(np.array([p.nominal for p in rows]), columns, lengths, binding,
+                                                 signature, units))
+    return under[0], len(under), worst
+
+
+def _largest_gradient(nominal: np.ndarray, columns: list[int], lengths: list[int], binding: Binding,
+                      signature: Signature, units: str | None) -> float:
+    """max over the points of the spectral norm of d(correction)/d(plane position), length rows only."""
+    k = len(nominal)
+    probes = []
+    for column in columns:
+        for sign in (1.0, -1.0):
+            moved = nominal.copy()
+            moved[:, column] += sign * _STEP
+            probes.append(moved)
+    result = correct(binding, signature, np.vstack(probes), units)
+    values = (result.values - np.vstack(probes)).reshape(len(columns), 2, k, -1)  # the correction itself
+    jacobian = (values[:, 0] - values[:, 1]) / (2 * _STEP)  # (columns, k, n)
+    blocks = np.transpose(jacobian[:, :, lengths], (1, 2, 0))  # (k, lengths, columns)
+    finite = np.isfinite(blocks).all(axis=(1, 2))
+    if not finite.any():
+        return 0.0
+    return float(np.linalg.norm(blocks[finite], ord=2, axis=(1, 2)).max())
