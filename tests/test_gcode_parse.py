@@ -253,11 +253,13 @@ def test_expressions_and_parameters_are_computed_with_their_spans():
     assert target.unresolved() == target.slots[-1:]
 
 
-def test_polar_words_are_unresolved_polar_positions():
+def test_polar_words_are_positions_with_their_values():
+    # The tracker turns them into X and Y (rewriter.pipeline.polar); the reader keeps the numbers.
     text = "G0 X0 Y0\nG81 R.1 Z-.5\n^120\nG91 G81 ^[360/17] R.1\n"
     targets = parse(text).targets
-    assert slots(targets[2]) == [("^", Role.POSITION, "120", "polar coordinate")]
+    assert slots(targets[2]) == [("^", Role.POSITION, "120", 120.0)]
     assert targets[3].slots[0].value.text == "[360/17]"
+    assert targets[3].slots[0].value.value == pytest.approx(360 / 17)
     assert targets[3].reference is REL
 
 

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 from rewriter.errors import CompensationError
 from rewriter.ir import Role
+from rewriter.pipeline.polar import polar_end
 from rewriter.pipeline.track import PLANE_AXES, Point
 from rewriter.text.edits import Edit
 from rewriter.text.numbers import format_like, quantize
@@ -54,17 +55,23 @@ def plan_cycle(planner: Planner, first: int) -> dict[int, PlannedTarget]:
     r_word = _step(corrected[first + 1][depth], before[depth], r_places)
     clear = before[depth] + r_word
     z_word = _step(corrected[first][depth], clear, places[depth])
-    steps = {i: _step(corrected[first][i], before[i], places[i]) for i in plane}
-    holes = [(_advance(before, steps, k + 1, depth, clear + z_word), clear) for k in range(repeats)]
-    blocks = [(steps, z_word, r_word)] * repeats
-    written_out = not all(_repeats(planner, first + 2 * k, holes[k - 1][0] if k else before, before[depth],
-                                   blocks[0], depth, places, r_places) for k in range(repeats))
+    polar_edits, spot0 = [], None
+    if hole.polar is not None:
+        polar_edits, holes, written_out = _polar_holes(planner, first, before, depth, z_word, r_word, clear)
+        blocks = [({}, z_word, r_word)] * repeats
+        spot0 = holes[0][0]
+    else:
+        steps = {i: _step(corrected[first][i], before[i], places[i]) for i in plane}
+        holes = [(_advance(before, steps, k + 1, depth, clear + z_word), clear) for k in range(repeats)]
+        blocks = [(steps, z_word, r_word)] * repeats
+        written_out = not all(_repeats(planner, first + 2 * k, holes[k - 1][0] if k else before, before[depth],
+                                       blocks[0], depth, places, r_places) for k in range(repeats))
     if written_out:
-        holes, blocks = _written_out(planner, first, before, plane, depth, places, r_places)
-        edits = _block_edits(planner, hole, *blocks[0], depth) + _l_edit(planner, hole)
+        holes, blocks = _written_out(planner, first, before, plane, depth, places, r_places, spot0)
+        edits = _block_edits(planner, hole, *blocks[0], depth) + polar_edits + _l_edit(planner, hole)
         edits.append(planner._after(hole, [_block_text(planner, hole, *b, depth) for b in blocks[1:]]))
     else:
-        edits = _block_edits(planner, hole, *blocks[0], depth)
+        edits = _block_edits(planner, hole, *blocks[0], depth) + polar_edits
     _check_other_axes(planner, first, before, plane, depth)
     planner.cycle_words = blocks[-1][1:]  # the Z and R the next block without them repeats
     plans = {}
@@ -108,8 +115,13 @@ def _repeats(planner: Planner, index: int, previous: tuple[Decimal, ...], level:
 
 
 def _written_out(planner: Planner, first: int, before: tuple[Decimal, ...], plane: list[int], depth: int,
-                 places: dict[int, int], r_places: int):
-    """One block per hole: each steps from where the block before leaves the tool (G98 / G99)."""
+                 places: dict[int, int], r_places: int, spot0: tuple[Decimal, ...] | None = None):
+    """One block per hole: each steps from where the block before leaves the tool (G98 / G99).
+
+    ``spot0``: where the first block's own polar words put its hole; the blocks after it step in X and Y
+    (which LinuxCNC takes in G91 after polar moves): their corrections differ anyway, and X Y steps are
+    what the other written-out cycles write.
+    """
     corrected = planner.corrected
     hole = planner.points[first]
     retract = hole.target.modal.retract
@@ -118,6 +130,10 @@ def _written_out(planner: Planner, first: int, before: tuple[Decimal, ...], plan
     for k in range(hole.repeat[1]):
         index = first + 2 * k
         steps = {i: _step(corrected[index][i], position[i], places[i]) for i in plane}
+        if k == 0 and spot0 is not None:
+            steps = {}
+            for i in plane:
+                position[i] = spot0[i]
         r_word = _step(corrected[index + 1][depth], level, r_places)
         clear = level + r_word
         z_word = _step(corrected[index][depth], clear, places[depth])
@@ -129,6 +145,36 @@ def _written_out(planner: Planner, first: int, before: tuple[Decimal, ...], plan
         # Where the next block starts along the depth axis: R (G99), or back up where this one began (G98).
         level = level if retract == "G98" and level > clear else clear
     return holes, blocks
+
+
+def _polar_holes(planner: Planner, first: int, before: tuple[Decimal, ...], depth: int, z_word: Decimal,
+                 r_word: Decimal, clear: Decimal) -> tuple[list[Edit], list[tuple[tuple[Decimal, ...], Decimal]], bool]:
+    """A G91 polar cycle: the block's ``@`` ``^`` steps for its first hole, where the L holes they repeat land
+    (LinuxCNC adds them again at each hole, from the hole before: rewriter.pipeline.polar), and whether any
+    hole needs other steps (or other R and Z steps) than the first, so that the holes must be written out."""
+    hole = planner.points[first]
+    corrected = planner.corrected
+    ix, iy = planner.binding.index("X"), planner.binding.index("Y")
+    frame = planner._frame(hole)
+    start, target = planner.polar_frame_points(hole, before, corrected[first])
+    step, edits = planner.polar_spelling(hole, start, target)
+    numbers = [None if v is None else float(v) for v in step]
+    holes, repeats, position, level = [], True, start, before[depth]
+    r_places = planner._places(_template(planner.points[first + 1], depth), depth, hole.units)
+    z_places = planner._places(_template(hole, depth), depth, hole.units)
+    for k in range(hole.repeat[1]):
+        index = first + 2 * k
+        if k:
+            _, target = planner.polar_frame_points(hole, before, corrected[index])
+            again, _ = planner.polar_spelling(hole, position, target)
+            repeats = repeats and again == step and \
+                _step(corrected[index + 1][depth], level, r_places) == r_word and \
+                _step(corrected[index][depth], level + r_word, z_places) == z_word
+        position = polar_end(position[0], position[1], *numbers, True)
+        xy = {ix: frame[ix] + Decimal(repr(position[0])), iy: frame[iy] + Decimal(repr(position[1]))}
+        spot = tuple(clear + z_word if i == depth else xy.get(i, v) for i, v in enumerate(before))
+        holes.append((spot, clear))
+    return edits, holes, not repeats
 
 
 def _check_other_axes(planner: Planner, first: int, before: tuple[Decimal, ...], plane: list[int],

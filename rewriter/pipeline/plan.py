@@ -32,6 +32,7 @@ from rewriter.pipeline.linearized import tag as linearized_tag
 from rewriter.ir import Computed, Dialect, MotionKind, NumberLiteral, Program, Reference, Role, Slot, Target
 from rewriter.text.numbers import GALIL_MAX, GALIL_MIN, format_like, quantize, style_of
 from rewriter.text.source import Span
+from rewriter.pipeline.polar import polar_end, spell
 from rewriter.pipeline.track import ARC_KINDS, Point
 from rewriter.text.words import (
     block_delete_prefix,
@@ -312,9 +313,13 @@ class Planner:
         commanded = []
         missing: list[tuple[int, Decimal]] = []
         frame = self._frame(point)
+        polar = self._polar_words(point, values, edits) if point.polar is not None else {}
         for index, value in enumerate(values):
             slot = point.given.get(index)
             base = self._base(point, index)
+            if index in polar:
+                commanded.append(polar[index])
+                continue
             if index in point.free:  # not stated yet: the move leaves it where it is, whatever that is
                 commanded.append(Decimal(repr(float(point.nominal[index]))))
                 continue
@@ -345,6 +350,66 @@ class Planner:
         if missing:
             edits.extend(self._insert_words(point, missing))
         return edits, tuple(commanded)
+
+    def _polar_words(self, point: Point, values: np.ndarray, edits: list[Edit]) -> dict[int, Decimal]:
+        """A polar target's corrected X Y written back as its ``@`` ``^`` words (rewriter.pipeline.polar).
+
+        G90 writes the corrected point's distance and angle, G91 their steps from where the rewritten
+        program leaves the tool; a word the line lacks is added only where the value LinuxCNC would take
+        without it is not the corrected one. Returns the robot-frame X and Y the written words execute.
+        """
+        ix, iy = self.binding.index("X"), self.binding.index("Y")
+        start, target = self.polar_frame_points(point, point.base, values)
+        relative = point.polar.relative
+        spelled, written = self.polar_spelling(point, start, target)
+        edits += written
+        end = polar_end(start[0], start[1], *(None if v is None else float(v) for v in spelled), relative)
+        frame = self._frame(point)
+        return {ix: frame[ix] + Decimal(repr(end[0])), iy: frame[iy] + Decimal(repr(end[1]))}
+
+    def polar_frame_points(self, point: Point, base: tuple[int, ...] | tuple[Decimal, ...],
+                           values: np.ndarray) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Program-frame XY of where the tool is (``base``: point indices, or commanded values) and of ``values``."""
+        ix, iy = self.binding.index("X"), self.binding.index("Y")
+        frame = self._frame(point)
+
+        def here(i: int) -> Decimal:
+            if isinstance(base[i], Decimal):
+                return base[i]
+            return self.commanded[base[i]][i] if base[i] >= 0 else Decimal(0)
+
+        start = (float(here(ix) - frame[ix]), float(here(iy) - frame[iy]))
+        target = (float(values[ix]) - float(frame[ix]), float(values[iy]) - float(frame[iy]))
+        return start, target
+
+    def polar_spelling(self, point: Point, start: tuple[float, float], target: tuple[float, float],
+                       ) -> tuple[tuple[Decimal | None, Decimal | None], list[Edit]]:
+        """The ``@`` ``^`` numbers as written (None: absent) and their edits, for the tool going start -> target."""
+        ix = self.binding.index("X")
+        words = point.polar
+        length = self._places(_template(words.radius), ix, point.units)
+        angle_min = style_of(words.angle.value.text).decimals if isinstance(
+            getattr(words.angle, "value", None), NumberLiteral) else 0
+        written_angle = float(words.angle.value.value) if words.angle is not None else None
+        spelling = spell(start, target, words, length, length, angle_min, written_angle)
+        edits: list[Edit] = []
+        executed: list[Decimal | None] = []
+        added = []
+        for slot, value, letter in ((words.radius, spelling.radius, "@"), (words.angle, spelling.angle, "^")):
+            if value is None:
+                executed.append(None)
+                continue
+            places = max(-value.as_tuple().exponent, 0)
+            if slot is None:
+                added.append((letter, format_like(float(value), "0", min_decimals=places)))
+                executed.append(value)
+                continue
+            slot_edits, done = self._written(slot, value, places)
+            edits += slot_edits
+            executed.append(done)
+        if added:
+            edits.append(self._append_words(point.target, added))
+        return (executed[0], executed[1]), edits
 
     def _quantised(self, point: Point, values: np.ndarray, previous: tuple[Decimal, ...]) -> tuple[Decimal, ...]:
         """A split point's commanded position, quantised like the statement's own numbers."""

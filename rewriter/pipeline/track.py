@@ -28,11 +28,12 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
 
+from rewriter.pipeline.polar import AT_ORIGIN_G90, AT_ORIGIN_G91, RADIUS, ANGLE, PolarWords, polar_end, polar_words
 from rewriter.pipeline.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
 from rewriter.dialects.gcode.work_offsets import SYSTEMS as WORK_SYSTEMS
 from rewriter.dialects.gcode.work_offsets import WorkOffsets, system_of
@@ -246,6 +247,8 @@ class Point:
     #: A G91 canned cycle: (k, L) for its k-th hole of L (the hole and its R level point both carry it).
     repeat: tuple[int, int] | None = None
     spline: SplineWords | None = None  # a G5/G5.1/G5.2 target's curve (rewriter.pipeline.splines)
+    #: A LinuxCNC polar target: its @ ^ words, which ``given`` holds as the X and Y they make (rewriter.pipeline.polar).
+    polar: PolarWords | None = None
 
 
 @dataclass
@@ -321,6 +324,11 @@ class Tracker:
             if self.start_pending:
                 self._apply_start(target)
         robot_slots = self._robot_slots(target)
+        polar = self._polar_words(target)
+        if polar is not None:
+            robot_slots = self._polar_placeholders(target, robot_slots)
+            if robot_slots is None:
+                return
         if not robot_slots and not self._moves_robot_implicitly(target):
             return
         if target.kind is MotionKind.HOME_VIA and self.program.dialect is Dialect.GCODE:
@@ -354,6 +362,10 @@ class Tracker:
             return
         if self.program.dialect is Dialect.GCODE:
             self.offsets.fix_reference()  # the robot's frame: the program frame of the first robot target
+        if polar is not None:
+            robot_slots = self._polar_positions(target, robot_slots, polar)
+            if robot_slots is None:
+                return
         if target.kind is MotionKind.CANNED:
             self._canned(target, robot_slots)
             return
@@ -375,6 +387,105 @@ class Tracker:
                 self.unstated = [u and v is None for u, v in zip(unstated, self.nominal)]
             return
         self._add_target(target, robot_slots)
+
+    # --- polar coordinates (rewriter.pipeline.polar) -------------------------
+
+    def _polar_words(self, target: Target) -> PolarWords | None:
+        if self.program.dialect is not Dialect.GCODE:
+            return None
+        return polar_words(target, target.reference is Reference.RELATIVE)
+
+    def _polar_placeholders(self, target: Target, slots: dict[int, Slot]) -> dict[int, Slot] | None:
+        """X and Y stand for the polar words until their values are worked out; what LinuxCNC refuses is refused.
+
+        interp_find.cc ``find_ends``: no X or Y beside polar words, no polar words with G53. A canned cycle
+        reads them in G17 only (``convert_cycle_xy``), and the spline blocks' own checks apply as they are.
+        """
+        plane = [self.binding.index(a) for a in ("X", "Y")]
+        letters = {s.axis.upper() for s in target.positions()}
+        refusal = ""
+        if letters & {"X", "Y"}:
+            refusal = "LinuxCNC refuses X or Y words beside polar words (\"Cannot specify X or Y words with polar " \
+                      "coordinate\")"
+        elif target.reference is Reference.MACHINE:
+            refusal = "LinuxCNC refuses polar words with G53 (\"Cannot use polar coordinates with G53\")"
+        elif target.kind is MotionKind.CANNED and target.modal.plane != "XY":
+            refusal = (f"LinuxCNC's canned cycles read polar words in the XY plane (G17) only; in "
+                       f"{target.modal.plane} it would ignore them")
+        elif None in plane:
+            refusal = "polar words move X and Y, which are not both axes of the robot's signature"
+        if refusal:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, refusal)
+            self._forget(f"the {target.command} at {target.line}:{target.column}")
+            return None
+        word = next(s for s in target.positions() if s.axis in (RADIUS, ANGLE))
+        return {**slots, plane[0]: word, plane[1]: word}
+
+    def _polar_positions(self, target: Target, slots: dict[int, Slot], polar: PolarWords) -> dict[int, Slot] | None:
+        """The X and Y the polar words give, as slots whose values are positions (G90) or steps (G91).
+
+        Their spans are the first polar word's; the planner writes the polar words, not these
+        (Point.polar). A value that cannot be known (a word not evaluated, the current point unknown where
+        the words need it, a point LinuxCNC refuses) is an unresolved value saying why.
+        """
+        ix, iy = self.binding.index("X"), self.binding.index("Y")
+        word = next(s for s in (polar.radius, polar.angle) if s is not None)
+        canned_steps = target.kind is MotionKind.CANNED and polar.relative
+        try:
+            if canned_steps:  # worked out per hole by _canned_steps; here only whether they can be
+                self._polar_step(target, polar)
+                ends = {ix: 0.0, iy: 0.0}
+            else:
+                ends = self._polar_step(target, polar)
+        except ValueError as error:
+            bad = next((s for s in (polar.radius, polar.angle) if s is not None and not s.resolved), None)
+            if bad is not None:
+                return {**slots, ix: bad, iy: bad}
+            if str(error) in (AT_ORIGIN_G90, AT_ORIGIN_G91):  # not unknown: LinuxCNC stops on this line
+                self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, str(error))
+                self._forget(f"the {target.command} at {target.line}:{target.column}")
+                return None
+            value = UnresolvedValue(word.value.text, word.value.span, Unresolvable.POLAR, str(error))
+            synthetic = Slot("X", word.role, value, None, word.word)
+            return {**slots, ix: synthetic, iy: replace(synthetic, axis="Y")}
+        frame = self._frame(target)
+        out = dict(slots)
+        for index, letter in ((ix, "X"), (iy, "Y")):
+            value = ends[index]
+            if not canned_steps:
+                # G90: the program-frame position; G91: the step from the current point (both what X/Y say).
+                value = value - frame[index] if not polar.relative else value - self.nominal[index]
+            # Text "0": a word added for this coordinate follows the default style, not the polar word's.
+            out[index] = Slot(letter, word.role, Computed("0", word.value.span, float(value)), None, word.word)
+        return out
+
+    def _polar_step(self, target: Target, polar: PolarWords) -> dict[int, float]:
+        """Robot-frame X and Y where the polar words take the tool from the current point; ValueError if unknown."""
+        ix, iy = self.binding.index("X"), self.binding.index("Y")
+        values = []
+        for slot in (polar.radius, polar.angle):
+            if slot is not None and not slot.resolved:
+                raise ValueError(f"{slot.word or slot.axis} is {slot.value.reason.value} {slot.value.text!r}")
+            values.append(None if slot is None else float(slot.value.value))
+        needs_current = polar.relative or values[0] is None or values[1] is None
+        frame = self._frame(target)
+        if isinstance(frame, str):
+            raise ValueError(frame)
+        x, y = 0.0, 0.0
+        if needs_current:
+            for index in (ix, iy):
+                if self.nominal[index] is None:
+                    what = ("G91 polar words step" if polar.relative else
+                            "its distance comes" if values[0] is None else "its angle comes")
+                    raise ValueError(f"{what} from the current point, where axis {self.binding.letters[index]} is "
+                                     f"unknown ({self.unknown_why[index]})")
+            x, y = self.nominal[ix] - frame[ix], self.nominal[iy] - frame[iy]
+        ex, ey = polar_end(x, y, values[0], values[1], polar.relative)
+        return {ix: ex + frame[ix], iy: ey + frame[iy]}
+
+    def _frame_or_none(self, target: Target) -> np.ndarray | None:
+        frame = self._frame(target)
+        return None if isinstance(frame, str) or not np.any(frame) else frame
 
     def _canned(self, target: Target, slots: dict[int, Slot]) -> None:
         """G73, G81-G89 in G90: the hole (its plane position at the bottom) and the R level, as two points.
@@ -462,15 +573,28 @@ class Tracker:
             return
         clear, repeats = level + r_step, max(int(repeats or 1), 1)
         given = {i: s for i, s in slots.items() if i in plane}
+        polar = self._polar_words(target)
         for k in range(repeats):
             nominal = list(self.nominal)
-            for index, slot in given.items():
-                nominal[index] += slot.value.value
+            if polar is not None:  # each hole adds the @ and ^ again, from the hole before (convert_cycle_xy)
+                try:
+                    for index, value in self._polar_step(target, polar).items():
+                        nominal[index] = value
+                except ValueError as error:  # a hole that steps onto the origin: LinuxCNC stops there
+                    self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
+                                f"hole {k + 1} of {repeats}: {error}")
+                    self._forget(where)
+                    self.cycle = {}
+                    return
+            else:
+                for index, slot in given.items():
+                    nominal[index] += slot.value.value
             nominal[depth] = clear + z_step
             self.points.append(Point(np.array(nominal, dtype=float), tuple(self.source), target,
                                      {**given, **({depth: slots[depth]} if depth in slots else {})},
                                      relative=True, units=target.modal.units, start=np.array(self.nominal, float),
-                                     before=tuple(self.source), repeat=(k, repeats)))
+                                     before=tuple(self.source), repeat=(k, repeats), polar=polar,
+                                     frame=self._frame_or_none(target) if polar is not None else None))
             hole = len(self.points) - 1
             self._set(range(len(nominal)), nominal, hole)
             nominal[depth] = clear
@@ -765,7 +889,8 @@ class Tracker:
                                  relative=relative, units=target.modal.units, arc=arc, start=start,
                                  origin=origin, before=tuple(self.source), free=free,
                                  free_why=self.unknown_why[min(free)] if free else "",
-                                 frame=frame if np.any(frame) else None, spline=spline))
+                                 frame=frame if np.any(frame) else None, spline=spline,
+                                 polar=self._polar_words(target)))
         # A free coordinate stays unstated, and where it was set (if ever) stays its base.
         self._set([i for i in range(len(nominal)) if i not in free], nominal, len(self.points) - 1)
 

@@ -37,8 +37,6 @@ from rewriter.ir import (
     Severity,
     Slot,
     Target,
-    Unresolvable,
-    UnresolvedValue,
     Value,
 )
 from rewriter.dialects.gcode import modal as gm
@@ -575,9 +573,6 @@ def _slots(words: tuple[Word, ...], command: str, kind: MotionKind) -> Iterator[
 
 
 def _polar(word: Word) -> Value:
-    """A polar word's value: unresolved, since a translation must rewrite it to X/Y."""
-    value = word.value
-    detail = "radius" if word.letter == "@" else "angle"
-    if isinstance(value, UnresolvedValue):
-        detail = f"{detail}, {value.reason.value}"
-    return UnresolvedValue(value.text, value.span, Unresolvable.POLAR, detail)
+    """A polar word's value, as any position word's: the tracker turns ``@``/``^`` into X and Y
+    (rewriter.pipeline.polar), and an unknown value stays unresolved with its own reason."""
+    return word.value

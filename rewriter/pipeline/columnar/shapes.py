@@ -234,7 +234,8 @@ class ShapeBook:
 
     def _target(self, target: Target, line: str, after: ModalState, barrier: bool) -> Transition:
         binding = self.binding
-        if any(not isinstance(s.value, NumberLiteral) for s in target.slots):
+        # Polar words (@ ^) are declined: their X Y depend on the point before (rewriter.pipeline.polar).
+        if any(not isinstance(s.value, NumberLiteral) or s.axis in ("@", "^") for s in target.slots):
             return self._new(after, f"a {target.command} with a computed or polar word")
         arc = target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW) and target.command in ("G2", "G3")
         if target.kind in _MOVES_WITHOUT_WORDS and not arc:
