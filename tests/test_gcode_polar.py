@@ -267,3 +267,14 @@ def test_a_non_affine_signature_lands_polar_moves(tmp_path, capsys):
     uncompensated = prexyt_landing_of_poses(c, intended)
     assert np.hypot(*(uncompensated - intended)[:, :2].T).min() > 0.5
     assert "@" in output.splitlines()[3] and "X" not in output.splitlines()[3]
+
+
+def test_a_polar_line_run_with_different_values_is_refused_with_its_place(tmp_path, capsys):
+    # Its X Y are no affine function of @ ^, so no one expression serves every call (rewriter.pipeline.repeated).
+    source = tmp_path / "sub.ngc"
+    source.write_text("G21 G90\nG0 X10 Y10 Z5\no100 sub\nG1 @#1 ^#2 F100\no100 endsub\n"
+                      "o100 call [30] [20]\no100 call [40] [30]\nG0 X0 Y0\nM2\n")
+    assert main(["rewrite", str(source), "-s", str(wide_gantry(tmp_path)), "-o", str(tmp_path / "o.ngc")]) \
+        == EXIT_FAILED
+    err = capsys.readouterr().err
+    assert "sub.ngc:4:1:" in err and "executed 2 times with different values" in err, err

@@ -91,7 +91,8 @@ def _step(value: float, base: Decimal, digits: int) -> Decimal:
 def _template(point: Point, index: int) -> str:
     """How the block writes coordinate ``index``'s number (a written-out block spells it alike)."""
     slot = point.given.get(index)
-    return slot.value.text if slot is not None else "0"
+    # A polar block's X Y are no words of its own: the holes written out in X Y take the default style.
+    return slot.value.text if slot is not None and point.polar is None else "0"
 
 
 def _advance(before: tuple[Decimal, ...], steps: dict[int, Decimal], count: int, depth: int,

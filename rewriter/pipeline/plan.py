@@ -146,7 +146,9 @@ class Planner:
                 plan = self._retracted(point, self.corrected[index])
             elif index in self.as_written:
                 plan = self._left_as_written(point)
-            elif self.expressions and (point.target.span.start, point.target.span.end) in self.expressions:
+            elif self.expressions and point.polar is None \
+                    and (point.target.span.start, point.target.span.end) in self.expressions:
+                # Not a polar line: its X Y are no affine function of its @ ^, so no expression serves its runs.
                 plan = self._expression(point, self.expressions[(point.target.span.start, point.target.span.end)])
             else:
                 plan = self._target(point, self.corrected[index], self.vias.get(index), self.interiors.get(index))

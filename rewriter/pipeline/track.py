@@ -455,8 +455,10 @@ class Tracker:
             if not canned_steps:
                 # G90: the program-frame position; G91: the step from the current point (both what X/Y say).
                 value = value - frame[index] if not polar.relative else value - self.nominal[index]
-            # Text "0": a word added for this coordinate follows the default style, not the polar word's.
-            out[index] = Slot(letter, word.role, Computed("0", word.value.span, float(value)), None, word.word)
+            # The polar word's text and span: a Computed, so that a word added for the coordinate follows the
+            # default style (plan._template), and the planner spells the polar words instead (Point.polar).
+            out[index] = Slot(letter, word.role, Computed(word.value.text, word.value.span, float(value)), None,
+                              word.word)
         return out
 
     def _polar_step(self, target: Target, polar: PolarWords) -> dict[int, float]:
