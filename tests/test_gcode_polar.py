@@ -53,10 +53,14 @@ def _polar(x: float, y: float, words: dict, relative: bool) -> tuple[float, floa
 
 
 def follow(text: str, letters: str = "XYZ") -> list[tuple[str, np.ndarray]]:
-    """Every G0/G1 end point and every drilled hole (x, y, bottom), in program units, as the program runs."""
-    position = np.zeros(len(letters))
+    """Every G0/G1 end point and every drilled hole (x, y, bottom), in program units, as the program runs.
+
+    Positions are the machine's (program + the G92 offset); polar words measure from the program's origin.
+    """
+    machine, offset = np.zeros(len(letters)), np.zeros(len(letters))
     relative, mode, retract, sticky, out = False, None, None, {}, []
     for raw in text.splitlines():
+        position = machine - offset  # program coordinates
         line = re.sub(r"\([^)]*\)|;.*", "", raw)
         words: dict[str, float] = {}
         codes = []
@@ -71,6 +75,10 @@ def follow(text: str, letters: str = "XYZ") -> list[tuple[str, np.ndarray]]:
             retract = code if code in ("G98", "G99") else retract
             if code in ("G0", "G1", "G81", "G80"):
                 mode = code
+        if "G92" in codes:  # the machine stays; its program coordinates become the words
+            for i, a in enumerate(letters):
+                offset[i] = machine[i] - words[a] if a in words else offset[i]
+            continue
         moves = [a for a in (*letters, "@", "^") if a in words]
         if not moves and not (mode == "G81" and "R" in words) or mode in (None, "G80"):
             continue
@@ -81,7 +89,8 @@ def follow(text: str, letters: str = "XYZ") -> list[tuple[str, np.ndarray]]:
                     position[i] = position[i] + words[a] if relative else words[a]
             if polar:
                 position[:2] = _polar(position[0], position[1], words, relative)
-            out.append(("move", position.copy()))
+            machine = position + offset
+            out.append(("move", machine.copy()))
             continue
         sticky.update({k: words[k] for k in "RZ" if k in words})  # G81: R and Z are sticky
         level = position[2]
@@ -93,14 +102,15 @@ def follow(text: str, letters: str = "XYZ") -> list[tuple[str, np.ndarray]]:
                     position[:2] = _polar(position[0], position[1], words, True)
                 position[0] += words.get("X", 0.0)
                 position[1] += words.get("Y", 0.0)
-                out.append(("hole", np.array([position[0], position[1], bottom])))
+                out.append(("hole", np.array([position[0], position[1], bottom]) + offset))
         else:
             r_level, bottom = sticky["R"], sticky["Z"]
             position[0], position[1] = words.get("X", position[0]), words.get("Y", position[1])
             if polar:
                 position[:2] = _polar(position[0], position[1], words, False)
-            out.append(("hole", np.array([position[0], position[1], bottom])))
+            out.append(("hole", np.array([position[0], position[1], bottom]) + offset))
         position[2] = r_level if retract == "G99" or level <= r_level else level
+        machine = position + offset
     return out
 
 
@@ -162,6 +172,15 @@ def test_g90_and_g91_polar_moves_land_and_stay_polar(tmp_path, capsys):
     assert re.fullmatch(r"G1 \^75\.\d+( @\d+\.\d+)?", lines[5]), lines[5]
     assert re.match(r"G1 \^35\d\.\d{5} Z", lines[7]), lines[7]  # keeps its turn: not ^-10
     assert re.match(r"G91 G1 @\d+\.\d+", lines[8]), lines[8]  # G91: the steps of distance (and angle)
+
+
+def test_polar_words_measure_from_a_g92_origin_that_the_rewrite_keeps(tmp_path, capsys):
+    # After polar moves the machine is off the written grid: the G92 that follows is written exactly.
+    text = "G21 G90\nG0 X5 Y5 Z5\nG0 @10 ^30\nG92 X0 Y0\nG1 @5 ^45 F100\nG91 ^90\nG90 G1 @7\n"
+    output = rewrite(tmp_path, text, wide_gantry(tmp_path), capsys)
+    moves = [p for _, p in follow(text)]
+    assert np.allclose(moves[2][:2], moves[1][:2] + [5 / math.sqrt(2)] * 2)
+    assert_lands(text, output, 1.0)
 
 
 def test_the_manual_square_returns_to_its_corner(tmp_path, capsys):

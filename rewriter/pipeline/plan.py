@@ -257,8 +257,13 @@ class Planner:
                           for i in range(len(point.nominal)))
         for index, slot in point.given.items():
             moved = commanded[index] - Decimal(repr(float(point.nominal[index])))
-            edits += self._written(slot, _written_value(slot) + moved, self._places(_template(slot), index,
-                                                                                    point.units))[0]
+            places = self._places(_template(slot), index, point.units)
+            value = _written_value(slot) + moved
+            if quantize(float(value), places) != value:
+                # Only after polar words: they leave the machine off the written grid (rewriter.pipeline.polar),
+                # and a rounded number here would shift every later target by its rounding.
+                places = max(places, -value.normalize().as_tuple().exponent)
+            edits += self._written(slot, value, places)[0]
         return PlannedTarget(point, (commanded,), tuple(edits))
 
     def _retracted(self, point: Point, values: np.ndarray) -> PlannedTarget:
