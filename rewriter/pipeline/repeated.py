@@ -127,6 +127,8 @@ def _unsupported(runs: list[Point]) -> str | None:
     first = runs[0]
     if any(p.rebase or p.retract is not None or p.repeat is not None or p.group is not None for p in runs):
         return "a G92, G10 or canned cycle is corrected for each run by its own numbers"
+    if first.polar is not None:
+        return "X and Y are no affine function of its polar words @ ^, so no one expression serves its runs"
     if first.target.kind not in (MotionKind.RAPID, MotionKind.LINEAR, MotionKind.ARC_CW, MotionKind.ARC_CCW):
         return f"a {first.target.command} is not corrected by an expression"
     if any(p.relative != first.relative or p.units != first.units for p in runs):
