@@ -40,22 +40,50 @@ from rewriter.errors import (  # noqa: F401 - re-exported: tests and callers tak
 _COMMANDS = ("parse", "rewrite", "simulate", "review", "signature", "identify", "accuracy", "sensitivity", "fit")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every sub-command registered."""
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The top-level parser, with the sub-commands ``argv`` needs registered (all of them without ``argv``).
+
+    Registering a sub-command imports its module and, with it, what the command
+    runs on (numpy, the pipeline, the identification code): about a third of a
+    second for all nine. A run names one command, so only that one is imported;
+    ``--help``, a missing or unknown command get every command, so the listing and
+    argparse's own messages are the same as with the full parser.
+    """
     parser = argparse.ArgumentParser(
         prog="rewriter",
         description="Compensate robot and CNC programs for a calibrated robot's signature.",
     )
     parser.add_argument("--version", action="version", version=f"rewriter {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in _COMMANDS:
+    for name in _commands_for(argv):
         importlib.import_module(f"rewriter.cli.{name}").register(subparsers)
     return parser
 
 
+def _commands_for(argv: Sequence[str] | None) -> tuple[str, ...]:
+    """The sub-commands that parsing ``argv`` can reach, read the way argparse reads the top level.
+
+    The top level takes only flags without values (``-h``, ``--version``), so
+    the first word that is not a flag is the command; argparse acts on the flags
+    before it in order, so ``--version`` first needs no command at all. Any other
+    flag first (``-h``, an abbreviation, a mistake) gets every command: rare, and
+    argparse then answers exactly as it always did.
+    """
+    if argv is None:
+        return _COMMANDS
+    for word in argv:
+        if word == "--version":
+            return ()
+        if word.startswith("-"):
+            return _COMMANDS
+        return (word,) if word in _COMMANDS else _COMMANDS
+    return _COMMANDS
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    words = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(words).parse_args(words)
     try:
         return int(args.func(args))
     except RewriterError as error:
