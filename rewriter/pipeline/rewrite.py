@@ -745,7 +745,7 @@ def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
     Every statement's end point must be what was planned (split pieces
     included), and every arc must pass a controller's radius check.
     """
-    program = parse_program(SourceText(text, source.path), dialect)
+    program = _read_back(SourceText(text, source.path), dialect)
     track = track_program(program, binding, options)
     again = [p for p in track.points if p.target is not None]
     pieces = [(plan.point, piece) for plan in planned for piece in plan.pieces]
@@ -763,6 +763,23 @@ def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
     for point, plan in zip([p for p in again if p.arc is not None],
                            [p for p in planned if p.interior is not None and p.interior.keep_arc]):
         _check_arc_sweep(source.path, point, plan)
+
+
+def _read_back(output: SourceText, dialect: Dialect) -> Program:
+    """The output as the reader sees it, for :func:`_verify`.
+
+    A Galil read-back leaves out the warnings that need a pass over the whole
+    program (rewriter.dialects.galil.read ``program_warnings``): the check looks
+    only at what the tracker makes of the output, and the tracker reads none
+    of them. The lines are read and tracked in full, as for any dialect.
+    """
+    if dialect is not Dialect.GALIL:
+        return parse_program(output, dialect)
+    from rewriter.dialects.galil.read import parse_galil
+    from rewriter.text.limits import check_limits
+
+    check_limits(output, dialect)  # as parse_program does: a line no controller takes is an error here too
+    return parse_galil(output, program_warnings=False)
 
 
 def _rows_close(read: list[np.ndarray], planned: list[np.ndarray]) -> list[bool]:

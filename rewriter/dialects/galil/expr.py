@@ -54,6 +54,8 @@ def whole_counts(text: str) -> int:
 
 def whole_count(text: str) -> bool:
     """Whether a literal is a whole number of counts, exactly (``1.00000000000000000001`` is not)."""
+    if text.lstrip("+-").isdigit():  # the common case, decided without a Decimal: digits only are whole
+        return True
     try:
         return Decimal(text.replace(" ", "")) % 1 == 0
     except InvalidOperation:

@@ -23,6 +23,7 @@ past a label, jump or branch (another path may have set the axis).
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass, field
 
@@ -47,6 +48,7 @@ _ALIASES = {"X": "A", "Y": "B", "Z": "C", "W": "D"}
 _MASK_AXES = set(ALL_AXES) | set(_ALIASES) | {"M", "N"}
 _COORDINATED = {"S", "T"}  # BGS/BGT start an LI/VP sequence, followed elsewhere
 _SETTINGS = {"PA", "PR"}
+_MNEMONIC = re.compile(r"^\s*[A-Z]{2}")
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.UNPARSED}
 
 
@@ -87,6 +89,8 @@ class Unknown:
 
 
 Carried = Hold | Repeat | Unknown
+
+_NEVER_SET = Unknown("no PA/PR has set it since the program start")
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,13 +141,14 @@ class Jogged:
 Step = Group | Immediate | Stopped | Jogged
 
 
+@functools.lru_cache(maxsize=1024)  # a program has few distinct masks ("BG ABC"), met at every move
 def mask_axes(text: str) -> tuple[tuple[str, ...], str]:
     """The independent axes a mask statement (``BG ABC``, ``BGX,Y``, bare ``BG``) names, in order.
 
     Returns the canonical letters and, when the mask cannot be read here
     (``BG ~a``, a variable), why. ``S``/``T`` (coordinated) are left out.
     """
-    mask = re.sub(r"^\s*[A-Z]{2}", "", text).split("'")[0].strip()
+    mask = _MNEMONIC.sub("", text).split("'")[0].strip()
     if not mask:
         return tuple(ALL_AXES), ""
     axes: list[str] = []
@@ -160,7 +165,16 @@ def mask_axes(text: str) -> tuple[tuple[str, ...], str]:
 
 def _flags(event: Event) -> dict[str, Value]:
     """``PT 1,1,,0`` / ``PTA=1`` as axis -> value (``None`` when not a plain number)."""
-    text = event.text.strip()
+    return dict(_flags_of(event.text))
+
+
+@functools.lru_cache(maxsize=1024)
+def _flags_of(text: str) -> tuple[tuple[str, Value], ...]:
+    return tuple(_flag_dict(text).items())
+
+
+def _flag_dict(text: str) -> dict[str, Value]:
+    text = text.strip()
     head = re.match(r"[A-Z]{2}\s*([A-HXYZW])\s*=(.*)", text)
     if head:
         return {_ALIASES.get(head.group(1), head.group(1)): _number(head.group(2))}
@@ -203,7 +217,7 @@ class GroupState:
                           dict(self.tracking), set(self.moving), dict(self.unstarted))
 
     def carried_of(self, axis: str) -> Carried:
-        return self.carried.get(axis, Unknown("no PA/PR has set it since the program start"))
+        return self.carried.get(axis, _NEVER_SET)
 
     # --- items ---------------------------------------------------------------
 
@@ -293,22 +307,26 @@ class GroupState:
             self.forget(f"the BG at {bg.line}:{bg.column}, whose axes are chosen at run time")
             return group if group.settings else None
         self.moving.update(axes)
-        jogged = tuple(a for a in axes if a in self.jogging)
-        homed = {a for a in axes if a in self.homing}
-        for axis in axes:
-            self.homing.discard(axis)
-            self.jogging.pop(axis, None)
-        for axis in homed:
-            self.carried[axis] = Hold()  # homing ends with the axis at its new zero (DMC-4103 HM, FI)
-        started = tuple(a for a in axes if a not in jogged and a not in homed)
-        settings = {a: self.pending.pop(a) for a in started if a in self.pending}
+        jogged: tuple[str, ...] = ()
+        started = axes
+        if self.jogging or self.homing:  # rare: most BGs start axes that neither jog nor home
+            jogged = tuple(a for a in axes if a in self.jogging)
+            homed = {a for a in axes if a in self.homing}
+            for axis in axes:
+                self.homing.discard(axis)
+                self.jogging.pop(axis, None)
+            for axis in homed:
+                self.carried[axis] = Hold()  # homing ends with the axis at its new zero (DMC-4103 HM, FI)
+            started = tuple(a for a in axes if a not in jogged and a not in homed)
+        pending, carried_now = self.pending, self.carried
+        settings = {a: pending.pop(a) for a in started if a in pending}
         for axis in settings:
             self.unstarted.pop(axis, None)
-        carried = {a: self.carried_of(a) for a in started if a not in settings}
+        carried = {a: carried_now.get(a, _NEVER_SET) for a in started if a not in settings}
         for axis, setting in settings.items():
-            self.carried[axis] = _after_start(setting)
+            carried_now[axis] = _after_start(setting)
         for axis in jogged:
-            self.carried[axis] = Unknown(f"it jogged after the BG at {bg.line}:{bg.column}")
+            carried_now[axis] = Unknown(f"it jogged after the BG at {bg.line}:{bg.column}")
         if jogged:
             return Jogged(bg, jogged)
         if not settings and not any(isinstance(c, Repeat) for c in carried.values()):

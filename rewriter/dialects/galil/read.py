@@ -117,7 +117,7 @@ def build_parser(strict: bool = False) -> Lark:
     )
 
 
-def parse_galil(source: SourceText, share_trees: bool = True) -> Program:
+def parse_galil(source: SourceText, share_trees: bool = True, program_warnings: bool = True) -> Program:
     """Parse a Galil DMC program into a :class:`~rewriter.ir.Program`.
 
     Never raises on program text: what the grammar cannot read becomes an
@@ -126,8 +126,14 @@ def parse_galil(source: SourceText, share_trees: bool = True) -> Program:
     ``source.text`` exactly. ``share_trees=False`` parses every line with
     lark instead of sharing the tree of lines of one shape; the result is
     the same (the tests hold the two paths to that), only slower.
+
+    ``program_warnings=False`` leaves out the warnings that need the whole
+    program (settings no ``BG`` starts, jumps to missing labels, unmatched
+    ``IF``), each a pass over every item: a rewrite's read-back of its own
+    output has already given them for the input, and the tracker reads only
+    the per-line ``unparsed-motion`` ones, which stay.
     """
-    return _Extractor(source, share_trees).run()
+    return _Extractor(source, share_trees).run(program_warnings)
 
 
 class _Extractor:
@@ -146,7 +152,7 @@ class _Extractor:
         # shared by every line of a shape (it lives as long as the tree).
         self.memo: dict[int, ListForms] = {}
 
-    def run(self) -> Program:
+    def run(self, program_warnings: bool = True) -> Program:
         """Parse every logical line and return the program."""
         masked = mask_continuations(self.text)
         for span in logical_lines(masked):
@@ -154,8 +160,10 @@ class _Extractor:
             if line.strip():
                 self._line(line, span.start)
         items = tuple(self.items)
-        # Settings no BG starts are the program's to hear about (rewriter.dialects.galil.groups).
-        diagnostics = (*self.diagnostics, *assemble(items).diagnostics, *flow_info(items).diagnostics)
+        diagnostics = tuple(self.diagnostics)
+        if program_warnings:
+            # Settings no BG starts are the program's to hear about (rewriter.dialects.galil.groups).
+            diagnostics += (*assemble(items).diagnostics, *flow_info(items).diagnostics)
         return Program(self.source, Dialect.GALIL, items, tuple(sorted(diagnostics, key=_line_order)))
 
     # ---- lines and pieces -------------------------------------------------

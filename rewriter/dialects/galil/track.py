@@ -426,7 +426,8 @@ class GalilTracker(Tracker):
                 self._refuse_repeat(group, repeats)
             return
         target = self._group_target(group, settings)
-        why = self._why_group_unresolved(group, settings, carried)
+        values = {i: setting_value(s) for i, s in settings.items()}  # each worked out once, used thrice
+        why = self._why_group_unresolved(group, settings, carried, values)
         if why and self.runtime_affine:
             at_run_time = self._at_run_time(group, settings, carried)
             if at_run_time is True:
@@ -436,9 +437,9 @@ class GalilTracker(Tracker):
         if why:
             line, column, command, message = why
             self._issue(IssueKind.UNRESOLVED, line, column, command, message)
-            self._group_as_written(group, settings, carried)
+            self._group_as_written(group, settings, carried, values)
             return
-        self._add_group(group, target, settings, repeats)
+        self._add_group(group, target, settings, repeats, values)
 
     def _at_run_time(self, group: Group, settings: dict[int, Setting], carried: dict[int, object]) -> bool | str:
         """Record a group the controller can correct at run time (an affine signature); False if it is not one.
@@ -517,11 +518,11 @@ class GalilTracker(Tracker):
         return Target(bg.line, bg.column, bg.span, "BG", MotionKind.INDEPENDENT, reference, slots,
                       ModalState(units="counts"))
 
-    def _why_group_unresolved(self, group: Group, settings: dict[int, Setting],
-                              carried: dict[int, object]) -> tuple[int, int, str, str] | None:
-        """Where and why the group's absolute end point is unknown, or ``None``."""
+    def _why_group_unresolved(self, group: Group, settings: dict[int, Setting], carried: dict[int, object],
+                              values: dict[int, float | str]) -> tuple[int, int, str, str] | None:
+        """Where and why the group's absolute end point is unknown, or ``None``; ``values`` are the settings'."""
         for index, setting in sorted(settings.items()):
-            value = setting_value(setting)
+            value = values[index]
             if isinstance(value, str):
                 return (setting.statement.line, setting.statement.column, setting.statement.command,
                         f"{_word(setting)} is {value}, started by the {group.place}{self._runtime_why(setting)}")
@@ -543,9 +544,9 @@ class GalilTracker(Tracker):
                         f"the position of axis {letter} is unknown ({self.unknown_why[index]})")
         return None
 
-    def _group_as_written(self, group: Group, settings: dict[int, Setting], carried: dict[int, object]) -> None:
+    def _group_as_written(self, group: Group, settings: dict[int, Setting], carried: dict[int, object],
+                          values: dict[int, float | str]) -> None:
         """An unresolved group runs as written: its absolute literals still define their axes."""
-        values = {i: setting_value(s) for i, s in settings.items()}
         defined = {i: values[i] for i, s in settings.items() if not s.relative and not isinstance(values[i], str)}
         unknown = {i: None for i in [*settings, *carried] if i not in defined
                    and not (i in carried and not isinstance(carried[i], (Repeat, Unknown)))}
@@ -555,15 +556,14 @@ class GalilTracker(Tracker):
             self._add_defined(set(defined), defined)
 
     def _add_group(self, group: Group, target: Target, settings: dict[int, Setting],
-                   repeats: dict[int, Setting]) -> None:
+                   repeats: dict[int, Setting], values: dict[int, float | str]) -> None:
         nominal = list(self.nominal)
         for index, setting in settings.items():
-            value = setting_value(setting)  # a number: checked by _why_group_unresolved
+            value = values[index]  # a number: checked by _why_group_unresolved
             nominal[index] = self.nominal[index] + value if setting.relative else value
         for index, setting in repeats.items():
             nominal[index] = self.nominal[index] + setting_value(setting)
-        expressions = {i: int(setting_value(s)) for i, s in settings.items()
-                       if not isinstance(s.slot.value, NumberLiteral)}
+        expressions = {i: int(values[i]) for i, s in settings.items() if not isinstance(s.slot.value, NumberLiteral)}
         started = frozenset(i for a in group.started if (i := self.binding.index(a)) is not None)
         plan = GroupPlan(group.bg.line, group.bg.column,
                          frozenset(i for i, s in settings.items() if s.relative), started,
