@@ -10,6 +10,7 @@ import argparse
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -68,3 +69,21 @@ def test_an_unknown_command_names_every_choice(capsys):
 def test_python_dash_m_rewriter_cli_runs_the_command_line():
     done = subprocess.run([sys.executable, "-m", "rewriter.cli", "--version"], capture_output=True, text=True)
     assert done.returncode == 0 and done.stdout.strip() == "rewriter 0.1.0"
+
+
+PICK = Path(__file__).resolve().parents[1] / "examples" / "prexyt_pick.dmc"
+
+
+def test_a_process_of_its_own_collects_less_often():
+    code = ("import gc, sys; from rewriter.cli import main; sys.argv = ['rewriter', 'parse', sys.argv[1]]; "
+            "code = main(); print(code, gc.get_threshold()[0], gc.get_freeze_count() > 0, file=sys.stderr)")
+    done = subprocess.run([sys.executable, "-c", code, str(PICK)], capture_output=True, text=True, check=True)
+    assert done.stderr.split() == ["0", "20000", "True"]
+
+
+def test_a_caller_passing_argv_keeps_its_collector_settings(capsys):
+    import gc
+
+    before = gc.get_threshold()
+    assert cli.main(["parse", str(PICK)]) == 0
+    assert gc.get_threshold() == before

@@ -21,6 +21,7 @@ Exit codes (documented in the README):
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
 from collections.abc import Sequence
@@ -84,6 +85,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     words = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(words).parse_args(words)
+    if argv is None:  # a process of its own (the console script, python -m), not a caller's
+        _collect_less()
     try:
         return int(args.func(args))
     except RewriterError as error:
@@ -100,3 +103,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERNAL
+
+
+def _collect_less() -> None:
+    """Tune the cyclic garbage collector for one short run of a command.
+
+    A rewrite builds many small objects (parse trees, items, points) that
+    reference counting frees; the collector's default young-generation pass,
+    every 700 allocations, rescans them and, before ``freeze``, every module
+    the imports made, for about a fifth of a 4,000-line Galil rewrite's time
+    (measured whole-process, paired). The imports' objects live as long as the
+    process, so they are frozen out of every scan, and the young generation is
+    collected every 20,000 allocations; peak memory stays where it was.
+    """
+    gc.freeze()
+    gc.set_threshold(20_000, 10, 10)

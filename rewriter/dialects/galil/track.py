@@ -88,6 +88,15 @@ def _returned(caller: Snapshot | None, start: Snapshot | None, exit_state: Snaps
     return Snapshot(tuple(nominal), tuple(keys), tuple(why), origin, groups)
 
 
+def _in_file_order(points: list[Point]) -> bool:
+    """Whether every point refers only to points before it (or to none), as a program without jumps back does."""
+    for i, point in enumerate(points):
+        for refs in (point.base, point.before, point.origin):
+            if refs is not None and any(r >= i for r in refs):
+                return False
+    return True
+
+
 def _dependency_order(points: list[Point]) -> list[int] | None:
     """Point indices so that each comes after the points it refers to (file order where free)."""
     import heapq
@@ -206,14 +215,15 @@ class GalilTracker(Tracker):
         self.routine: str | None = None
         self.conservative = conservative
         edges = _Edges()
+        points, keys, key_index = self.points, self.keys, self.key_index
         for index, item in enumerate(self.program.items):
             if isinstance(item, Event) and item.kind in _FLOW:
                 self._flow(item, info, previous, edges)
             else:
                 self._item(item, unparsed_motion)
-            for n, _ in enumerate(self.points[len(self.keys):]):
-                self.key_index[(index, n)] = len(self.keys)
-                self.keys.append((index, n))
+            for n in range(len(points) - len(keys)):  # the points this item made
+                key_index[(index, n)] = len(keys)
+                keys.append((index, n))
         return edges
 
     def _settle(self) -> bool:
@@ -225,6 +235,8 @@ class GalilTracker(Tracker):
             return self.key_index.get(self.forward[value - _FORWARD])
 
         points = self.points
+        if not self.forward and _in_file_order(points):
+            return True  # nothing refers ahead: file order is the dependency order _dependency_order would give
         for point in points:
             for name in ("base", "before", "origin"):
                 refs = getattr(point, name)
