@@ -42,7 +42,8 @@ def effective_edits(edits: Iterable[Edit]) -> list[Edit]:
     Raises :class:`InternalError` when two edits overlap: that is a planning
     bug, never something to resolve by picking one.
     """
-    ordered = sorted((e for e in edits if not e.is_noop), key=lambda e: e.span)
+    # Keyed by (start, end), Span's own order, as plain tuples: faster to compare than the dataclass.
+    ordered = sorted((e for e in edits if e.old_text != e.new_text), key=lambda e: (e.span.start, e.span.end))
     for before, after in zip(ordered, ordered[1:]):
         if before.span.overlaps(after.span) or before.span == after.span:
             raise InternalError(f"overlapping edits at {before.span} and {after.span}")

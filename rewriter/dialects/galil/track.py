@@ -569,21 +569,24 @@ class GalilTracker(Tracker):
 
     def _add_group(self, group: Group, target: Target, settings: dict[int, Setting],
                    repeats: dict[int, Setting], values: dict[int, float | str]) -> None:
-        nominal = list(self.nominal)
-        for index, setting in settings.items():
+        here = self.nominal
+        nominal = list(here)
+        relative = [i for i, s in settings.items() if s.relative]
+        for index in settings:
             value = values[index]  # a number: checked by _why_group_unresolved
-            nominal[index] = self.nominal[index] + value if setting.relative else value
+            nominal[index] = value
+        for index in relative:
+            nominal[index] += here[index]
         for index, setting in repeats.items():
-            nominal[index] = self.nominal[index] + setting_value(setting)
+            nominal[index] = here[index] + setting_value(setting)
         expressions = {i: int(values[i]) for i, s in settings.items() if not isinstance(s.slot.value, NumberLiteral)}
-        started = frozenset(i for a in group.started if (i := self.binding.index(a)) is not None)
-        plan = GroupPlan(group.bg.line, group.bg.column,
-                         frozenset(i for i, s in settings.items() if s.relative), started,
-                         frozenset(repeats), max(s.statement.span.end for s in group.settings.values()),
-                         expressions)
-        start = None if any(v is None for v in self.nominal) else np.array(self.nominal, dtype=float)
-        relative = all(s.relative for s in settings.values())
-        self.points.append(Point(np.array(nominal, dtype=float), tuple(self.source), target,
-                                 {i: s.slot for i, s in settings.items()}, relative=relative, units="counts",
-                                 start=start, before=tuple(self.source), group=plan))
+        index_of = self.binding.index
+        started = frozenset(i for a in group.started if (i := index_of(a)) is not None)
+        plan = GroupPlan(group.bg.line, group.bg.column, frozenset(relative), started, frozenset(repeats),
+                         max(s.statement.span.end for s in group.settings.values()), expressions)
+        start = None if None in here else np.array(here, dtype=float)
+        source = tuple(self.source)  # the move's base and the position before it: the same points
+        self.points.append(Point(np.array(nominal, dtype=float), source, target,
+                                 {i: s.slot for i, s in settings.items()}, relative=len(relative) == len(settings),
+                                 units="counts", start=start, before=source, group=plan))
         self._set(range(len(nominal)), nominal, len(self.points) - 1)
