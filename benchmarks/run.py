@@ -169,6 +169,9 @@ def make_inputs(sizes: Sizes) -> dict[str, Path]:
     one = inputs / "one_line.ngc"
     one.write_bytes(b"G0 X150 Y100 C0\n")
     out["one_line"] = one
+    one_galil = inputs / "one_line.dmc"
+    one_galil.write_bytes(b"PA 55118,157480,157480;BG ABC;AM ABC\n")
+    out["one_line_galil"] = one_galil
     return out
 
 
@@ -428,6 +431,11 @@ def batch_and_startup(files: dict[str, Path], sizes: Sizes) -> dict[str, object]
                        ("rewriter parse (1-line file)", [*REWRITER, "parse", str(one)]),
                        ("rewriter rewrite -s prexyt-ets (1-line file)",
                         rewrite_cmd(one, "prexyt-ets", WORK / "out" / "one_line.out.ngc")),
+                       # Issue 11's start-up bar: import, grammar and signature of a Galil rewrite.
+                       ("rewriter rewrite -s prexyt-ets (1-line Galil file)",
+                        rewrite_cmd(files["one_line_galil"], "prexyt-ets", WORK / "out" / "one_line.out.dmc")),
+                       # What any run that loads a signature pays before the rewriter's own code.
+                       ("python -c 'import numpy' (the numerical floor)", [PY, "-c", "import numpy"]),
                        ("python -c pass (interpreter alone)", [PY, "-c", "pass"])):
         run = best(cmd, 3)
         starts.append({"what": label, "status": "ok" if run.ok else f"exit {run.code}", "seconds": run.seconds,
