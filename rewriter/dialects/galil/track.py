@@ -42,6 +42,8 @@ _FLOW = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN}
 _MAX_PASSES = 8
 #: Point indices from here up name a point a later item of the pass makes (see GalilTracker._settle).
 _FORWARD = 1 << 40
+#: The modal state of every BG group's target (frozen, so one serves them all).
+_COUNTS = ModalState(units="counts")
 
 
 @dataclass
@@ -92,7 +94,7 @@ def _in_file_order(points: list[Point]) -> bool:
     """Whether every point refers only to points before it (or to none), as a program without jumps back does."""
     for i, point in enumerate(points):
         for refs in (point.base, point.before, point.origin):
-            if refs is not None and any(r >= i for r in refs):
+            if refs and max(refs) >= i:
                 return False
     return True
 
@@ -206,6 +208,11 @@ class GalilTracker(Tracker):
         Tracker.__init__(self, self.program, self.binding)
         self.runtime_affine = runtime_affine
         self.runtime: list[RuntimeGroup] = []
+        # The model coordinate of each program axis, as Binding.index gives it (the first, for a repeated letter).
+        self.axis_index: dict[str, int] = {}
+        for i, letter in enumerate(self.binding.letters):
+            if letter is not None:
+                self.axis_index.setdefault(letter, i)
         self.groups = GroupState()
         self.keys: list[object] = [(-1, 0)]  # per point: (item index, n-th point of the item)
         self.key_index: dict[object, int] = {(-1, 0): 0}
@@ -419,13 +426,14 @@ class GalilTracker(Tracker):
                          self._robot_indices(step.axes))
 
     def _robot_indices(self, axes: tuple[str, ...]) -> dict[int, None]:
-        return {i: None for i in (self.binding.index(a) for a in axes) if i is not None}
+        return {i: None for i in (self.axis_index.get(a) for a in axes) if i is not None}
 
     # --- one group -------------------------------------------------------------
 
     def _on_group(self, group: Group) -> None:
-        settings = {i: s for a, s in group.settings.items() if (i := self.binding.index(a)) is not None}
-        carried = {i: c for a, c in group.carried.items() if (i := self.binding.index(a)) is not None}
+        index_of = self.axis_index.get
+        settings = {i: s for a, s in group.settings.items() if (i := index_of(a)) is not None}
+        carried = {i: c for a, c in group.carried.items() if (i := index_of(a)) is not None}
         repeats = {i: c.setting for i, c in carried.items() if isinstance(c, Repeat)}
         bg = group.bg
         if group.unknown_mask:
@@ -494,7 +502,7 @@ class GalilTracker(Tracker):
                         f"which the {group.place} does not set and whose position is unknown "
                         f"({self.unknown_why[index]}); set it in this move too")
             numbers[index] = self.nominal[index]
-        started = frozenset(i for a in group.started if (i := self.binding.index(a)) is not None)
+        started = frozenset(i for a in group.started if (i := self.axis_index.get(a)) is not None)
         insert_at = max(s.statement.span.end for s in group.settings.values())
         self.runtime.append(RuntimeGroup(group.bg, settings, numbers, not absolute, started, insert_at))
         self._forget(f"the {group.place} moves to a target set at run time")
@@ -528,7 +536,7 @@ class GalilTracker(Tracker):
         reference = Reference.ABSOLUTE if absolute else Reference.RELATIVE
         bg = group.bg
         return Target(bg.line, bg.column, bg.span, "BG", MotionKind.INDEPENDENT, reference, slots,
-                      ModalState(units="counts"))
+                      _COUNTS)
 
     def _why_group_unresolved(self, group: Group, settings: dict[int, Setting], carried: dict[int, object],
                               values: dict[int, float | str]) -> tuple[int, int, str, str] | None:
@@ -580,7 +588,7 @@ class GalilTracker(Tracker):
         for index, setting in repeats.items():
             nominal[index] = here[index] + setting_value(setting)
         expressions = {i: int(values[i]) for i, s in settings.items() if not isinstance(s.slot.value, NumberLiteral)}
-        index_of = self.binding.index
+        index_of = self.axis_index.get
         started = frozenset(i for a in group.started if (i := index_of(a)) is not None)
         plan = GroupPlan(group.bg.line, group.bg.column, frozenset(relative), started, frozenset(repeats),
                          max(s.statement.span.end for s in group.settings.values()), expressions)
