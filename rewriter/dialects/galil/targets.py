@@ -197,13 +197,18 @@ class TargetBuilder:
     ) -> Target:
         line, column = self.source.line_col(base + (head.start_pos or 0))
         kind, reference = _KIND[mnemonic]
-        modal = ModalState(units="counts", motion_axes=self.last_axes)
-        return Target(line, column, span, mnemonic, kind, reference, tuple(slots), modal)
+        return Target(line, column, span, mnemonic, kind, reference, tuple(slots), _modal(self.last_axes))
 
     def _event(self, head: Token, span: Span, base: int, command: str) -> Event:
         line, column = self.source.line_col(base + (head.start_pos or 0))
         text = self.text[span.start : span.end]
         return Event(line, column, span, EventKind.MODE, command, text)
+
+
+@functools.lru_cache(maxsize=256)
+def _modal(axes: tuple[str, ...]) -> ModalState:
+    """The modal state of a Galil target (frozen: one per set of LM/VM/CM axes serves every target)."""
+    return ModalState(units="counts", motion_axes=axes)
 
 
 def list_forms(mnemonic: str, args: Sequence[Tree | None]) -> ListForms:
