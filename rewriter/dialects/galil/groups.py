@@ -240,6 +240,8 @@ class GroupState:
     def _on_target(self, target: Target) -> Step | None:
         if target.command in _SETTINGS and target.kind is MotionKind.INDEPENDENT:
             return self._on_setting(target)
+        if target.command not in ("DP", "IP"):
+            return None  # LI, VP, CR...: segments of a sequence, which BGS starts (followed elsewhere)
         axes = [canonical(s.axis) for s in target.positions()]
         if target.kind is MotionKind.DEFINE and target.command == "DP":
             for axis in filter(None, axes):
@@ -252,7 +254,7 @@ class GroupState:
 
     def _on_setting(self, target: Target) -> Step | None:
         settings = [(canonical(slot.axis), slot) for slot in target.positions() if not _is_query(slot)]
-        tracked = tuple(axis for axis, _ in settings if axis in self.tracking)
+        tracked = tuple(axis for axis, _ in settings if axis in self.tracking) if self.tracking else ()
         if tracked:
             for axis in tracked:
                 self.carried[axis] = Unknown(f"the {target.command} at {target.line}:{target.column} "
