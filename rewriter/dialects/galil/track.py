@@ -42,6 +42,8 @@ _FLOW = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN}
 _MAX_PASSES = 8
 #: Point indices from here up name a point a later item of the pass makes (see GalilTracker._settle).
 _FORWARD = 1 << 40
+#: The modal state of every BG group's target (frozen, so one serves them all).
+_COUNTS = ModalState(units="counts")
 
 
 @dataclass
@@ -86,6 +88,15 @@ def _returned(caller: Snapshot | None, start: Snapshot | None, exit_state: Snaps
     groups = caller.groups if same_groups(start.groups, exit_state.groups) else exit_state.groups
     origin = caller.origin if start.origin == exit_state.origin else exit_state.origin
     return Snapshot(tuple(nominal), tuple(keys), tuple(why), origin, groups)
+
+
+def _in_file_order(points: list[Point]) -> bool:
+    """Whether every point refers only to points before it (or to none), as a program without jumps back does."""
+    for i, point in enumerate(points):
+        for refs in (point.base, point.before, point.origin):
+            if refs and max(refs) >= i:
+                return False
+    return True
 
 
 def _dependency_order(points: list[Point]) -> list[int] | None:
@@ -197,6 +208,11 @@ class GalilTracker(Tracker):
         Tracker.__init__(self, self.program, self.binding)
         self.runtime_affine = runtime_affine
         self.runtime: list[RuntimeGroup] = []
+        # The model coordinate of each program axis, as Binding.index gives it (the first, for a repeated letter).
+        self.axis_index: dict[str, int] = {}
+        for i, letter in enumerate(self.binding.letters):
+            if letter is not None:
+                self.axis_index.setdefault(letter, i)
         self.groups = GroupState()
         self.keys: list[object] = [(-1, 0)]  # per point: (item index, n-th point of the item)
         self.key_index: dict[object, int] = {(-1, 0): 0}
@@ -206,14 +222,15 @@ class GalilTracker(Tracker):
         self.routine: str | None = None
         self.conservative = conservative
         edges = _Edges()
+        points, keys, key_index = self.points, self.keys, self.key_index
         for index, item in enumerate(self.program.items):
             if isinstance(item, Event) and item.kind in _FLOW:
                 self._flow(item, info, previous, edges)
             else:
                 self._item(item, unparsed_motion)
-            for n, _ in enumerate(self.points[len(self.keys):]):
-                self.key_index[(index, n)] = len(self.keys)
-                self.keys.append((index, n))
+            for n in range(len(points) - len(keys)):  # the points this item made
+                key_index[(index, n)] = len(keys)
+                keys.append((index, n))
         return edges
 
     def _settle(self) -> bool:
@@ -225,6 +242,8 @@ class GalilTracker(Tracker):
             return self.key_index.get(self.forward[value - _FORWARD])
 
         points = self.points
+        if not self.forward and _in_file_order(points):
+            return True  # nothing refers ahead: file order is the dependency order _dependency_order would give
         for point in points:
             for name in ("base", "before", "origin"):
                 refs = getattr(point, name)
@@ -407,13 +426,14 @@ class GalilTracker(Tracker):
                          self._robot_indices(step.axes))
 
     def _robot_indices(self, axes: tuple[str, ...]) -> dict[int, None]:
-        return {i: None for i in (self.binding.index(a) for a in axes) if i is not None}
+        return {i: None for i in (self.axis_index.get(a) for a in axes) if i is not None}
 
     # --- one group -------------------------------------------------------------
 
     def _on_group(self, group: Group) -> None:
-        settings = {i: s for a, s in group.settings.items() if (i := self.binding.index(a)) is not None}
-        carried = {i: c for a, c in group.carried.items() if (i := self.binding.index(a)) is not None}
+        index_of = self.axis_index.get
+        settings = {i: s for a, s in group.settings.items() if (i := index_of(a)) is not None}
+        carried = {i: c for a, c in group.carried.items() if (i := index_of(a)) is not None}
         repeats = {i: c.setting for i, c in carried.items() if isinstance(c, Repeat)}
         bg = group.bg
         if group.unknown_mask:
@@ -426,7 +446,8 @@ class GalilTracker(Tracker):
                 self._refuse_repeat(group, repeats)
             return
         target = self._group_target(group, settings)
-        why = self._why_group_unresolved(group, settings, carried)
+        values = {i: setting_value(s) for i, s in settings.items()}  # each worked out once, used thrice
+        why = self._why_group_unresolved(group, settings, carried, values)
         if why and self.runtime_affine:
             at_run_time = self._at_run_time(group, settings, carried)
             if at_run_time is True:
@@ -436,9 +457,9 @@ class GalilTracker(Tracker):
         if why:
             line, column, command, message = why
             self._issue(IssueKind.UNRESOLVED, line, column, command, message)
-            self._group_as_written(group, settings, carried)
+            self._group_as_written(group, settings, carried, values)
             return
-        self._add_group(group, target, settings, repeats)
+        self._add_group(group, target, settings, repeats, values)
 
     def _at_run_time(self, group: Group, settings: dict[int, Setting], carried: dict[int, object]) -> bool | str:
         """Record a group the controller can correct at run time (an affine signature); False if it is not one.
@@ -481,7 +502,7 @@ class GalilTracker(Tracker):
                         f"which the {group.place} does not set and whose position is unknown "
                         f"({self.unknown_why[index]}); set it in this move too")
             numbers[index] = self.nominal[index]
-        started = frozenset(i for a in group.started if (i := self.binding.index(a)) is not None)
+        started = frozenset(i for a in group.started if (i := self.axis_index.get(a)) is not None)
         insert_at = max(s.statement.span.end for s in group.settings.values())
         self.runtime.append(RuntimeGroup(group.bg, settings, numbers, not absolute, started, insert_at))
         self._forget(f"the {group.place} moves to a target set at run time")
@@ -515,13 +536,13 @@ class GalilTracker(Tracker):
         reference = Reference.ABSOLUTE if absolute else Reference.RELATIVE
         bg = group.bg
         return Target(bg.line, bg.column, bg.span, "BG", MotionKind.INDEPENDENT, reference, slots,
-                      ModalState(units="counts"))
+                      _COUNTS)
 
-    def _why_group_unresolved(self, group: Group, settings: dict[int, Setting],
-                              carried: dict[int, object]) -> tuple[int, int, str, str] | None:
-        """Where and why the group's absolute end point is unknown, or ``None``."""
+    def _why_group_unresolved(self, group: Group, settings: dict[int, Setting], carried: dict[int, object],
+                              values: dict[int, float | str]) -> tuple[int, int, str, str] | None:
+        """Where and why the group's absolute end point is unknown, or ``None``; ``values`` are the settings'."""
         for index, setting in sorted(settings.items()):
-            value = setting_value(setting)
+            value = values[index]
             if isinstance(value, str):
                 return (setting.statement.line, setting.statement.column, setting.statement.command,
                         f"{_word(setting)} is {value}, started by the {group.place}{self._runtime_why(setting)}")
@@ -543,9 +564,9 @@ class GalilTracker(Tracker):
                         f"the position of axis {letter} is unknown ({self.unknown_why[index]})")
         return None
 
-    def _group_as_written(self, group: Group, settings: dict[int, Setting], carried: dict[int, object]) -> None:
+    def _group_as_written(self, group: Group, settings: dict[int, Setting], carried: dict[int, object],
+                          values: dict[int, float | str]) -> None:
         """An unresolved group runs as written: its absolute literals still define their axes."""
-        values = {i: setting_value(s) for i, s in settings.items()}
         defined = {i: values[i] for i, s in settings.items() if not s.relative and not isinstance(values[i], str)}
         unknown = {i: None for i in [*settings, *carried] if i not in defined
                    and not (i in carried and not isinstance(carried[i], (Repeat, Unknown)))}
@@ -555,23 +576,25 @@ class GalilTracker(Tracker):
             self._add_defined(set(defined), defined)
 
     def _add_group(self, group: Group, target: Target, settings: dict[int, Setting],
-                   repeats: dict[int, Setting]) -> None:
-        nominal = list(self.nominal)
-        for index, setting in settings.items():
-            value = setting_value(setting)  # a number: checked by _why_group_unresolved
-            nominal[index] = self.nominal[index] + value if setting.relative else value
+                   repeats: dict[int, Setting], values: dict[int, float | str]) -> None:
+        here = self.nominal
+        nominal = list(here)
+        relative = [i for i, s in settings.items() if s.relative]
+        for index in settings:
+            value = values[index]  # a number: checked by _why_group_unresolved
+            nominal[index] = value
+        for index in relative:
+            nominal[index] += here[index]
         for index, setting in repeats.items():
-            nominal[index] = self.nominal[index] + setting_value(setting)
-        expressions = {i: int(setting_value(s)) for i, s in settings.items()
-                       if not isinstance(s.slot.value, NumberLiteral)}
-        started = frozenset(i for a in group.started if (i := self.binding.index(a)) is not None)
-        plan = GroupPlan(group.bg.line, group.bg.column,
-                         frozenset(i for i, s in settings.items() if s.relative), started,
-                         frozenset(repeats), max(s.statement.span.end for s in group.settings.values()),
-                         expressions)
-        start = None if any(v is None for v in self.nominal) else np.array(self.nominal, dtype=float)
-        relative = all(s.relative for s in settings.values())
-        self.points.append(Point(np.array(nominal, dtype=float), tuple(self.source), target,
-                                 {i: s.slot for i, s in settings.items()}, relative=relative, units="counts",
-                                 start=start, before=tuple(self.source), group=plan))
+            nominal[index] = here[index] + setting_value(setting)
+        expressions = {i: int(values[i]) for i, s in settings.items() if not isinstance(s.slot.value, NumberLiteral)}
+        index_of = self.axis_index.get
+        started = frozenset(i for a in group.started if (i := index_of(a)) is not None)
+        plan = GroupPlan(group.bg.line, group.bg.column, frozenset(relative), started, frozenset(repeats),
+                         max(s.statement.span.end for s in group.settings.values()), expressions)
+        start = None if None in here else np.array(here, dtype=float)
+        source = tuple(self.source)  # the move's base and the position before it: the same points
+        self.points.append(Point(np.array(nominal, dtype=float), source, target,
+                                 {i: s.slot for i, s in settings.items()}, relative=len(relative) == len(settings),
+                                 units="counts", start=start, before=source, group=plan))
         self._set(range(len(nominal)), nominal, len(self.points) - 1)
