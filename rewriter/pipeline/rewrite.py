@@ -270,7 +270,6 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
                                       undo=options.undo, as_written=as_written)
     runs = _runs_per_line(program)
     edits, conflicts = _one_edit_per_place(planned, runs)
-    expressions: dict = {}
     why: dict = {}
     if conflicts and not options.undo and dialect is Dialect.GCODE:  # one affine expression may serve every run
         def replan(expressions: dict) -> tuple:
@@ -278,7 +277,7 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
                                               as_written=as_written, expressions=expressions)
             return (planned, plan_errors, *_one_edit_per_place(planned, runs))
 
-        (planned, plan_errors, edits, conflicts), expressions, why = _expressions_for_runs(
+        (planned, plan_errors, edits, conflicts), _, why = _expressions_for_runs(
             replan, (planned, plan_errors, edits, conflicts), runs, track.points, corrected, binding, signature,
             options.max_deviation, source)
     repeated = _repeat_reasons(conflicts, why, runs)
@@ -319,14 +318,14 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
     cutter = None if options.undo or dialect is not Dialect.GCODE else cutter_gradient(track.points, binding,
                                                                                        signature)
     if cutter is not None:
-        warnings.append(_cutter_note(program, signature, *cutter))
+        warnings.append(_cutter_note(program, *cutter))
     return RewriteResult(source, dialect, text, tuple(edits), reports,
                          tuple(warnings), program.diagnostics, binding, owners, end,
                          runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0,
                          None if cutter is None else cutter[2])
 
 
-def _cutter_note(program: Program, signature: Signature, first: Point, count: int, gradient: float) -> str:
+def _cutter_note(program: Program, first: Point, count: int, gradient: float) -> str:
     """What correcting the programmed contour means under cutter compensation, in numbers."""
     target = first.target
     return (f"{program.source.location(target.span.start)}: note: cutter compensation ({target.modal.cutter}) is in "
