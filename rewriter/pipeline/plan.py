@@ -35,13 +35,13 @@ from rewriter.text.source import Span
 from rewriter.pipeline.polar import polar_end, spell
 from rewriter.pipeline.track import ARC_KINDS, Point
 from rewriter.text.words import (
+    appended_words,
     block_delete_prefix,
     delete_word,
     has_motion_code,
     line_end,
     motion_code_edit,
     statement_is_last_on_line,
-    word_style,
 )
 
 #: Galil LI segments are limited to this many counts per axis (DMC-4103 ref., LI).
@@ -222,7 +222,7 @@ class Planner:
 
     def _expression(self, point: Point, line) -> PlannedTarget:
         """A run of a line whose words are one affine expression for every run: it commands what they compute."""
-        from rewriter.pipeline.repeated import commanded_centre
+        from rewriter.pipeline.repeated import commanded_centre  # repeated.py imports this module
 
         n = len(point.nominal)
         start = tuple(self.commanded[point.before[i]][i] if point.before[i] >= 0 else Decimal(0) for i in range(n))
@@ -470,16 +470,7 @@ class Planner:
             for index, value in missing])]
 
     def _append_words(self, target: Target, words: list[tuple[str, str]]) -> Edit:
-        """Words (letter, number) added after the block's last number, in the block's case and spacing.
-
-        The last number of any kind: a full circle has only centre words.
-        """
-        last = max(target.slots, key=lambda s: s.value.span.end)
-        glued, lower = word_style(self.source, last)
-        text = "".join(("" if glued else " ") + (letter.lower() if lower else letter) + number
-                       for letter, number in words)
-        end = last.value.span.end
-        return Edit(Span(end, end), "", text)
+        return appended_words(self.source, target, words)
 
     def _insert_pieces(self, point: Point, pieces: list[tuple[Decimal, ...]]) -> Edit:
         """The statements that carry the pieces after the first, placed after the original."""

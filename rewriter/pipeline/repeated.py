@@ -31,13 +31,14 @@ from rewriter.ir import Computed, MotionKind, NumberLiteral, Slot
 from rewriter.pipeline.affine import AffineCorrection, affine_correction
 from rewriter.pipeline.binding import Binding
 from rewriter.pipeline.interior import ARC_SAMPLES, PathMaps, arc_of
+from rewriter.pipeline.plan import decimals_for
 from rewriter.pipeline.track import Point, written_arcs_refused
 from rewriter.robot.path import arc_sweeps, radius_mismatches, sample_arcs
 from rewriter.robot.signature import Signature
 from rewriter.text.edits import Edit
 from rewriter.text.numbers import format_like
-from rewriter.text.source import SourceText, Span
-from rewriter.text.words import word_style
+from rewriter.text.source import SourceText
+from rewriter.text.words import appended_words
 
 #: A line is identified by its statement's bytes: every run of it has the same span.
 LineKey = tuple[int, int]
@@ -289,8 +290,6 @@ class _Builder:
         return 10.0 ** -self._places(index)
 
     def _places(self, index: int) -> int:
-        from rewriter.pipeline.plan import decimals_for  # plan imports this module
-
         return decimals_for(self.binding, index, self.first.units)
 
     # --- spelling ---------------------------------------------------------------------
@@ -305,12 +304,7 @@ class _Builder:
             added.append((letter, text))
 
     def _append(self, words: list[tuple[str, str]]) -> Edit:
-        """Added words after the block's last number, in its case and spacing (like Planner._append_words)."""
-        last = max(self.first.target.slots, key=lambda s: s.value.span.end)
-        glued, lower = word_style(self.source, last)
-        text = "".join(("" if glued else " ") + (letter.lower() if lower else letter) + number
-                       for letter, number in words)
-        return Edit(Span(last.value.span.end, last.value.span.end), "", text)
+        return appended_words(self.source, self.first.target, words)
 
 
 def _frame(point: Point, index: int) -> float:

@@ -6,9 +6,7 @@ command line and :mod:`rewriter.text.files` touch the file system.
 
 from __future__ import annotations
 
-import bisect
 from collections import Counter
-import itertools
 import re
 from dataclasses import dataclass, field, replace
 from decimal import Decimal
@@ -19,7 +17,7 @@ from rewriter.robot import drive
 from rewriter.robot.compensate import affine_counts
 from rewriter.pipeline.binding import Binding, Space, binding_for
 from rewriter.pipeline.correction import Correction, correct, landing_error
-from rewriter.text.edits import Edit, apply_edits, effective_edits
+from rewriter.text.edits import Edit, apply_edits, effective_edits, offset_after
 from rewriter.errors import (
     AlreadyCompensated,
     CompensationError,
@@ -196,13 +194,10 @@ def _verify_restored(result: RewriteResult, text: str, runs: tuple[Edit, ...], t
 
     undone, restored = targets(result.text), targets(text)
     undone_text = SourceText(result.text, source.path)
-    # Where a place of the compensated program is in the undone text: shifted by the edits that end before it
-    # (result.edits are sorted and do not overlap, so their ends are sorted too).
-    ends = [e.span.end for e in result.edits]
-    shifts = list(itertools.accumulate((len(e.new_text) - len(e.old_text) for e in result.edits), initial=0))
+    undone_offset = offset_after(list(result.edits))  # where a place of the compensated program is, undone
 
     def undone_line(offset: int) -> int:
-        return undone_text.line_col(offset + shifts[bisect.bisect_right(ends, offset)])[0]
+        return undone_text.line_col(undone_offset(offset))[0]
 
     chords = set()  # the lines of each run but its last, whose chord ends where the arc does
     for run in runs:
@@ -403,10 +398,14 @@ def _one_edit_per_place(planned: list[PlannedTarget], runs: Counter
     conflicts: dict[tuple[int, int], list[PlannedTarget]] = {}
     for (start, end, _), plans in by_line.items():
         first = plans[0]
+        if len(plans) == 1 and runs[(start, end)] == 1:  # a line that runs once: nothing to compare
+            edits += first.edits
+            continue
         planned_runs = len({id(p.target) for p in plans})
         # A split adds lines after the statement, which then run with every run: only one edit per run.
-        differ = any(_edit_texts(p) != _edit_texts(first) or p.lines_added for p in plans)
-        unplanned = planned_runs < runs[(start, end)] and bool(_edit_texts(first))
+        texts = _edit_texts(first)
+        differ = any(_edit_texts(p) != texts or p.lines_added for p in plans)
+        unplanned = planned_runs < runs[(start, end)] and bool(texts)
         if (planned_runs > 1 and differ) or unplanned:
             conflicts.setdefault((start, end), []).extend(plans)
         else:
@@ -460,13 +459,8 @@ def _moved(spans: dict[tuple[int, int], str], edits: list[Edit]) -> dict[tuple[i
     that end before them (``edits`` sorted, not overlapping)."""
     if not spans:
         return spans
-    ends = [e.span.end for e in edits]
-    shifts = list(itertools.accumulate((len(e.new_text) - len(e.old_text) for e in edits), initial=0))
-    moved = {}
-    for (start, end), reason in spans.items():
-        shift = shifts[bisect.bisect_right(ends, start)]
-        moved[(start + shift, end + shift)] = reason
-    return moved
+    after = offset_after(edits)
+    return {(after(start), after(start) + end - start): reason for (start, end), reason in spans.items()}
 
 
 def _repeat_reasons(conflicts: dict, why: dict, runs: Counter) -> dict[tuple[int, int], str]:

@@ -8,7 +8,9 @@ is therefore unchanged by construction, whatever the grammar captured.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import bisect
+import itertools
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 from rewriter.errors import InternalError
@@ -70,3 +72,12 @@ def apply_edits(text: str, edits: Iterable[Edit]) -> str:
         end = start
     pieces.append(text[:end])
     return "".join(reversed(pieces))
+
+
+def offset_after(edits: list[Edit]) -> Callable[[int], int]:
+    """Where an offset of the source (outside every edit) is in the text ``edits`` make of it: shifted by
+    what the edits that end before it add. ``edits`` sorted and not overlapping (:func:`effective_edits`),
+    so their ends are sorted too."""
+    ends = [e.span.end for e in edits]
+    shifts = list(itertools.accumulate((len(e.new_text) - len(e.old_text) for e in edits), initial=0))
+    return lambda offset: offset + shifts[bisect.bisect_right(ends, offset)]

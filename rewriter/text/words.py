@@ -79,6 +79,19 @@ def word_style(source: SourceText, slot: Slot) -> tuple[bool, bool]:
     return glued, text[letter].islower()
 
 
+def appended_words(source: SourceText, target: Target, words: list[tuple[str, str]]) -> Edit:
+    """Words (letter, number) added after the block's last number, in the block's case and spacing.
+
+    The last number of any kind: a full circle has only centre words.
+    """
+    last = max(target.slots, key=lambda s: s.value.span.end)
+    glued, lower = word_style(source, last)
+    text = "".join(("" if glued else " ") + (letter.lower() if lower else letter) + number
+                   for letter, number in words)
+    end = last.value.span.end
+    return Edit(Span(end, end), "", text)
+
+
 def line_end(source: SourceText, line: int) -> int:
     """The offset where a line's text ends (before its line break)."""
     return source.line_span(line).end
