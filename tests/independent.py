@@ -62,6 +62,15 @@ def prexyt_landing_of_poses(c: dict, commanded: np.ndarray) -> np.ndarray:
     return prexyt_forward(c["identified"], counts * c["mm_per_count"] * (1 + c["lead_error"]))
 
 
+def prexyt_pose_errors(commanded: np.ndarray, intended: np.ndarray) -> tuple[float, float, float]:
+    """Poses (x, y, θ) commanded to reach ``intended`` on the example PreXYT: the worst xy miss (mm) and θ miss
+    (degrees) of where they land, and the smallest xy miss of the intended poses commanded as they are."""
+    c = prexyt_constants()
+    landed, uncompensated = prexyt_landing_of_poses(c, commanded), prexyt_landing_of_poses(c, intended)
+    return (float(np.hypot(*(landed - intended)[:, :2].T).max()), float(np.abs(landed[:, 2] - intended[:, 2]).max()),
+            float(np.hypot(*(uncompensated - intended)[:, :2].T).min()))
+
+
 def prexyt_landing_of_counts(c: dict, counts: np.ndarray) -> np.ndarray:
     return prexyt_forward(c["identified"], counts * c["mm_per_count"] * (1 + c["lead_error"]))
 

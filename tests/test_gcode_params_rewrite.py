@@ -12,7 +12,7 @@ from decimal import Decimal
 
 import numpy as np
 import pytest
-from independent import ROOT, prexyt_constants, prexyt_landing_of_poses
+from independent import ROOT, prexyt_pose_errors
 
 from rewriter.pipeline import plan as plan_module
 from rewriter.cli import main
@@ -76,12 +76,9 @@ def test_a_parametric_program_lands_within_a_micrometre_and_keeps_its_expression
     intended, written = poses(before)
     commanded, rewritten = poses(after)
     assert len(intended) == 6
-    c = prexyt_constants()
-    landed = prexyt_landing_of_poses(c, commanded)
-    assert np.hypot(*(landed - intended)[:, :2].T).max() < 1e-3  # mm
-    assert np.abs(landed[:, 2] - intended[:, 2]).max() < 1e-4  # degrees
-    uncompensated = prexyt_landing_of_poses(c, intended)
-    assert np.hypot(*(uncompensated - intended)[:, :2].T).min() > 0.5
+    xy, theta, as_written = prexyt_pose_errors(commanded, intended)
+    assert xy < 1e-3 and theta < 1e-4  # mm, degrees
+    assert as_written > 0.5
     # Each expression is kept, the correction added to it; the parameter settings are untouched.
     for old, new in zip(written, rewritten):
         assert isinstance(old, Computed) and isinstance(new, Computed)

@@ -15,7 +15,7 @@ import tomllib
 
 import numpy as np
 import pytest
-from independent import ROOT, gantry_landing, prexyt_constants, prexyt_landing_of_poses
+from independent import ROOT, gantry_landing, prexyt_pose_errors
 
 from rewriter.cli import EXIT_FAILED, main
 from rewriter.pipeline.columnar import Declined, rewrite_file
@@ -279,12 +279,9 @@ def test_a_non_affine_signature_lands_polar_moves(tmp_path, capsys):
     output = rewrite(tmp_path, PREXYT_MOVES, PREXYT, capsys, "--max-deviation", "none")
     intended = np.array([p for _, p in follow(PREXYT_MOVES, "XYC")])
     commanded = np.array([p for _, p in follow(output, "XYC")])
-    c = prexyt_constants()
-    landed = prexyt_landing_of_poses(c, commanded)
-    assert np.hypot(*(landed - intended)[:, :2].T).max() < 1e-3  # mm
-    assert np.abs(landed[:, 2] - intended[:, 2]).max() < 1e-4  # degrees
-    uncompensated = prexyt_landing_of_poses(c, intended)
-    assert np.hypot(*(uncompensated - intended)[:, :2].T).min() > 0.5
+    xy, theta, as_written = prexyt_pose_errors(commanded, intended)
+    assert xy < 1e-3 and theta < 1e-4  # mm, degrees
+    assert as_written > 0.5
     assert "@" in output.splitlines()[3] and "X" not in output.splitlines()[3]
 
 
