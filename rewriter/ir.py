@@ -208,6 +208,9 @@ class Target:
     reference: Reference
     slots: tuple[Slot, ...]
     modal: ModalState = field(default_factory=ModalState)
+    #: G-code: axes the line leaves out whose last word was an expression, with that expression's value
+    #: on this line (the text is the earlier word's); a repeated line's correction may use it.
+    carried: tuple[tuple[str, Computed], ...] = ()
 
     def positions(self) -> tuple[Slot, ...]:
         """The slots that are axis positions, in source order."""

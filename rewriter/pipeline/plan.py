@@ -24,7 +24,7 @@ from decimal import Decimal
 import numpy as np
 
 from rewriter.pipeline.binding import PROGRAM_LENGTH_SCALE, Binding, Space
-from rewriter.text.edits import Edit
+from rewriter.text.edits import Edit, merged_insertions
 from rewriter.errors import CompensationError, LocatedError
 from rewriter.pipeline.interior import Interior, arc_of, turns_for
 from rewriter.pipeline.linearized import galil_tag
@@ -234,14 +234,15 @@ class Planner:
         centre, interior, edits = None, None, list(line.edits)
         if point.arc is not None:
             plane = list(point.arc.plane)
-            plane_centre = commanded_centre(point, line, np.array([float(v) for v in start]))
+            plane_centre = commanded_centre(point, line, np.array([float(v) for v in start]),
+                                            np.array([float(v) for v in commanded]))
             centre = tuple(Decimal(repr(float(c))) for c in plane_centre)
             arc = arc_of(point)
             ends = [np.array([[float(v[i]) for i in plane]]) for v in (start, commanded)]
             turns = int(turns_for(ends[0], ends[1], plane_centre[None], np.array([point.arc.clockwise]),
                                   np.array([arc.sweep]))[0])
             interior = Interior(arc=arc, keep_arc=True, centre=plane_centre, turns=turns)
-            edits += self._turns_word(point, turns)
+            edits = merged_insertions(edits + self._turns_word(point, turns))  # P after the added words
         edits += self._motion_mode(point, keep=True)
         return PlannedTarget(point, (tuple(commanded),), tuple(edits), start, centre, interior)
 

@@ -23,17 +23,18 @@ check and stay on its intended path within ``--max-deviation``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from rewriter.ir import Computed, MotionKind, NumberLiteral, Slot
+from rewriter.ir import Computed, MotionKind, NumberLiteral, Value
 from rewriter.pipeline.affine import AffineCorrection, affine_correction
 from rewriter.pipeline.binding import Binding
-from rewriter.pipeline.interior import ARC_SAMPLES, PathMaps, arc_of
+from rewriter.pipeline.interior import ARC_SAMPLES, RADIUS_AGREEMENT, PathMaps, arc_of, consistent_centres
 from rewriter.pipeline.plan import decimals_for
 from rewriter.pipeline.track import Point, written_arcs_refused
-from rewriter.robot.path import arc_sweeps, radius_mismatches, sample_arcs
+from rewriter.robot.path import arc_sweeps, bisector_centres, centres_from_radius, radius_mismatches, sample_arcs
 from rewriter.robot.signature import Signature
 from rewriter.text.edits import Edit
 from rewriter.text.numbers import format_like
@@ -42,12 +43,14 @@ from rewriter.text.words import appended_words
 
 #: A line is identified by its statement's bytes: every run of it has the same span.
 LineKey = tuple[int, int]
-#: A term's source: ("position", model coordinate) or ("centre", arc-plane coordinate 0 or 1).
+#: A term's source: ("position", model coordinate), ("centre", arc-plane coordinate 0 or 1), or ("carried",
+#: model coordinate): a coordinate the line leaves out, as the expression of the word that last set it.
 Source = tuple[str, int]
 _CENTRE_WORD = {"X": "I", "Y": "J", "Z": "K"}
 #: Of the written resolution: how far a run's written value may be from its correction (the constant's
 #: spread between runs), and how much each coefficient's rounding may cost over the runs' values.
 _SPREAD, _ROUNDING = 1 / 20, 1 / 200
+_RADIUS_SPREAD = 1 / 2
 #: A term whose effect over the runs is below this (of the resolution) is folded into the constant.
 _NEGLIGIBLE = 1 / 1000
 
@@ -75,19 +78,23 @@ class LineExpression:
 
     positions: dict[int, Word]  # model coordinate -> its word (rewritten or added)
     centres: dict[int, Word]  # arc-plane coordinate -> its centre word (rewritten or added)
+    radius: Word | None  # an R-form arc's R word
     edits: tuple[Edit, ...]
 
 
 def _source_value(point: Point, source: Source) -> float:
-    kind, index = source
-    if kind == "position":
-        return float(point.given[index].value.value)
-    return float(point.arc.centre_slots[index].value.value)
+    return float(_value(point, source).value)
 
 
-def _slot(point: Point, source: Source) -> Slot | None:
+def _value(point: Point, source: Source) -> Value | None:
+    """The source's value as written on the run ``point`` (None if the line has no such word)."""
     kind, index = source
-    return point.given.get(index) if kind == "position" else point.arc.centre_slots.get(index)
+    if kind == "carried":
+        return point.carried.get(index)
+    if kind == "radius":
+        return point.arc.radius.value
+    slot = point.given.get(index) if kind == "position" else point.arc.centre_slots.get(index)
+    return None if slot is None else slot.value
 
 
 def expression_lines(runs_of: dict[LineKey, list[Point]], starts_of: dict[LineKey, list[tuple]],
@@ -137,8 +144,6 @@ def _unsupported(runs: list[Point]) -> str | None:
     if first.arc is not None:
         if any(p.arc is None or p.start is None for p in runs):
             return "an arc whose start is unknown on a run"
-        if first.arc.radius is not None:
-            return "an R-form arc's radius is not an affine function of its words (write it with I J K)"
         if first.arc.absolute_centre:
             return "a G90.1 centre is not corrected by an expression"
         if any(p.arc.turns != first.arc.turns or p.arc.plane != first.arc.plane for p in runs):
@@ -154,6 +159,7 @@ class _Builder:
         self.runs, self.starts, self.rows, self.corrected, self.affine = runs, starts, rows, corrected, affine
         self.binding, self.source = binding, source
         self.first = runs[0]
+        self.carried = self._carried()
 
     def build(self) -> tuple[LineExpression | None, str | None]:
         positions: dict[int, Word] = {}
@@ -177,7 +183,9 @@ class _Builder:
                 moved = self._unstated_moves(index)
                 if moved <= self._resolution(index) / 2:
                     continue  # the machine stays where it is on every run, as the line says
-                if np.ptp([p.nominal[index] for p in self.runs]) != 0:
+                if index in self.carried:
+                    own = ("carried", index)  # written again, as the word that set it, with its correction
+                elif np.ptp([p.nominal[index] for p in self.runs]) != 0:
                     return None, (f"the line does not state {letter}, which is not the same on every run, and "
                                   f"the correction moves it by up to {moved:.3g} (an absolute word would need "
                                   f"{letter}'s own value)")
@@ -188,7 +196,17 @@ class _Builder:
                 positions[index] = word
                 self._edit(own, text, letter, edits, added)
         centres: dict[int, Word] = {}
-        if self.first.arc is not None:
+        radius = None
+        if self.first.arc is not None and self.first.arc.radius is not None:
+            own = ("radius", 0)
+            # The spread may reach the resolution's rounding: what R costs the path is checked once planned
+            # (arc_problems), since the centre an R gives moves much more than R does near a half circle.
+            radius, text, reason = self._word(own, self._radius_wanted(), [own], self.first.arc.plane[0],
+                                              _fitted_slope, _RADIUS_SPREAD)
+            if reason is not None:
+                return None, f"the radius's correction {reason}"
+            self._edit(own, text, "R", edits, added)
+        elif self.first.arc is not None:
             plane = self.first.arc.plane
             for k in (0, 1):
                 own = ("centre", k)
@@ -199,7 +217,7 @@ class _Builder:
                 self._edit(own, text, _CENTRE_WORD.get(str(self.first.arc.letters[k]).upper(), "I"), edits, added)
         if added:
             edits.append(self._append(added))
-        return LineExpression(positions, centres, tuple(edits)), None
+        return LineExpression(positions, centres, radius, tuple(edits)), None
 
     # --- what each run needs --------------------------------------------------------
 
@@ -215,13 +233,48 @@ class _Builder:
         return np.array(values)
 
     def _centre_wanted(self, k: int) -> np.ndarray:
-        """Per run, the centre offset the linear part makes of the intended one (G91.1, from the start)."""
-        values = []
-        for point in self.runs:
+        """Per run, the centre offset (G91.1, from the commanded start) that keeps the corrected arc round.
+
+        The linear part maps the intended offset; where a correction that is
+        no similarity (axes out of square) leaves the radii unequal, the centre
+        moves onto the corrected chord's bisector, as for an arc that runs once
+        (:func:`rewriter.pipeline.interior.consistent_centres`); an intended
+        spiral keeps its mapped centre.
+        """
+        plane = list(self.first.arc.plane)
+        offsets, starts, ends, spirals = [], [], [], []
+        for point, start, row in zip(self.runs, self.starts, self.rows):
             offset = np.zeros(len(point.nominal))
-            plane = list(point.arc.plane)
             offset[plane] = point.arc.centre - point.start[plane]
-            values.append((self.affine.matrix @ offset)[plane[k]])
+            offsets.append((self.affine.matrix @ offset)[plane])
+            starts.append(start[plane])
+            ends.append(self.corrected[row, plane])
+            spirals.append(radius_mismatches(point.start[plane][None], point.nominal[plane][None],
+                                             point.arc.centre[None])[0] > RADIUS_AGREEMENT[point.units])
+        offsets, starts, ends = np.array(offsets), np.array(starts), np.array(ends)
+        known = ~np.isnan(starts).any(axis=1)
+        round_, _ = consistent_centres(starts[known], ends[known], starts[known] + offsets[known],
+                                       RADIUS_AGREEMENT[self.first.units], math.inf, np.array(spirals)[known])
+        offsets[known] = round_ - starts[known]
+        return offsets[:, k]
+
+    def _radius_wanted(self) -> np.ndarray:
+        """Per run, the R that joins the commanded start to the corrected end around the corrected centre.
+
+        The controller puts an R-form arc's centre on the chord's bisector,
+        so the corrected centre (the linear part's map of the intended one)
+        is moved there, as for an arc that runs once; R keeps its sign (a
+        negative R asks for the arc over 180°).
+        """
+        plane = list(self.first.arc.plane)
+        values = []
+        for point, start, row in zip(self.runs, self.starts, self.rows):
+            offset = np.zeros(len(point.nominal))
+            offset[plane] = point.arc.centre - point.start[plane]
+            begin, end = start[plane], self.corrected[row, plane]
+            centre = bisector_centres(begin[None], end[None], (begin + (self.affine.matrix @ offset)[plane])[None])
+            radius = float(np.hypot(*(centre[0] - begin)))
+            values.append(-radius if point.arc.radius.value.value < 0 else radius)
         return np.array(values)
 
     def _moves(self, index: int, word: Word) -> bool:
@@ -243,44 +296,62 @@ class _Builder:
     # --- fitting ----------------------------------------------------------------------
 
     def _sources(self, kind: str) -> list[Source]:
-        slots = self.first.given if kind == "position" else self.first.arc.centre_slots
-        return [(kind, i) for i in sorted(slots)]
+        if kind == "centre":
+            return [(kind, i) for i in sorted(self.first.arc.centre_slots)]
+        return [(kind, i) for i in sorted(self.first.given)] + [("carried", i) for i in self.carried]
 
-    def _word(self, own: Source, wanted: np.ndarray, sources: list[Source],
-              index: int) -> tuple[Word, str | None, str | None]:
-        """The word for ``own`` (a slot, or a word to add) that gives ``wanted`` on every run, and its text."""
+    def _carried(self) -> list[int]:
+        """The coordinates the line leaves out whose earlier expression still gives, on every run, where the
+        machine is (the same word, its parameters unchanged since): a term, or the word to add."""
+        indices = []
+        for index, value in self.first.carried.items():
+            if index in self.first.given or self.first.relative:
+                continue
+            if all(index in p.carried and p.carried[index].span == value.span and index not in p.free and
+                   math.isclose(p.carried[index].value, p.nominal[index] - _frame(p, index), rel_tol=1e-12,
+                                abs_tol=1e-9) for p in self.runs):
+                indices.append(index)
+        return indices
+
+    def _word(self, own: Source, wanted: np.ndarray, sources: list[Source], index: int,
+              gain: Callable[[Source, np.ndarray, np.ndarray], float] | None = None, spread: float = _SPREAD
+              ) -> tuple[Word, str | None, str | None]:
+        """The word for ``own`` (a slot, or a word to add) that gives ``wanted`` on every run, and its text.
+
+        Each source's coefficient is the correction's gain from it (``gain(source, values, residual)`` where
+        the correction is no linear map of the words, as an R word's)."""
         q = self._resolution(index)
-        own_slot = _slot(self.first, own)
-        residual = wanted - (self._values(own) if own_slot is not None else 0.0)
+        own_value = _value(self.first, own)
+        residual = wanted - (self._values(own) if own_value is not None else 0.0)
         plane = self.first.arc.plane if own[0] == "centre" else None
         terms: list[tuple[float, Source, int]] = []
         for source in sources:
             values = self._values(source)
-            if not isinstance(_slot(self.first, source).value, Computed) or np.ptp(values) == 0:
+            if not isinstance(_value(self.first, source), Computed) or np.ptp(values) == 0:
                 continue  # the same on every run: part of the constant
-            gain = float(self.affine.gain[index, source[1] if plane is None else plane[source[1]]])
+            slope = (gain(source, values, residual) if gain is not None else
+                     float(self.affine.gain[index, source[1] if plane is None else plane[source[1]]]))
             largest = float(np.max(np.abs(values)))
-            if abs(gain) * largest < _NEGLIGIBLE * q:
+            if abs(slope) * largest < _NEGLIGIBLE * q:
                 continue
             decimals = min(15, max(1, math.ceil(math.log10(largest / (_ROUNDING * q)))))
-            coefficient = round(gain, decimals)
+            coefficient = round(slope, decimals)
             terms.append((coefficient, source, decimals))
             residual = residual - coefficient * values
         low, high = float(np.min(residual)), float(np.max(residual))
-        if high - low > 2 * _SPREAD * q:
+        if high - low > 2 * spread * q:
             return Word(None, (), 0.0), None, (f"differs between runs by {high - low:.3g} beyond what the line's "
                                                "own expressions carry (something the line does not state changes)")
         decimals = self._places(index) + 2
         constant = round((low + high) / 2, decimals)
-        if own_slot is not None and isinstance(own_slot.value, NumberLiteral) and not terms:
+        if isinstance(own_value, NumberLiteral) and not terms:
             # A literal whose correction is the same on every run stays a literal, respelled in its style.
-            text = format_like(float(own_slot.value.value) + constant, own_slot.value.text,
-                               min_decimals=self._places(index))
-            constant = float(text) - float(own_slot.value.value)
+            text = format_like(float(own_value.value) + constant, own_value.text, min_decimals=self._places(index))
+            constant = float(text) - float(own_value.value)
             return Word(own, (), constant), text, None
-        word = Word(own if own_slot is not None else None, tuple((c, s) for c, s, _ in terms), constant)
-        text = _text(None if own_slot is None else own_slot.value,
-                     [(c, d, _operand(_slot(self.first, s).value.text)) for c, s, d in terms], constant, decimals)
+        word = Word(own if own_value is not None else None, tuple((c, s) for c, s, _ in terms), constant)
+        text = _text(own_value, [(c, d, _operand(_value(self.first, s).text)) for c, s, d in terms], constant,
+                     decimals)
         return word, text, None
 
     def _values(self, source: Source) -> np.ndarray:
@@ -296,10 +367,10 @@ class _Builder:
 
     def _edit(self, own: Source, text: str | None, letter: str, edits: list[Edit],
               added: list[tuple[str, str]]) -> None:
-        slot = _slot(self.first, own)
-        if slot is not None:
-            if text is not None and text != slot.value.text:
-                edits.append(Edit(slot.value.span, slot.value.text, text))
+        value = _value(self.first, own) if own[0] != "carried" else None  # a carried word is another line's
+        if value is not None:
+            if text is not None and text != value.text:
+                edits.append(Edit(value.span, value.text, text))
         elif text is not None:
             added.append((letter, text))
 
@@ -307,13 +378,26 @@ class _Builder:
         return appended_words(self.source, self.first.target, words)
 
 
+def _fitted_slope(source: Source, values: np.ndarray, residual: np.ndarray) -> float:
+    """The least-squares slope of ``residual`` on ``values``: an R word's correction grows with the radius
+    by the correction's scale in the arc's direction, which no single gain gives."""
+    centred = values - values.mean()
+    return float(centred @ (residual - residual.mean()) / (centred @ centred))
+
+
 def _frame(point: Point, index: int) -> float:
     return 0.0 if point.frame is None else float(point.frame[index])
 
 
-def commanded_centre(point: Point, line: LineExpression, start: np.ndarray) -> np.ndarray:
-    """A run's arc centre (plane), commanded from ``start`` (every coordinate): start plus its centre words."""
-    return start[list(point.arc.plane)] + np.array([line.centres[k].value(point) for k in (0, 1)])
+def commanded_centre(point: Point, line: LineExpression, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """A run's arc centre (plane), commanded from ``start`` to ``end`` (every coordinate): start plus its
+    centre words, or where the controller puts an R-form arc's centre (NaN if its R cannot join them)."""
+    plane = list(point.arc.plane)
+    if line.radius is None:
+        return start[plane] + np.array([line.centres[k].value(point) for k in (0, 1)])
+    centre, ok = centres_from_radius(start[plane][None], end[plane][None], np.array([line.radius.value(point)]),
+                                     np.array([point.arc.clockwise]))
+    return centre[0] if ok[0] else np.full(2, np.nan)
 
 
 def arc_problems(runs_of: dict[LineKey, list], binding: Binding, signature: Signature,
@@ -331,6 +415,10 @@ def arc_problems(runs_of: dict[LineKey, list], binding: Binding, signature: Sign
         start = np.array([[float(v) for v in plan.start] for plan in plans])
         end = np.array([[float(v) for v in plan.commanded] for plan in plans])
         centre = np.array([[float(v) for v in plan.centre] for plan in plans])
+        if np.isnan(centre).any():
+            problems[key] = ("its R, corrected by one expression, would not join its corrected ends on some runs (near "
+                             "a half circle R leaves no room: write the arc with I J K)")
+            continue
         own = radius_mismatches(np.array([p.start[plane] for p in runs]), np.array([p.nominal[plane] for p in runs]),
                                 np.array([p.arc.centre for p in runs]))
         if written_arcs_refused(start[:, plane], end[:, plane], centre, [units] * len(runs), own).any():

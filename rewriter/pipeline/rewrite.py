@@ -418,17 +418,20 @@ def _expressions_for_runs(replan, plan: tuple, runs: Counter, points: list[Point
                           ) -> tuple:
     """Lines whose runs need different edits, written as one affine expression where it serves them all
     (rewriter.pipeline.repeated). A plan is (planned, plan errors, edits, conflicts); ``replan(expressions)``
-    makes one. Lines the new plan makes conflict (the machine is now elsewhere before them) are tried too,
-    and a line whose arcs fail as planned is dropped. Returns the last plan, the expressions and why the
-    other lines could not be one."""
+    makes one. A line is tried again when the lines around it have become expressions since (the machine is
+    elsewhere before it: an expression's value is not rounded to the written digits), and a line whose arcs
+    fail as planned is dropped for good. Returns the last plan, the expressions and why the other lines
+    could not be one."""
     expressions: dict = {}
     why: dict = {}
-    tried: set = set()
+    tried: dict = {}  # line -> the expression lines there were when it was last tried
+    failed_arcs: set = set()
     dropped = False
     while True:
         fresh = {key: plans for key, plans in plan[3].items()
-                 if key not in tried and not _partly_followed(key, plans, runs)}
-        tried |= fresh.keys()
+                 if key not in failed_arcs and tried.get(key) != expressions.keys()
+                 and not _partly_followed(key, plans, runs)}
+        tried.update(dict.fromkeys(fresh, set(expressions)))
         found, reasons = _expression_lines(fresh, points, corrected, binding, signature, source) if fresh else ({}, {})
         why.update(reasons)
         expressions.update(found)
@@ -439,6 +442,7 @@ def _expressions_for_runs(replan, plan: tuple, runs: Counter, points: list[Point
         problems = arc_problems({key: [p for p in plan[0] if _line_key(p.point) == key] for key in expressions},
                                 binding, signature, tolerance)
         why.update(problems)
+        failed_arcs |= problems.keys()
         expressions = {key: line for key, line in expressions.items() if key not in problems}
         dropped = bool(problems)
 

@@ -249,6 +249,9 @@ class Point:
     spline: SplineWords | None = None  # a G5/G5.1/G5.2 target's curve (rewriter.pipeline.splines)
     #: A LinuxCNC polar target: its @ ^ words, which ``given`` holds as the X and Y they make (rewriter.pipeline.polar).
     polar: PolarWords | None = None
+    #: G-code: coordinates the line leaves out whose last word was an expression, that expression's value
+    #: on this run (not checked against where the machine is: rewriter.pipeline.repeated does).
+    carried: dict[int, Computed] = field(default_factory=dict)
 
 
 @dataclass
@@ -892,9 +895,13 @@ class Tracker:
                                  origin=origin, before=tuple(self.source), free=free,
                                  free_why=self.unknown_why[min(free)] if free else "",
                                  frame=frame if np.any(frame) else None, spline=spline,
-                                 polar=self._polar_words(target)))
+                                 polar=self._polar_words(target), carried=self._carried(target)))
         # A free coordinate stays unstated, and where it was set (if ever) stays its base.
         self._set([i for i in range(len(nominal)) if i not in free], nominal, len(self.points) - 1)
+
+    def _carried(self, target: Target) -> dict[int, Computed]:
+        return {index: value for letter, value in target.carried
+                if (index := self.binding.index(letter)) is not None} if target.carried else {}
 
     def _spline_words(self, target: Target, start: np.ndarray, end: np.ndarray) -> SplineWords | None:
         """The spline's control points, absolute (interp_convert.cc convert_spline: I J from the start,

@@ -38,6 +38,23 @@ class Edit:
         return self.old_text == self.new_text
 
 
+def merged_insertions(edits: Iterable[Edit]) -> list[Edit]:
+    """``edits`` with the insertions at one offset made one, their texts in order (words appended to a
+    line by two planners: an expression's added words and a P word)."""
+    merged: list[Edit] = []
+    at: dict[int, int] = {}  # offset -> index in merged of the insertion there
+    for edit in edits:
+        if edit.span.start != edit.span.end or edit.old_text:
+            merged.append(edit)
+        elif edit.span.start in at:
+            first = merged[at[edit.span.start]]
+            merged[at[edit.span.start]] = Edit(first.span, "", first.new_text + edit.new_text)
+        else:
+            at[edit.span.start] = len(merged)
+            merged.append(edit)
+    return merged
+
+
 def effective_edits(edits: Iterable[Edit]) -> list[Edit]:
     """The edits that change something, sorted by position, checked for overlap.
 

@@ -107,6 +107,8 @@ class Block:
     setting: str = ""
     assigns: tuple[Tree, ...] = ()
     oword_args: tuple[Tree | Token, ...] = ()
+    #: Axes the line leaves out whose last word was an expression: that expression, evaluated now (flow.py).
+    carried: tuple[tuple[str, Computed], ...] = ()
 
 
 class LineSyntaxError(Exception):

@@ -50,6 +50,8 @@ MAX_ITERATIONS = 100_000
 MAX_EXTRA_LINES = 1_000_000
 
 _LOOPS = ("while", "do", "repeat")
+#: Words that make a line a motion (axes, arc centres and radius, polar words).
+_MOTION_LETTERS = gm.AXES | frozenset("IJKR@^")
 
 
 @dataclass(slots=True)
@@ -99,6 +101,7 @@ class Runner:
         self.budget = len(lines) + MAX_EXTRA_LINES  # lines left to run
         self.subs: dict[str, int] = {}  # defined so far: name -> its `sub` line
         self.returns: list[int] = []  # the line after each active call
+        self.last_expression: dict[str, tuple[int, Word]] = {}  # axis letter -> (line, word) that last set it
 
     # --- before running: matching O-words ----------------------------------------
 
@@ -170,7 +173,11 @@ class Runner:
         if block.kind is BlockKind.OWORD:
             return self.oword(pc, block)
         if block.kind in (BlockKind.WORDS, BlockKind.JOG):
+            carried = self.carried(block) if self.last_expression else ()
             block = self.evaluate(pc, block)
+            self.remember_axes(pc, block)
+            if carried:
+                block = replace(block, carried=carried)
         self.interpret(line.number, block)
         return self.after_codes(pc, block)
 
@@ -204,6 +211,36 @@ class Runner:
             else:
                 self.params.write(target, value)
         return replace(block, words=words)
+
+    def carried(self, block: Block) -> tuple[tuple[str, Computed], ...]:
+        """The axes a motion line leaves out whose last word was an expression: that expression's value now.
+
+        A line that runs with different values may need such an axis in its
+        correction (rewriter.pipeline.repeated); whether the value is still
+        where the machine is, the rewrite checks on every run.
+        """
+        stated = {w.letter for w in block.words}
+        if not stated & _MOTION_LETTERS:
+            return ()
+        carried = []
+        for letter, (pc, word) in self.last_expression.items():
+            if letter in stated:
+                continue
+            try:
+                value = word_value(word.expr, self.expression(pc).value(word.expr), word.text, word.start)
+            except (EvaluationError, NotFollowed):
+                continue  # e.g. a subroutine's argument, out of scope here
+            if isinstance(value, Computed):
+                carried.append((letter, value))
+        return tuple(carried)
+
+    def remember_axes(self, pc: int, block: Block) -> None:
+        for word in block.words:
+            if word.letter in gm.AXES:
+                if word.computed is not None:
+                    self.last_expression[word.letter] = (pc, word)
+                else:
+                    self.last_expression.pop(word.letter, None)
 
     @staticmethod
     def word(expression: Expression, word: Word) -> Word:

@@ -243,6 +243,7 @@ class _Extractor:
             block.kind is BlockKind.WORDS
             and self.plans is not None
             and not block.block_delete
+            and not block.carried
             and not any(w.computed is not None for w in block.words)
         ):
             self.planned(block)
@@ -453,6 +454,7 @@ class _Extractor:
                 reference,
                 slots,
                 modal,
+                block.carried,
             )
         )
 
