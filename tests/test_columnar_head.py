@@ -57,8 +57,9 @@ def _streamed(path: Path, tmp_path: Path, options: RewriteOptions):
     return out.read_bytes(), streamed
 
 
-@pytest.mark.parametrize("preamble", [["G92 X0 Y0 Z0"], ["G53 G0 Z0"], ["G38.2 Z-10 F50"]],
-                         ids=["G92", "G53", "G38.2"])
+@pytest.mark.parametrize("preamble", [["G92 X0 Y0 Z0"], ["G53 G0 Z0"], ["G38.2 Z-10 F50"], ["T1 M6 G43 H1"],
+                                      ["G0 X20 Y20 Z5", "T2 M6 G43 H2"]],
+                         ids=["G92", "G53", "G38.2", "G43", "G43-after-a-move"])
 def test_a_preamble_goes_to_the_whole_file_pipeline_and_the_rest_through_the_lane(tmp_path, preamble):
     path = _program(tmp_path, ["G21 G90 G17", *preamble, "G0 X10 Y10 Z5"])
     with pytest.raises(Declined):  # the lane alone cannot read the start

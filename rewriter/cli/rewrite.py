@@ -275,7 +275,8 @@ def _process(job: Job) -> FileOutcome:
     report = None
     if job.report and result.binding is not None:
         report = target_report(signature, tuple(signature.kinematics.pose_names), result.targets,
-                               (result.runtime_targets, result.runtime_rounding), result.cutter_gradient)
+                               (result.runtime_targets, result.runtime_rounding), result.cutter_gradient,
+                               result.tool_length_gradient)
     return FileOutcome(
         job.path, Status.CHANGED if result.changed else Status.UNCHANGED, output=job.output or "",
         diff=unified_diff(job.path, source.text, result.text) if job.diff else "",

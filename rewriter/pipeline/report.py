@@ -185,8 +185,11 @@ class ProgramReport:
     runtime_rounding_counts: float = 0.0
     #: G-code under cutter compensation (G41/G42): the largest gradient of the correction in the plane, in
     #: the signature's length per unit of tool radius, where the targets (the contour) were corrected and
-    #: the tool's centre runs one radius away (rewriter.pipeline.cutter); None without it.
+    #: the tool's centre runs one radius away (rewriter.pipeline.tool_offsets); None without it.
     cutter_gradient: float | None = None
+    #: G-code whose tool length is set after the first robot target: the largest gradient of the correction
+    #: along Z over the targets after it, per unit of tool length change (rewriter.pipeline.tool_offsets).
+    tool_length_gradient: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The report as JSON-ready values (the keys are the field names, in this order)."""
@@ -195,7 +198,7 @@ class ProgramReport:
 
 def target_report(signature: Signature, pose_names: tuple[str, ...],
                   targets: tuple[TargetReport, ...], runtime: tuple[int, float] = (0, 0.0),
-                  cutter_gradient: float | None = None) -> ProgramReport:
+                  cutter_gradient: float | None = None, tool_length_gradient: float | None = None) -> ProgramReport:
     """The report of one program's targets, in the signature's units; ``runtime`` is the count of run-time
     targets and their worst rounding in counts."""
     scales, units = pose_units(signature)
@@ -222,6 +225,7 @@ def target_report(signature: Signature, pose_names: tuple[str, ...],
         runtime_targets=runtime[0],
         runtime_rounding_counts=runtime[1],
         cutter_gradient=cutter_gradient,
+        tool_length_gradient=tool_length_gradient,
     )
 
 

@@ -53,7 +53,7 @@ from rewriter.dialects.gcode.evaluate import EvaluationError
 from rewriter.robot.path import MAX_DEPTH, radius_mismatches
 from rewriter.pipeline.plan import PlannedTarget, decimals_for, plan_edits
 from rewriter.pipeline.repeated import arc_problems
-from rewriter.pipeline.cutter import cutter_gradient
+from rewriter.pipeline.tool_offsets import cutter_gradient, tool_length_gradient
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText, Span
 from rewriter.pipeline.track import (
@@ -121,8 +121,11 @@ class RewriteResult:
     runtime_targets: int = 0
     runtime_rounding: float = 0.0
     #: G-code under cutter compensation: the largest gradient of the correction in its plane, per unit of
-    #: tool radius (rewriter.pipeline.cutter); None without cutter compensation.
+    #: tool radius (rewriter.pipeline.tool_offsets); None without cutter compensation.
     cutter_gradient: float | None = None
+    #: G-code whose tool length is set after the first robot target: the largest gradient of the correction
+    #: along Z over the targets after it, per unit of tool length change; None without such a change.
+    tool_length_gradient: float | None = None
 
     @property
     def changed(self) -> bool:
@@ -310,14 +313,36 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
     owners = _edit_owners(edits, planned) if reports else ()
     end = _continuation(track, corrected, planned, as_written) if dialect is Dialect.GCODE and not options.undo \
         else None
-    cutter = None if options.undo or dialect is not Dialect.GCODE else cutter_gradient(track.points, binding,
-                                                                                       signature)
-    if cutter is not None:
-        warnings.append(_cutter_note(program, *cutter))
+    tool = _tool_offsets(program, track, binding, signature, options, warnings)
     return RewriteResult(source, dialect, text, tuple(edits), reports,
                          tuple(warnings), program.diagnostics, binding, owners, end,
-                         runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0,
-                         None if cutter is None else cutter[2])
+                         runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0, *tool)
+
+
+def _tool_offsets(program: Program, track: Track, binding: Binding, signature: Signature, options: RewriteOptions,
+                  warnings: list[str]) -> tuple[float | None, float | None]:
+    """G-code: what correcting the programmed point implies for the tool's radius and length offsets, as notes;
+    the two gradients (rewriter.pipeline.tool_offsets), None where there is nothing to say."""
+    if options.undo or program.dialect is not Dialect.GCODE:
+        return None, None
+    cutter = cutter_gradient(track.points, binding, signature)
+    if cutter is not None:
+        warnings.append(_cutter_note(program, *cutter))
+    length = tool_length_gradient(track.points, track.tool_changes, binding, signature)
+    if length is not None:
+        warnings.append(_tool_length_note(program, *length))
+    return None if cutter is None else cutter[2], None if length is None else length[1]
+
+
+def _tool_length_note(program: Program, where: tuple[int, int, str], gradient: float) -> str:
+    """What a tool length set after the first robot target means for the targets after it, in numbers."""
+    line, column, command = where
+    table = " (a tool table's lengths exist only on the machine)" if command.upper() in ("G43", "G43.2") else ""
+    return (f"{program.source.path}:{line}:{column}: note: {command} sets a tool length offset after the first "
+            "robot target: the targets after it are corrected at their programmed points, in the frame of the "
+            "first target, while the controller moves Z by any change in the tool's length, which the rewriter "
+            f"does not follow{table}; there the correction differs by up to {gradient * 1e3:.3g} µm per mm of "
+            f"change in length ({gradient * 1e5:.3g} µm for 100 mm)")
 
 
 def _cutter_note(program: Program, first: Point, count: int, gradient: float) -> str:

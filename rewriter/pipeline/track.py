@@ -35,6 +35,7 @@ import numpy as np
 
 from rewriter.pipeline.polar import AT_ORIGIN_G90, AT_ORIGIN_G91, RADIUS, ANGLE, PolarWords, polar_end, polar_words
 from rewriter.pipeline.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
+from rewriter.dialects.gcode.modal import TOOL_LENGTH_CODES
 from rewriter.dialects.gcode.work_offsets import SYSTEMS as WORK_SYSTEMS
 from rewriter.dialects.gcode.work_offsets import WorkOffsets, system_of
 from rewriter.ir import (
@@ -265,6 +266,8 @@ class Track:
     settled: bool = False
     #: Galil BG groups set at run time, to be corrected in the controller's arithmetic (``runtime_affine``).
     runtime: list[object] = field(default_factory=list)
+    #: G-code tool length statements after the first robot target: (line, column, command, points before it).
+    tool_changes: list[tuple[int, int, str, int]] = field(default_factory=list)
 
 
 class Tracker:
@@ -293,6 +296,7 @@ class Tracker:
         self.units = "mm"  # G-code: the units the carried positions are in (a program without G20/G21: mm)
         self.points: list[Point] = []
         self.issues: list[Issue] = []
+        self.tool_changes: list[tuple[int, int, str, int]] = []  # G43/G49 after the first robot target
         # A defined point at index 0 holds the held-at-zero coordinates.
         self._add_defined({i for i, letter in enumerate(binding.letters) if letter is None})
 
@@ -305,7 +309,7 @@ class Tracker:
                 self.on_unparsed_motion(item)
             else:
                 self.on_event(item)
-        return Track(self.points, self.issues, self._settled())
+        return Track(self.points, self.issues, self._settled(), tool_changes=self.tool_changes)
 
     def _settled(self) -> bool:
         if any(n is None for n in self.nominal) or self.cycle or self.offsets.rotated:
@@ -1126,6 +1130,9 @@ class Tracker:
                 self._forget(f"{command} at {event.line}:{event.column}", {i: None for i in axes})
         elif event.kind is EventKind.MODE and command == "VM":
             self.origin = (list(self.nominal), list(self.source))
+        elif event.kind is EventKind.FRAME and command in TOOL_LENGTH_CODES:
+            if self.offsets.reference is not None:  # the robot's frame is fixed: a tool length set now shifts Z
+                self.tool_changes.append((event.line, event.column, event.command, len(self.points)))
         elif event.kind is EventKind.FRAME and command in ("G92.1", "G92.2", "G92.3"):
             self.offsets.clear_axis_offsets(command)
             if self.offsets.reference is None:

@@ -59,6 +59,8 @@ COORDINATE_SYSTEMS = frozenset(
 FRAME_CODES = frozenset(
     {"G92.1", "G92.2", "G92.3", "G43", "G43.1", "G43.2", "G49", "G7", "G8"}
 )
+#: Tool length offsets: the controlled point moves along Z by the tool's length (rewriter.pipeline.tool_offsets).
+TOOL_LENGTH_CODES = frozenset({"G43", "G43.1", "G43.2", "G49"})
 HOME_CODES = frozenset({"G28", "G30"})
 #: M codes whose X Y Z ... E words are settings, not targets: Marlin machine
 #: limits and offsets (M92 steps, M201-M205 limits, M206 home offset, M290

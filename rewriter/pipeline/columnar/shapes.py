@@ -35,6 +35,7 @@ from rewriter.ir import (
     Target,
 )
 from rewriter.dialects.gcode.block import Block, BlockKind, LineSyntaxError, lark_block
+from rewriter.dialects.gcode.modal import TOOL_LENGTH_CODES
 from rewriter.dialects.gcode.read import _Extractor
 from rewriter.text.limits import MAX_LINE_LENGTH
 from rewriter.text.source import Span
@@ -228,6 +229,9 @@ class ShapeBook:
         for event in events:
             if event.kind is EventKind.FRAME and event.command.upper().startswith("G92."):
                 return f"{event.command} changes the work offset"
+            if event.kind is EventKind.FRAME and event.command.upper() in TOOL_LENGTH_CODES:
+                # The whole-file pipeline says what a tool length set after the first target implies.
+                return f"{event.command} sets a tool length offset"
             if event.kind in (EventKind.UNPARSED, EventKind.MODE, EventKind.MARKER):
                 return f"a {event.kind.value} event"
         return ""

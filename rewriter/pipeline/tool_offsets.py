@@ -1,14 +1,22 @@
-"""Cutter radius compensation (G41/G42, G41.1/G42.1): what the correction at the programmed contour implies.
+"""Offsets the controller applies for the tool, and what correcting the programmed point implies.
 
-With cutter compensation in force the controller moves the tool's centre one
-tool radius off the programmed contour, and works that offset out itself. The
-rewriter corrects the *programmed* points (the contour), as for any target,
-so the tool's centre gets the correction evaluated one radius away from where
-it is. The difference is at most the correction's gradient in the plane
-times the radius; this module measures that gradient at every compensated
-target (the correction's Jacobian by central differences, through the one
-correction of :mod:`rewriter.pipeline.correction`), so the rewrite can say
-what it costs per millimetre of tool radius.
+- **Cutter radius compensation** (G41/G42, G41.1/G42.1): the controller
+  moves the tool's centre one tool radius off the programmed contour, and
+  works that offset out itself. The rewriter corrects the *programmed*
+  points (the contour), as for any target, so the tool's centre gets the
+  correction evaluated one radius away from where it is.
+- **Tool length offsets** (G43, G43.1, G43.2, G49): the controller moves the
+  spindle by the tool's length along Z. The correction is evaluated at the
+  programmed point, in the frame of the first robot target, so where the
+  tool length changes after that target (a tool change, a ``G43.1`` with
+  another length), the later targets get the correction evaluated that much
+  off in Z. The tool table's lengths exist only on the machine.
+
+Either way the difference is at most the correction's gradient (in the plane,
+or along Z) times the offset; this module measures that gradient at every
+target concerned (the correction's Jacobian by central differences, through
+the one correction of :mod:`rewriter.pipeline.correction`), so the rewrite
+can say what it costs per millimetre.
 """
 
 from __future__ import annotations
@@ -43,6 +51,23 @@ def cutter_gradient(points: list[Point], binding: Binding, signature: Signature)
             worst = max(worst, _largest_gradient(np.array([p.nominal for p in rows]), columns, lengths, binding,
                                                  signature, units))
     return under[0], len(under), worst
+
+
+def tool_length_gradient(points: list[Point], changes: list[tuple[int, int, str, int]], binding: Binding,
+                         signature: Signature) -> tuple[tuple[int, int, str], float] | None:
+    """Where the tool length is first set after the first robot target (line, column, command), and the
+    largest gradient of the correction along Z over the targets after it; None if it never is, or Z is not a
+    robot axis."""
+    z = binding.index("Z")
+    if not changes or z is None:
+        return None
+    after = [p for p in points[changes[0][3]:] if p.target is not None and not p.free]
+    if not after:
+        return None
+    lengths = [i for i, revolute in enumerate(binding.revolute) if not revolute]
+    worst = max(_largest_gradient(np.array([p.nominal for p in after if p.units == units]), [z], lengths, binding,
+                                  signature, units) for units in {p.units for p in after})
+    return changes[0][:3], worst
 
 
 def _largest_gradient(nominal: np.ndarray, columns: list[int], lengths: list[int], binding: Binding,
