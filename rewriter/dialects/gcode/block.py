@@ -73,6 +73,12 @@ class Word:
             return self.unresolved
         return number_literal(self.text, self.start)
 
+    def evaluated(self, value: Value) -> Word:
+        """This word with the value the evaluator gave it: computed, or unresolved with the machine's reason
+        (built directly: ``dataclasses.replace`` was a sixth of a parametric program's reading)."""
+        computed, unresolved = (value, None) if isinstance(value, Computed) else (None, value)
+        return Word(self.letter, self.offset, self.written, self.text, self.start, unresolved, self.expr, computed)
+
     @property
     def number(self) -> float | None:
         """The value of a plain number or a computed one, or ``None``."""
@@ -109,6 +115,11 @@ class Block:
     oword_args: tuple[Tree | Token, ...] = ()
     #: Axes the line leaves out whose last word was an expression: that expression, evaluated now (flow.py).
     carried: tuple[tuple[str, Computed], ...] = ()
+
+    def run(self, words: tuple[Word, ...], carried: tuple[tuple[str, Computed], ...]) -> Block:
+        """This line as one run of it executes: its words evaluated, and what it carries."""
+        return Block(self.kind, self.span, self.first, words, self.block_delete, self.line_number, self.checksum,
+                     self.assignments, self.oword, self.setting, self.assigns, self.oword_args, carried)
 
 
 class LineSyntaxError(Exception):

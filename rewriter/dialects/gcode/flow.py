@@ -21,12 +21,12 @@ with :class:`NotFollowed` and the caller reads the program in file order.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from lark import Token, Tree
 
 from rewriter.errors import Location
-from rewriter.ir import Computed, UnresolvedValue
+from rewriter.ir import Computed
 from rewriter.dialects.gcode import modal as gm
 from rewriter.dialects.gcode.block import Block, BlockKind, LineSyntaxError, Word
 from rewriter.dialects.gcode.evaluate import (
@@ -102,6 +102,7 @@ class Runner:
         self.subs: dict[str, int] = {}  # defined so far: name -> its `sub` line
         self.returns: list[int] = []  # the line after each active call
         self.last_expression: dict[str, tuple[int, Word]] = {}  # axis letter -> (line, word) that last set it
+        self.repeatable = self._repeatable()  # per line: inside a subroutine or loop (it may run again)
 
     # --- before running: matching O-words ----------------------------------------
 
@@ -151,6 +152,15 @@ class Runner:
                 raise self.error(index, f"o{name} {keyword} outside {what}")
             structure.owner[index] = found[0]
 
+    def _repeatable(self) -> list[bool]:
+        """Per line, whether it is inside a subroutine or a loop body: only those lines can run more than once
+        (M98 and O-word gotos are not followed), so only they need what a run carries."""
+        inside = [False] * len(self.lines)
+        for opener, closing in self.structure.end.items():
+            if self.lines[opener].block.oword[1] in ("sub", *_LOOPS):
+                inside[opener:closing] = [True] * (closing - opener)
+        return inside
+
     # --- running -------------------------------------------------------------------
 
     def run(self) -> None:
@@ -173,11 +183,9 @@ class Runner:
         if block.kind is BlockKind.OWORD:
             return self.oword(pc, block)
         if block.kind in (BlockKind.WORDS, BlockKind.JOG):
-            carried = self.carried(block) if self.last_expression else ()
-            block = self.evaluate(pc, block)
+            carried = self.carried(block) if self.last_expression and self.repeatable[pc] else ()
+            block = self.evaluate(pc, block, carried)
             self.remember_axes(pc, block)
-            if carried:
-                block = replace(block, carried=carried)
         self.interpret(line.number, block)
         return self.after_codes(pc, block)
 
@@ -197,10 +205,10 @@ class Runner:
         span = self.lines[pc].span
         return Expression(self.params, self.text[span.start:span.end], span.start, self.locate)
 
-    def evaluate(self, pc: int, block: Block) -> Block:
+    def evaluate(self, pc: int, block: Block, carried: tuple[tuple[str, Computed], ...] = ()) -> Block:
         """The block with its words' values computed; its parameter settings done after the line."""
         if not block.assigns and all(w.expr is None for w in block.words):
-            return block
+            return block.run(block.words, carried) if carried else block
         expression = self.expression(pc)
         words = tuple(self.word(expression, w) if w.expr is not None else w for w in block.words)
         settings = [self.setting(pc, expression, node) for node in block.assigns]
@@ -210,7 +218,7 @@ class Runner:
                 self.params.write_named(target, value)
             else:
                 self.params.write(target, value)
-        return replace(block, words=words)
+        return block.run(words, carried)
 
     def carried(self, block: Block) -> tuple[tuple[str, Computed], ...]:
         """The axes a motion line leaves out whose last word was an expression: that expression's value now.
@@ -245,11 +253,7 @@ class Runner:
     @staticmethod
     def word(expression: Expression, word: Word) -> Word:
         assert word.expr is not None
-        value = word_value(word.expr, expression.value(word.expr), word.text, word.start)
-        if isinstance(value, UnresolvedValue):
-            return replace(word, unresolved=value)
-        assert isinstance(value, Computed)
-        return replace(word, computed=value, unresolved=None)
+        return word.evaluated(word_value(word.expr, expression.value(word.expr), word.text, word.start))
 
     def setting(self, pc: int, expression: Expression, node: Tree) -> tuple[int | str, Number]:
         ref, value = node.children[1:-2], node.children[-1]

@@ -66,9 +66,21 @@ class WorkOffsets:
             self.systems[name] = [Level(values[i]) if i in values else Level.of(name) for i in range(size)]
         self.axis = [Level(start[i]) if i in start else Level.of("G92") for i in range(size)]  # G92 / G52
         self.saved: list[Level] | None = None  # G92.2 suspends, G92.3 restores
-        self.current = "G54"
+        self._current = "G54"
         self.reference: list[Level] | None = None  # the offsets at the first robot target
         self.rotated: dict[str, str] = {}  # system -> why its frame is rotated (not followed)
+        # frame() for every target is the same list until a statement changes an offset: kept until then.
+        self._frame: list[Level] | None = None
+
+    @property
+    def current(self) -> str:
+        """The work coordinate system in force (G54 ... G59.3)."""
+        return self._current
+
+    @current.setter
+    def current(self, name: str) -> None:
+        if name != self._current:
+            self._current, self._frame = name, None
 
     def system(self, name: str) -> list[Level]:
         return self.systems.setdefault(name, [Level.of(name)] * self.size)
@@ -80,13 +92,14 @@ class WorkOffsets:
     def fix_reference(self) -> None:
         """The first robot target: its program frame is the robot's frame."""
         if self.reference is None:
-            self.reference = self.total()
+            self.reference, self._frame = self.total(), None
 
     def frame(self) -> list[Level]:
-        """robot - program for the system in force (0 before the first robot target)."""
-        if self.reference is None:
-            return [Level()] * self.size
-        return [t - r for t, r in zip(self.total(), self.reference)]
+        """robot - program for the system in force (0 before the first robot target); not to be changed."""
+        if self._frame is None:
+            self._frame = [Level()] * self.size if self.reference is None else \
+                [t - r for t, r in zip(self.total(), self.reference)]
+        return self._frame
 
     def machine_frame(self) -> list[Level]:
         """robot - machine: what a G53 target needs."""
@@ -98,6 +111,7 @@ class WorkOffsets:
 
     def set_axis_offset(self, index: int, program: float | None, value: float, line: str) -> None:
         """``G92``: the current point gets coordinate ``value`` (unknown register if ``program`` is)."""
+        self._frame = None
         self.axis = list(self.axis)
         if program is None:
             self.axis[index] = Level.of(line)
@@ -106,11 +120,13 @@ class WorkOffsets:
 
     def set_local_offset(self, index: int, value: float) -> None:
         """``G52``: the axis offset itself (LinuxCNC shares G92's registers)."""
+        self._frame = None
         self.axis = list(self.axis)
         self.axis[index] = Level(value)
 
     def clear_axis_offsets(self, command: str) -> None:
         """``G92.1`` (clear), ``G92.2`` (suspend), ``G92.3`` (restore)."""
+        self._frame = None
         if command == "G92.2":
             self.saved = self.axis
         if command == "G92.3":
@@ -120,12 +136,14 @@ class WorkOffsets:
 
     def set_system(self, name: str, index: int, value: float) -> None:
         """``G10 L2``: a system's origin in machine coordinates."""
+        self._frame = None
         levels = list(self.system(name))
         levels[index] = Level(value)
         self.systems[name] = levels
 
     def set_system_here(self, name: str, index: int, program: float | None, value: float, line: str) -> None:
         """``G10 L20``: a system's origin such that the current point has coordinate ``value`` in it."""
+        self._frame = None
         levels = list(self.system(name))
         if program is None:
             levels[index] = Level.of(line)
@@ -135,12 +153,14 @@ class WorkOffsets:
 
     def forget_system(self, name: str, index: int, why: str) -> None:
         """A system's origin set to a value nothing here knows (a computed word)."""
+        self._frame = None
         levels = list(self.system(name))
         levels[index] = Level.of(why)
         self.systems[name] = levels
 
     def rotate(self, name: str, why: str) -> None:
         """``G10 L2 R..``: the system is rotated, which the frame arithmetic here does not follow."""
+        self._frame = None
         self.rotated[name] = why
         self.systems[name] = [Level.of(f"{name} rotated")] * self.size
 
