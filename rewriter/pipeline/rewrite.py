@@ -220,13 +220,31 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
     """:func:`rewrite_text` of G-code and Galil programs; ``refused_lines``: lines (statement spans) that run with
     different values no edit serves, left as written under ``--unresolved warn`` (with the reason)."""
     refused_lines = refused_lines or {}
+    read = _read(source, dialect, signature, options)
+    if isinstance(read, RewriteResult):
+        return read
+    rewrite = _Stages(*read, signature, options, refused_lines)
+    rewrite.track()
+    rewrite.correct()
+    repeated = rewrite.plan()
+    if repeated and options.unresolved is Unresolved.WARN:
+        # Those lines run as written, every run: unresolved targets, after which the machine's place is
+        # forgotten (so nothing later is planned from where they would have left it).
+        return _rewrite(source, dialect, signature, options, {**refused_lines, **repeated})
+    rewrite.refuse(repeated)
+    return rewrite.splice()
+
+
+def _read(source: SourceText, dialect: Dialect, signature: Signature, options: RewriteOptions
+          ) -> tuple[Program, list[Edit], list[str]] | RewriteResult:
+    """The program, its marker's edits and its parse warnings; or the result already, for an identity
+    signature (which changes nothing and is never an error: the program goes back as it is)."""
     identity = signature.is_identity and options.identity_shortcut and not options.undo
     try:
         program = parse_program(source, dialect)
     except EvaluationError as error:
         if not identity:
             raise
-        # An identity signature changes nothing and is never an error: the program goes back as it is.
         return RewriteResult(source, dialect, source.text, (),
                              warnings=(f"{error.location}: warning: {error.message} (left as it is: the "
                                        "signature is an identity)",))
@@ -235,88 +253,124 @@ def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options
     if identity:
         return RewriteResult(source, dialect, source.text, (), (), tuple(warnings), program.diagnostics)
     check_magnitudes(program)  # before any arithmetic: inf and 1e300 would only come back as NaN
-    binding = binding_for(signature, dialect)
-    tracking = replace(track_options(signature, binding, options), refused_runs=refused_lines)
-    track = track_program(program, binding, tracking)
-    _refuse_unstated(program, binding, signature, track.points)
-    runtime = _runtime_plan(program, binding, signature, track)
-    errors, notes = _issue_errors(program, track.issues, options)
-    warnings += notes
-    if options.max_deviation is None and not options.undo:
-        errors += _circles_need_a_tolerance(program, track.points)
-    interiors = undo_interiors(track.points, binding, signature) if options.undo else plan_interiors(
-        track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
-    splines, refused = plan_splines(program, track.points, binding, signature, options.max_deviation,
-                                    options.arcs, options.undo)
-    interiors.update(splines)
-    errors += _unreached_errors(program, signature, track.points, interiors, options.max_deviation)
-    corrected, vias, batch = _correct_all(track.points, interiors, binding, signature, options.undo)
-    as_written = frozenset() if batch is None else batch.dependent
-    warnings += _start_warnings(program, binding, track.points, as_written)
-    if options.unresolved is Unresolved.WARN:  # a refused spline runs as written
-        as_written |= {index for index, _ in refused}
-        warnings += [f"{e.location}: warning: not compensated, left as written: {e.message}"
-                     for _, e in refused if e is not None]
-    else:
-        errors += [error for _, error in refused if error is not None]
-    if batch is not None and not options.undo:
-        errors += _limit_errors(program, signature, batch)
-        if errors and not np.isfinite(batch.correction.values).all():
-            # A target out of reach has no corrected value to spell: report what is known now.
-            raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
-    planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
-                                      undo=options.undo, as_written=as_written)
-    runs = _runs_per_line(program)
-    edits, conflicts = _one_edit_per_place(planned, runs)
-    why: dict = {}
-    if conflicts and not options.undo and dialect is Dialect.GCODE:  # one affine expression may serve every run
-        def replan(expressions: dict) -> tuple:
-            planned, plan_errors = plan_edits(program, binding, track.points, corrected, vias, interiors,
-                                              as_written=as_written, expressions=expressions)
+    return program, marker_edits, warnings
+
+
+class _Stages:
+    """One program through track, correct, plan and splice, each a method; what they pass on is kept here.
+
+    Errors are collected stage by stage and raised together (:meth:`refuse`), so a user sees every
+    target that fails, not only the first; a stage raises early only where the next has nothing to work on.
+    """
+
+    def __init__(self, program: Program, marker_edits: list[Edit], warnings: list[str], signature: Signature,
+                 options: RewriteOptions, refused_lines: dict[tuple[int, int], str]) -> None:
+        self.program, self.source, self.dialect = program, program.source, program.dialect
+        self.marker_edits, self.warnings = marker_edits, warnings
+        self.signature, self.options, self.refused_lines = signature, options, refused_lines
+        self.binding = binding_for(signature, program.dialect)
+        self.tracking = replace(track_options(signature, self.binding, options), refused_runs=refused_lines)
+        self.errors: list[LocatedError] = []
+
+    def track(self) -> None:
+        """Absolute positions, what is unresolved, and what happens between the targets."""
+        program, binding, signature, options = self.program, self.binding, self.signature, self.options
+        self.tracked = track = track_program(program, binding, self.tracking)
+        _refuse_unstated(program, binding, signature, track.points)
+        self.runtime = _runtime_plan(program, binding, signature, track)
+        errors, notes = _issue_errors(program, track.issues, options)
+        self.errors += errors
+        self.warnings += notes
+        if options.max_deviation is None and not options.undo:
+            self.errors += _circles_need_a_tolerance(program, track.points)
+        self.interiors = undo_interiors(track.points, binding, signature) if options.undo else plan_interiors(
+            track.points, binding, signature, options.max_deviation, options.arcs, measure=options.report)
+        splines, self.refused_splines = plan_splines(program, track.points, binding, signature,
+                                                     options.max_deviation, options.arcs, options.undo)
+        self.interiors.update(splines)
+        self.errors += _unreached_errors(program, signature, track.points, self.interiors, options.max_deviation)
+
+    def correct(self) -> None:
+        """Every target and split point corrected in one batch; which run as written, and the travel limits."""
+        program, options, points = self.program, self.options, self.tracked.points
+        self.corrected, self.vias, self.batch = _correct_all(points, self.interiors, self.binding, self.signature,
+                                                             options.undo)
+        self.as_written = frozenset() if self.batch is None else self.batch.dependent
+        self.warnings += _start_warnings(program, self.binding, points, self.as_written)
+        if options.unresolved is Unresolved.WARN:  # a refused spline runs as written
+            self.as_written |= {index for index, _ in self.refused_splines}
+            self.warnings += [f"{e.location}: warning: not compensated, left as written: {e.message}"
+                              for _, e in self.refused_splines if e is not None]
+        else:
+            self.errors += [error for _, error in self.refused_splines if error is not None]
+        if self.batch is not None and not options.undo:
+            self.errors += _limit_errors(program, self.signature, self.batch)
+            if self.errors and not np.isfinite(self.batch.correction.values).all():
+                # A target out of reach has no corrected value to spell: report what is known now.
+                raise self.errors[0] if len(self.errors) == 1 else MultipleErrors(self.errors)
+
+    def plan(self) -> dict[tuple[int, int], str]:
+        """The edits, one per place; returns the lines whose runs no edit serves, with the reason."""
+        program, binding, points = self.program, self.binding, self.tracked.points
+
+        def replan(expressions: dict | None = None) -> tuple:
+            planned, plan_errors = plan_edits(program, binding, points, self.corrected, self.vias, self.interiors,
+                                              undo=self.options.undo, as_written=self.as_written,
+                                              expressions=expressions)
             return (planned, plan_errors, *_one_edit_per_place(planned, runs))
 
-        (planned, plan_errors, edits, conflicts), _, why = _expressions_for_runs(
-            replan, (planned, plan_errors, edits, conflicts), runs, track.points, corrected, binding, signature,
-            options.max_deviation, source)
-    repeated = _repeat_reasons(conflicts, why, runs)
-    if repeated and options.unresolved is Unresolved.WARN:
-        # Those lines run as written, every run: unresolved targets, after which the machine's place is
-        # forgotten (so nothing later is planned from where they would have left it).
-        return _rewrite(source, dialect, signature, options, {**refused_lines, **repeated})
-    hint = ("--undo takes a line that runs with different values back only where every run needs the same "
-            "edit (a correction written as one expression for every run is not taken off): rewrite the original "
-            "program instead" if options.undo else
-            "one edit cannot serve every run: write the runs out, or pass --unresolved warn")
-    repeat_errors = [CompensationError(program.source.location(key[0]), f"{conflicts[key][0].target.command}: "
-                                       f"{reason}", hint) for key, reason in repeated.items()]
-    errors += plan_errors + repeat_errors
-    if runtime is not None:
-        edits += runtime.edits
-    if dialect is Dialect.GALIL:
-        from rewriter.dialects.galil.buffer import overflow_errors
+        runs = _runs_per_line(program)
+        plan, why = replan(), {}
+        if plan[3] and not self.options.undo and self.dialect is Dialect.GCODE:
+            # One affine expression may serve every run of a line.
+            plan, _, why = _expressions_for_runs(replan, plan, runs, points, self.corrected, binding,
+                                                 self.signature, self.options.max_deviation, self.source)
+        self.planned, plan_errors, self.edits, self.conflicts = plan
+        self.errors += plan_errors
+        return _repeat_reasons(self.conflicts, why, runs)
 
-        edits = effective_edits(edits)
-        errors += _line_length_errors(source, edits, options.line_length)
-        errors += overflow_errors(program, {p.target.span.start: len(p.pieces) for p in planned})
-    if errors:
-        raise errors[0] if len(errors) == 1 else MultipleErrors(errors)
-    # Sorted and checked for overlaps once; sorting an already sorted list again is linear.
-    edits = effective_edits(edits)
-    if dialect is Dialect.GCODE and edits:
-        edits = effective_edits(edits + _checksum_edits(source, edits))
-    if (edits or options.undo) and options.mark:
-        edits = effective_edits(edits + marker_edits)
-    text = apply_edits(source.text, edits)
-    _verify(source, dialect, binding, text, planned, replace(tracking, refused_runs=_moved(refused_lines, edits)))
-    reports = () if options.undo or batch is None or not options.report else _reports(
-        binding, signature, planned, batch)
-    owners = _edit_owners(edits, planned) if reports else ()
-    end = _continuation(track, corrected, planned, as_written) if dialect is Dialect.GCODE and not options.undo \
-        else None
-    tool = _tool_offsets(program, track, binding, signature, options, warnings)
-    return RewriteResult(source, dialect, text, tuple(edits), reports,
-                         tuple(warnings), program.diagnostics, binding, owners, end,
-                         runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0, *tool)
+    def refuse(self, repeated: dict[tuple[int, int], str]) -> None:
+        """Raise every error found so far, with the lines no edit serves and the controller's limits."""
+        hint = ("--undo takes a line that runs with different values back only where every run needs the same "
+                "edit (a correction written as one expression for every run is not taken off): rewrite the "
+                "original program instead" if self.options.undo else
+                "one edit cannot serve every run: write the runs out, or pass --unresolved warn")
+        self.errors += [CompensationError(self.source.location(key[0]),
+                                          f"{self.conflicts[key][0].target.command}: {reason}", hint)
+                        for key, reason in repeated.items()]
+        if self.runtime is not None:
+            self.edits += self.runtime.edits
+        if self.dialect is Dialect.GALIL:
+            from rewriter.dialects.galil.buffer import overflow_errors
+
+            self.edits = effective_edits(self.edits)
+            self.errors += _line_length_errors(self.source, self.edits, self.options.line_length)
+            self.errors += overflow_errors(self.program, {p.target.span.start: len(p.pieces) for p in self.planned})
+        if self.errors:
+            raise self.errors[0] if len(self.errors) == 1 else MultipleErrors(self.errors)
+
+    def splice(self) -> RewriteResult:
+        """The edits applied to the original text, the output read back and checked, and what to report."""
+        source, options, planned, track = self.source, self.options, self.planned, self.tracked
+        # Sorted and checked for overlaps once; sorting an already sorted list again is linear.
+        edits = effective_edits(self.edits)
+        if self.dialect is Dialect.GCODE and edits:
+            edits = effective_edits(edits + _checksum_edits(source, edits))
+        if (edits or options.undo) and options.mark:
+            edits = effective_edits(edits + self.marker_edits)
+        text = apply_edits(source.text, edits)
+        _verify(source, self.dialect, self.binding, text, planned,
+                replace(self.tracking, refused_runs=_moved(self.refused_lines, edits)))
+        reports = () if options.undo or self.batch is None or not options.report else _reports(
+            self.binding, self.signature, planned, self.batch)
+        owners = _edit_owners(edits, planned) if reports else ()
+        end = _continuation(track, self.corrected, planned, self.as_written) \
+            if self.dialect is Dialect.GCODE and not options.undo else None
+        tool = _tool_offsets(self.program, track, self.binding, self.signature, options, self.warnings)
+        runtime = self.runtime
+        return RewriteResult(source, self.dialect, text, tuple(edits), reports, tuple(self.warnings),
+                             self.program.diagnostics, self.binding, owners, end,
+                             runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0, *tool)
 
 
 def _tool_offsets(program: Program, track: Track, binding: Binding, signature: Signature, options: RewriteOptions,
