@@ -106,6 +106,15 @@ def gantry_landing(data: dict, command_mm: np.ndarray) -> np.ndarray:
         ident["xy"], ident["xz"], ident["yz"])
 
 
+def gantry_correction(data: dict) -> np.ndarray:
+    """The identified gantry's correction as a row-vector map: command - target = target @ this (the
+    controller's model is the identity, so it is ``M^-1 - I`` of the landing map's linear part ``M``)."""
+    ident = data["identified"]
+    scale = 1 + np.array([a["lead_error"] for a in data["actuator"]])
+    linear = np.diag(scale) @ gantry_axes(ident["xy"], ident["xz"], ident["yz"])  # landing = o + c @ linear
+    return np.linalg.inv(linear) - np.eye(3)
+
+
 # --- Following programs ----------------------------------------------------------------------
 
 

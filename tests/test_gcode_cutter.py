@@ -12,7 +12,7 @@ import re
 import tomllib
 
 import numpy as np
-from independent import ROOT, gantry_axes, gantry_landing
+from independent import ROOT, gantry_correction, gantry_landing
 
 from rewriter.cli import main
 
@@ -22,11 +22,7 @@ PROGRAM = "G21 G90 G17\nG0 X10 Y10 Z5\nG41 G1 X20 Y20 F100\nG1 X40 Y20\nG40 G0 X
 
 def gantry_gradient() -> float:
     """The spectral norm of d(correction)/d(x, y), from the tests' own gantry model."""
-    data = tomllib.loads(GANTRY.read_text())
-    ident = data["identified"]
-    scale = 1 + np.array([a["lead_error"] for a in data["actuator"]])
-    linear = np.diag(scale) @ gantry_axes(ident["xy"], ident["xz"], ident["yz"])  # landing = o + c @ linear
-    correction = np.linalg.inv(linear) - np.eye(3)  # command - target, as a row-vector map
+    correction = gantry_correction(tomllib.loads(GANTRY.read_text()))
     return float(np.linalg.norm(correction[:2, :], ord=2))  # rows: d/dx, d/dy; columns: x y z
 
 

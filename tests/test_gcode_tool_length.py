@@ -14,7 +14,7 @@ import re
 import tomllib
 
 import numpy as np
-from independent import ROOT, gantry_axes
+from independent import ROOT, gantry_correction
 
 from rewriter.cli import main
 
@@ -24,11 +24,7 @@ PROGRAM = "G21 G90 G17\nG0 X10 Y10 Z5\nG43.1 Z30\nG1 X20 Y20 F100\nG1 X40 Y20 Z2
 
 def gantry_z_gradient() -> float:
     """The norm of d(correction)/dz, from the tests' own gantry model."""
-    data = tomllib.loads(GANTRY.read_text())
-    ident = data["identified"]
-    scale = 1 + np.array([a["lead_error"] for a in data["actuator"]])
-    linear = np.diag(scale) @ gantry_axes(ident["xy"], ident["xz"], ident["yz"])  # landing = o + c @ linear
-    correction = np.linalg.inv(linear) - np.eye(3)  # command - target, as a row-vector map
+    correction = gantry_correction(tomllib.loads(GANTRY.read_text()))
     return float(np.linalg.norm(correction[2, :]))  # the row d/dz: its effect on x y z
 
 
