@@ -50,6 +50,7 @@ _CENTRE_WORD = {"X": "I", "Y": "J", "Z": "K"}
 #: Of the written resolution: how far a run's written value may be from its correction (the constant's
 #: spread between runs), and how much each coefficient's rounding may cost over the runs' values.
 _SPREAD, _ROUNDING = 1 / 20, 1 / 200
+#: An R word's spread may reach the rounding of its digits: what it costs the path is checked once planned.
 _RADIUS_SPREAD = 1 / 2
 #: A term whose effect over the runs is below this (of the resolution) is folded into the constant.
 _NEGLIGIBLE = 1 / 1000
@@ -241,21 +242,15 @@ class _Builder:
         (:func:`rewriter.pipeline.interior.consistent_centres`); an intended
         spiral keeps its mapped centre.
         """
+        starts, ends, offsets = self._corrected_arcs()
         plane = list(self.first.arc.plane)
-        offsets, starts, ends, spirals = [], [], [], []
-        for point, start, row in zip(self.runs, self.starts, self.rows):
-            offset = np.zeros(len(point.nominal))
-            offset[plane] = point.arc.centre - point.start[plane]
-            offsets.append((self.affine.matrix @ offset)[plane])
-            starts.append(start[plane])
-            ends.append(self.corrected[row, plane])
-            spirals.append(radius_mismatches(point.start[plane][None], point.nominal[plane][None],
-                                             point.arc.centre[None])[0] > RADIUS_AGREEMENT[point.units])
-        offsets, starts, ends = np.array(offsets), np.array(starts), np.array(ends)
+        spirals = radius_mismatches(np.array([p.start[plane] for p in self.runs]),
+                                    np.array([p.nominal[plane] for p in self.runs]),
+                                    np.array([p.arc.centre for p in self.runs])) > RADIUS_AGREEMENT[self.first.units]
         known = ~np.isnan(starts).any(axis=1)
-        round_, _ = consistent_centres(starts[known], ends[known], starts[known] + offsets[known],
-                                       RADIUS_AGREEMENT[self.first.units], math.inf, np.array(spirals)[known])
-        offsets[known] = round_ - starts[known]
+        centres, _ = consistent_centres(starts[known], ends[known], starts[known] + offsets[known],
+                                        RADIUS_AGREEMENT[self.first.units], math.inf, spirals[known])
+        offsets[known] = centres - starts[known]
         return offsets[:, k]
 
     def _radius_wanted(self) -> np.ndarray:
@@ -266,16 +261,22 @@ class _Builder:
         is moved there, as for an arc that runs once; R keeps its sign (a
         negative R asks for the arc over 180°).
         """
+        starts, ends, offsets = self._corrected_arcs()
+        radii = np.hypot(*(bisector_centres(starts, ends, starts + offsets) - starts).T)
+        return np.where([p.arc.radius.value.value < 0 for p in self.runs], -radii, radii)
+
+    def _corrected_arcs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per run, in the arc's plane: the commanded start (NaN where not known), the corrected end, and the
+        centre offset the correction's linear part makes of the intended one."""
         plane = list(self.first.arc.plane)
-        values = []
+        starts, ends, offsets = [], [], []
         for point, start, row in zip(self.runs, self.starts, self.rows):
             offset = np.zeros(len(point.nominal))
             offset[plane] = point.arc.centre - point.start[plane]
-            begin, end = start[plane], self.corrected[row, plane]
-            centre = bisector_centres(begin[None], end[None], (begin + (self.affine.matrix @ offset)[plane])[None])
-            radius = float(np.hypot(*(centre[0] - begin)))
-            values.append(-radius if point.arc.radius.value.value < 0 else radius)
-        return np.array(values)
+            starts.append(start[plane])
+            ends.append(self.corrected[row, plane])
+            offsets.append((self.affine.matrix @ offset)[plane])
+        return np.array(starts), np.array(ends), np.array(offsets)
 
     def _moves(self, index: int, word: Word) -> bool:
         """Whether an increment the line does not state needs a word on some run."""
@@ -321,6 +322,8 @@ class _Builder:
         Each source's coefficient is the correction's gain from it (``gain(source, values, residual)`` where
         the correction is no linear map of the words, as an R word's)."""
         q = self._resolution(index)
+        if not np.isfinite(wanted).all():
+            return Word(None, (), 0.0), None, "needs where the machine is before a run, which is not known"
         own_value = _value(self.first, own)
         residual = wanted - (self._values(own) if own_value is not None else 0.0)
         plane = self.first.arc.plane if own[0] == "centre" else None
