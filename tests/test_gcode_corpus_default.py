@@ -13,9 +13,12 @@ tests skip with a reason when it is absent.
 from __future__ import annotations
 
 import re
+import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
+from independent import gantry_landing, gcode_moves, sample
 
 from rewriter.cli import main
 
@@ -71,3 +74,22 @@ def test_at_least_four_in_five_programs_are_rewritten():
     rewritten = [p for p in PROGRAMS if p.name not in REFUSED]
     assert set(REFUSED) <= {p.name for p in PROGRAMS}  # every pinned refusal is still in the corpus
     assert len(rewritten) >= 0.75 * len(PROGRAMS)  # 26 of 34 today; issue 13's bar is 80%
+
+
+def test_cam_whose_loops_become_expressions_lands_on_every_run(wide_gantry, tmp_path):
+    # cam.ngc's passes run one subroutine-like loop per Z level and radius: its arcs leave Z out, which the
+    # rewrite carries as the expression that set it. Judged from the output file, evaluated run by run,
+    # through the tests' own gantry equations.
+    program, out = CORPUS / "cam.ngc", tmp_path / "cam.ngc"
+    assert main(["rewrite", str(program), "-s", str(wide_gantry), "-o", str(out), "-q"]) == 0
+    data = tomllib.loads(wide_gantry.read_text())
+    intended, commanded = gcode_moves(program), gcode_moves(out)
+    assert len(intended) == len(commanded) > 300
+    wanted, ends = np.array([m.end for m in intended]), np.array([m.end for m in commanded])
+    known = ~np.isnan(wanted).any(axis=1)
+    assert np.abs(gantry_landing(data, ends[known]) - wanted[known]).max() < 1e-3  # mm
+    assert np.abs(gantry_landing(data, wanted[known]) - wanted[known]).max() > 0.05  # what it corrects
+    arcs = [(a, b) for a, b in zip(intended, commanded) if a.kind == "arc" and not np.isnan(a.start).any()]
+    assert len(arcs) > 100 and all(b.kind == "arc" for _, b in arcs)
+    for a, b in arcs:
+        assert np.linalg.norm(gantry_landing(data, sample(b, 200)) - sample(a, 200), axis=1).max() < 5e-3
