@@ -57,9 +57,8 @@ def _streamed(path: Path, tmp_path: Path, options: RewriteOptions):
     return out.read_bytes(), streamed
 
 
-@pytest.mark.parametrize("preamble", [["G92 X0 Y0 Z0"], ["G53 G0 Z0"], ["G38.2 Z-10 F50"], ["T1 M6 G43 H1"],
-                                      ["G0 X20 Y20 Z5", "T2 M6 G43 H2"]],
-                         ids=["G92", "G53", "G38.2", "G43", "G43-after-a-move"])
+@pytest.mark.parametrize("preamble", [["G92 X0 Y0 Z0"], ["G53 G0 Z0"], ["G38.2 Z-10 F50"]],
+                         ids=["G92", "G53", "G38.2"])
 def test_a_preamble_goes_to_the_whole_file_pipeline_and_the_rest_through_the_lane(tmp_path, preamble):
     path = _program(tmp_path, ["G21 G90 G17", *preamble, "G0 X10 Y10 Z5"])
     with pytest.raises(Declined):  # the lane alone cannot read the start
@@ -124,3 +123,21 @@ def test_a_real_cam_program_with_a_leading_z_move_streams_to_the_same_bytes(tmp_
     text, streamed = _streamed(path, tmp_path, options)
     expected, warnings = _whole_file(path, options)
     assert text == expected and streamed.warnings == warnings
+
+
+@pytest.mark.parametrize(("head", "tail", "noted"), [
+    (["G21 G90 G17", "T1 M6 G43 H1", "G0 X10 Y10 Z5"], None, False),  # before the first target: the frame's
+    (["G21 G90 G17", "G0 X20 Y20 Z5", "T2 M6 G43 H2", "G0 X10 Y10 Z5"], None, True),
+    (["G21 G90 G17", "G0 X10 Y10 Z5"], ["T2 M6 G43 H2", "G1 X10 Y10", "G43.1 Z12", "G0 Z5", "M30"], True),
+], ids=["before-the-first-target", "after-a-move", "far-into-the-file"])
+def test_a_tool_length_offset_streams_and_is_noted_as_the_whole_file_pipeline_notes_it(tmp_path, head, tail,
+                                                                                      noted):
+    path = _program(tmp_path, head, tail)
+    expected, warnings = _whole_file(path, RewriteOptions())
+    text, streamed = _streamed(path, tmp_path, RewriteOptions())
+    assert text == expected and streamed.warnings == warnings
+    notes = [w for w in warnings if "sets a tool length offset after the first robot target" in w]
+    assert len(notes) == noted  # one, at the first such line
+    if noted:
+        line = next(i for i, text in enumerate(path.read_text().splitlines(), 1) if "G43 H2" in text)
+        assert notes[0].startswith(f"{path}:{line}:7: note: G43 sets a tool length offset")

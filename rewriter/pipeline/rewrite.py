@@ -53,7 +53,7 @@ from rewriter.dialects.gcode.evaluate import EvaluationError
 from rewriter.robot.path import MAX_DEPTH, radius_mismatches
 from rewriter.pipeline.plan import PlannedTarget, decimals_for, plan_edits
 from rewriter.pipeline.repeated import arc_problems
-from rewriter.pipeline.tool_offsets import cutter_gradient, tool_length_gradient
+from rewriter.pipeline.tool_offsets import cutter_gradient, tool_length_gradient, tool_length_note
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText, Span
 from rewriter.pipeline.track import (
@@ -384,19 +384,9 @@ def _tool_offsets(program: Program, track: Track, binding: Binding, signature: S
         warnings.append(_cutter_note(program, *cutter))
     length = tool_length_gradient(track.points, track.tool_changes, binding, signature)
     if length is not None:
-        warnings.append(_tool_length_note(program, *length))
+        (line, column, command), gradient = length
+        warnings.append(tool_length_note(program.source.path, line, column, command, gradient))
     return None if cutter is None else cutter[2], None if length is None else length[1]
-
-
-def _tool_length_note(program: Program, where: tuple[int, int, str], gradient: float) -> str:
-    """What a tool length set after the first robot target means for the targets after it, in numbers."""
-    line, column, command = where
-    table = " (a tool table's lengths exist only on the machine)" if command.upper() in ("G43", "G43.2") else ""
-    return (f"{program.source.path}:{line}:{column}: note: {command} sets a tool length offset after the first "
-            "robot target: the targets after it are corrected at their programmed points, in the frame of the "
-            "first target, while the controller moves Z by any change in the tool's length, which the rewriter "
-            f"does not follow{table}; there the correction differs by up to {gradient * 1e3:.3g} µm per mm of "
-            f"change in length ({gradient * 1e5:.3g} µm for 100 mm)")
 
 
 def _cutter_note(program: Program, first: Point, count: int, gradient: float) -> str:

@@ -58,16 +58,32 @@ def tool_length_gradient(points: list[Point], changes: list[tuple[int, int, str,
     """Where the tool length is first set after the first robot target (line, column, command), and the
     largest gradient of the correction along Z over the targets after it; None if it never is, or Z is not a
     robot axis."""
-    z = binding.index("Z")
-    if not changes or z is None:
+    if not changes:
         return None
     after = [p for p in points[changes[0][3]:] if p.target is not None and not p.free]
-    if not after:
+    gradient = z_gradient(np.array([p.nominal for p in after]), [p.units for p in after], binding, signature)
+    return None if gradient is None else (changes[0][:3], gradient)
+
+
+def z_gradient(nominal: np.ndarray, units: list, binding: Binding, signature: Signature) -> float | None:
+    """The largest gradient of the correction along Z at the points ``nominal`` (k, n) (program ``units``
+    each); None without points, or where Z is not a robot axis."""
+    z = binding.index("Z")
+    if z is None or not len(nominal):
         return None
     lengths = [i for i, revolute in enumerate(binding.revolute) if not revolute]
-    worst = max(_largest_gradient(np.array([p.nominal for p in after if p.units == units]), [z], lengths, binding,
-                                  signature, units) for units in {p.units for p in after})
-    return changes[0][:3], worst
+    kinds = np.array(units, dtype=object)
+    return max(_largest_gradient(nominal[kinds == u], [z], lengths, binding, signature, u) for u in set(units))
+
+
+def tool_length_note(path: str, line: int, column: int, command: str, gradient: float) -> str:
+    """What a tool length set after the first robot target means for the targets after it, in numbers."""
+    table = " (a tool table's lengths exist only on the machine)" if command.upper() in ("G43", "G43.2") else ""
+    return (f"{path}:{line}:{column}: note: {command} sets a tool length offset after the first robot target: "
+            "the targets after it are corrected at their programmed points, in the frame of the first target, "
+            "while the controller moves Z by any change in the tool's length, which the rewriter does not "
+            f"follow{table}; there the correction differs by up to {gradient * 1e3:.3g} µm per mm of change in "
+            f"length ({gradient * 1e5:.3g} µm for 100 mm)")
 
 
 def _largest_gradient(nominal: np.ndarray, columns: list[int], lengths: list[int], binding: Binding,

@@ -53,6 +53,7 @@ class Head:
     modal: ModalState  # in force after it
     end: Continuation
     warnings: tuple[str, ...]
+    tool_length_noted: bool  # its warnings say what a tool length set after its first target implies
 
 
 def head_for(path: Path, signature: Signature, options: RewriteOptions, declined: Declined) -> Head | None:
@@ -95,7 +96,7 @@ def _head(source: SourceText, line: int, signature: Signature, options: RewriteO
     except Declined:
         return None
     return Head(result.text, result.changed, line, len(text.encode("latin-1")), modal, result.continuation,
-                result.warnings)
+                result.warnings, result.tool_length_gradient is not None)
 
 
 def _first_lines(path: Path, count: int) -> str | None:

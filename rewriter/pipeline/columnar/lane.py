@@ -49,8 +49,12 @@ from rewriter.pipeline.columnar.spelling import (
 from rewriter.pipeline.correction import Correction, correct
 from rewriter.errors import VerificationError
 from rewriter.pipeline.interior import ArcBatch, PathMaps, keep_arcs
-from rewriter.ir import Dialect, ModalState
+from rewriter.pipeline.tool_offsets import tool_length_note, z_gradient
+from rewriter.ir import Dialect, Event, EventKind, ModalState
+from rewriter.dialects.gcode.modal import TOOL_LENGTH_CODES
+from rewriter.dialects.gcode.read import parse_gcode
 from rewriter.text.limits import MAX_MAGNITUDE
+from rewriter.text.source import SourceText
 from rewriter.robot.path import (
     BLOCK_ROWS,
     arc_sweeps,
@@ -91,6 +95,7 @@ class Tables:
         self.point = np.array([t.point for t in ts], dtype=bool)
         self.line = np.array([t.line for t in ts], dtype=bool)
         self.barrier = np.array([t.barrier for t in ts], dtype=bool)
+        self.tool_length = np.array([t.tool_length for t in ts], dtype=bool)
         self.relative = np.array([t.relative for t in ts], dtype=bool)
         self.units = np.array([t.units for t in ts], dtype=object)
         self.inch = np.array([t.units == "in" for t in ts], dtype=bool)  # else mm (or never set: read as mm)
@@ -603,6 +608,61 @@ def _floats(tokens: list[str], where: np.ndarray) -> np.ndarray:
     return np.fromiter(map(float, map(tokens.__getitem__, where.tolist())), float, len(where))
 
 
+class ToolLengths:
+    """Where a program first sets a tool length after its first robot target, and targets after it.
+
+    The whole-file pipeline notes what that implies with the correction's
+    gradient along Z over the targets after the line
+    (:mod:`rewriter.pipeline.tool_offsets`); the lane keeps the first
+    :data:`SAMPLE` of them (flat memory) to measure it on.
+    """
+
+    SAMPLE = 4096
+
+    def __init__(self) -> None:
+        self.targets_seen = False
+        self.noted = False  # a head already said it
+        self.line: tuple[int, str] | None = None  # the line's number and text
+        self.rows: list[np.ndarray] = []
+        self.units: list = []
+
+    def after_head(self, noted: bool) -> None:
+        self.targets_seen, self.noted = True, noted  # a head ends at a target
+
+    def chunk(self, text: str, first: int, tool_lines: np.ndarray, at: Positions, units: np.ndarray) -> None:
+        """A chunk's tool length lines (indices in the chunk) and targets."""
+        if self.line is None and len(tool_lines) and not self.noted:
+            earlier = at.lines[0] if len(at.lines) else len(text)
+            after_target = tool_lines[tool_lines > earlier] if not self.targets_seen else tool_lines
+            if len(after_target):
+                i = int(after_target[0])
+                self.line = (first + i, text.split("\n", i + 1)[i])
+                keep = at.lines >= i  # a target on the line itself comes after its G43 (read.py)
+                self._sample(at.nominal[keep], units[keep])
+        elif self.line is not None:
+            self._sample(at.nominal, units)
+        self.targets_seen |= bool(len(at.lines))
+
+    def _sample(self, rows: np.ndarray, units: np.ndarray) -> None:
+        room = self.SAMPLE - sum(len(r) for r in self.rows)
+        if room > 0 and len(rows):
+            self.rows.append(rows[:room])
+            self.units += units[:room].tolist()
+
+    def note(self, path: str, binding: Binding, signature: Signature) -> tuple[str, ...]:
+        """The whole-file pipeline's note, for the line found (none if there is none, or no target after it)."""
+        if self.line is None or not self.rows:
+            return ()
+        gradient = z_gradient(np.vstack(self.rows), self.units, binding, signature)
+        if gradient is None:
+            return ()
+        number, text = self.line
+        # The event's column and name, as the whole-file pipeline reads them.
+        event = next(item for item in parse_gcode(SourceText(text, path)).items if isinstance(item, Event)
+                     and item.kind is EventKind.FRAME and item.command.upper() in TOOL_LENGTH_CODES)
+        return (tool_length_note(path, number, event.column, event.command, gradient),)
+
+
 class Lane:
     """Rewrites one G-code program chunk by chunk: read, track and spell here; kinematics and checks
     through ``stages`` (in this process, or a worker's, see :mod:`rewriter.pipeline.columnar.stream`)."""
@@ -622,6 +682,7 @@ class Lane:
         self.line = 1  # number of the chunk's first line
         self.last_commanded = np.zeros(n, dtype=np.int64)
         self.changed = False
+        self.tool = ToolLengths()
         # decimals_for by coordinate, for mm (column 0) and inch (column 1)
         self._decimals = np.array([[decimals_for(binding, j, u) for u in ("mm", "in")] for j in range(n)],
                                   dtype=np.int64)
@@ -641,6 +702,7 @@ class Lane:
             raise Declined("a head that ends on a number with more decimals than the lane spells", head.lines)
         self.last_commanded = np.array([int(value) for value in scaled], dtype=np.int64)
         self.changed = head.changed
+        self.tool.after_head(head.tool_length_noted)
 
     def read(self, text: str) -> Pending:
         """Read and track a chunk: what its kinematics need (``rows``; None when it has no target)."""
@@ -653,6 +715,8 @@ class Lane:
             return Pending(text, read, None, None)
         tables = self.reader.tables
         at = self.tracker.positions(read, tables, read.parts[1::2], first)
+        self.tool.chunk(text, first, np.flatnonzero(tables.tool_length[read.transitions]), at,
+                        tables.units[read.transitions[at.lines]])
         if not len(at.lines):
             return Pending(text, read, at, None, before)
         beyond = np.flatnonzero(~np.all(np.abs(at.nominal) <= MAX_MAGNITUDE, axis=1))

@@ -95,6 +95,7 @@ class Transition:
     glued: bool = False
     lower: bool = False
     arc: ArcShape | None = None  # a G2/G3 in the robot's plane
+    tool_length: bool = False  # sets a tool length offset (G43, G43.1, G43.2, G49): noted after a target
 
 
 @dataclass(frozen=True, slots=True)
@@ -221,17 +222,15 @@ class ShapeBook:
         if reason:
             return self._new(after, reason)
         barrier = any(e.kind in _BARRIERS for e in events)
-        if not targets:
-            return self._new(after, barrier=barrier)
-        return self._target(targets[0], line, after, barrier)
+        transition = self._target(targets[0], line, after, barrier) if targets else self._new(after, barrier=barrier)
+        transition.tool_length = any(e.kind is EventKind.FRAME and e.command.upper() in TOOL_LENGTH_CODES
+                                     for e in events)
+        return transition
 
     def _event_reason(self, events: list[Event]) -> str:
         for event in events:
             if event.kind is EventKind.FRAME and event.command.upper().startswith("G92."):
                 return f"{event.command} changes the work offset"
-            if event.kind is EventKind.FRAME and event.command.upper() in TOOL_LENGTH_CODES:
-                # The whole-file pipeline says what a tool length set after the first target implies.
-                return f"{event.command} sets a tool length offset"
             if event.kind in (EventKind.UNPARSED, EventKind.MODE, EventKind.MARKER):
                 return f"a {event.kind.value} event"
         return ""

@@ -158,7 +158,8 @@ def _rewrite_file(path: Path, output: Path | None, signature: Signature, toleran
             out.restart()  # an unchanged program carries no marker: the output is the input
             with path.open("rb") as original:
                 shutil.copyfileobj(original, out)
-    return Streamed(lane.changed, () if head is None else head.warnings)
+    return Streamed(lane.changed, (() if head is None else head.warnings) + lane.tool.note(str(path), binding,
+                                                                                        signature))
 
 
 def _rewritten(lane: Lane, stages: Stages, texts: Iterator[str]) -> Iterator[str]:
