@@ -25,6 +25,7 @@ does not reproduce raises :class:`~rewriter.pipeline.columnar.shapes.Declined`.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
@@ -629,8 +630,10 @@ class ToolLengths:
     def after_head(self, noted: bool) -> None:
         self.targets_seen, self.noted = True, noted  # a head ends at a target
 
-    def chunk(self, text: str, first: int, tool_lines: np.ndarray, at: Positions, units: np.ndarray) -> None:
-        """A chunk's tool length lines (indices in the chunk) and targets."""
+    def chunk(self, text: str, first: int, tool_lines: np.ndarray, at: Positions,
+              units: Callable[[], np.ndarray]) -> None:
+        """A chunk's tool length lines (indices in the chunk) and targets; ``units`` gives the targets' units
+        (only worked out when they are kept: most chunks have no such line)."""
         if self.line is None and len(tool_lines) and not self.noted:
             earlier = at.lines[0] if len(at.lines) else len(text)
             after_target = tool_lines[tool_lines > earlier] if not self.targets_seen else tool_lines
@@ -638,13 +641,16 @@ class ToolLengths:
                 i = int(after_target[0])
                 self.line = (first + i, text.split("\n", i + 1)[i])
                 keep = at.lines >= i  # a target on the line itself comes after its G43 (read.py)
-                self._sample(at.nominal[keep], units[keep])
-        elif self.line is not None:
-            self._sample(at.nominal, units)
+                self._sample(at.nominal[keep], units()[keep])
+        elif self.line is not None and self._room() and len(at.lines):
+            self._sample(at.nominal, units())
         self.targets_seen |= bool(len(at.lines))
 
+    def _room(self) -> int:
+        return self.SAMPLE - sum(len(r) for r in self.rows)
+
     def _sample(self, rows: np.ndarray, units: np.ndarray) -> None:
-        room = self.SAMPLE - sum(len(r) for r in self.rows)
+        room = self._room()
         if room > 0 and len(rows):
             self.rows.append(rows[:room])
             self.units += units[:room].tolist()
@@ -716,7 +722,7 @@ class Lane:
         tables = self.reader.tables
         at = self.tracker.positions(read, tables, read.parts[1::2], first)
         self.tool.chunk(text, first, np.flatnonzero(tables.tool_length[read.transitions]), at,
-                        tables.units[read.transitions[at.lines]])
+                        lambda: tables.units[read.transitions[at.lines]])
         if not len(at.lines):
             return Pending(text, read, at, None, before)
         beyond = np.flatnonzero(~np.all(np.abs(at.nominal) <= MAX_MAGNITUDE, axis=1))
