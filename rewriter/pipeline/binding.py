@@ -12,7 +12,7 @@ robot's and passes through untouched.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
@@ -53,6 +53,16 @@ class Binding:
     angle_scale: float  # radians per program angle unit
     #: The finest step an actuator makes in each coordinate (one count), SI; None where none drives it alone.
     steps: tuple[float | None, ...] = ()
+    #: Program axis -> its model coordinate (the first, for a repeated letter): :meth:`index` is asked per
+    #: target word, so the answer is looked up, not searched for.
+    _indices: dict[str, int] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        indices: dict[str, int] = {}
+        for i, letter in enumerate(self.letters):
+            if letter is not None:
+                indices.setdefault(letter, i)
+        object.__setattr__(self, "_indices", indices)
 
     @property
     def axes(self) -> tuple[str, ...]:
@@ -61,10 +71,7 @@ class Binding:
 
     def index(self, axis: str) -> int | None:
         """The model coordinate a program axis drives, or None."""
-        try:
-            return self.letters.index(axis)
-        except ValueError:
-            return None
+        return self._indices.get(axis)
 
     @functools.cache  # noqa: B019 - bindings are few and immutable
     def si_scale(self, units: str | None) -> np.ndarray:

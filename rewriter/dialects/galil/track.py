@@ -208,11 +208,6 @@ class GalilTracker(Tracker):
         Tracker.__init__(self, self.program, self.binding)
         self.runtime_affine = runtime_affine
         self.runtime: list[RuntimeGroup] = []
-        # The model coordinate of each program axis, as Binding.index gives it (the first, for a repeated letter).
-        self.axis_index: dict[str, int] = {}
-        for i, letter in enumerate(self.binding.letters):
-            if letter is not None:
-                self.axis_index.setdefault(letter, i)
         self.groups = GroupState()
         self.keys: list[object] = [(-1, 0)]  # per point: (item index, n-th point of the item)
         self.key_index: dict[object, int] = {(-1, 0): 0}
@@ -426,12 +421,12 @@ class GalilTracker(Tracker):
                          self._robot_indices(step.axes))
 
     def _robot_indices(self, axes: tuple[str, ...]) -> dict[int, None]:
-        return {i: None for i in (self.axis_index.get(a) for a in axes) if i is not None}
+        return {i: None for i in (self.binding.index(a) for a in axes) if i is not None}
 
     # --- one group -------------------------------------------------------------
 
     def _on_group(self, group: Group) -> None:
-        index_of = self.axis_index.get
+        index_of = self.binding.index
         settings = {i: s for a, s in group.settings.items() if (i := index_of(a)) is not None}
         carried = {i: c for a, c in group.carried.items() if (i := index_of(a)) is not None}
         repeats = {i: c.setting for i, c in carried.items() if isinstance(c, Repeat)}
@@ -502,7 +497,7 @@ class GalilTracker(Tracker):
                         f"which the {group.place} does not set and whose position is unknown "
                         f"({self.unknown_why[index]}); set it in this move too")
             numbers[index] = self.nominal[index]
-        started = frozenset(i for a in group.started if (i := self.axis_index.get(a)) is not None)
+        started = frozenset(i for a in group.started if (i := self.binding.index(a)) is not None)
         insert_at = max(s.statement.span.end for s in group.settings.values())
         self.runtime.append(RuntimeGroup(group.bg, settings, numbers, not absolute, started, insert_at))
         self._forget(f"the {group.place} moves to a target set at run time")
@@ -588,7 +583,7 @@ class GalilTracker(Tracker):
         for index, setting in repeats.items():
             nominal[index] = here[index] + setting_value(setting)
         expressions = {i: int(values[i]) for i, s in settings.items() if not isinstance(s.slot.value, NumberLiteral)}
-        index_of = self.axis_index.get
+        index_of = self.binding.index
         started = frozenset(i for a in group.started if (i := index_of(a)) is not None)
         plan = GroupPlan(group.bg.line, group.bg.column, frozenset(relative), started, frozenset(repeats),
                          max(s.statement.span.end for s in group.settings.values()), expressions)
