@@ -53,7 +53,7 @@ from rewriter.dialects.gcode.evaluate import EvaluationError
 from rewriter.robot.path import MAX_DEPTH, radius_mismatches
 from rewriter.pipeline.plan import PlannedTarget, decimals_for, plan_edits
 from rewriter.pipeline.repeated import arc_problems
-from rewriter.pipeline.tool_offsets import cutter_gradient, tool_length_gradient, tool_length_note
+from rewriter.pipeline.tool_offsets import tool_offset_notes
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText, Span
 from rewriter.pipeline.track import (
@@ -375,27 +375,12 @@ class _Stages:
 
 def _tool_offsets(program: Program, track: Track, binding: Binding, signature: Signature, options: RewriteOptions,
                   warnings: list[str]) -> tuple[float | None, float | None]:
-    """G-code: what correcting the programmed point implies for the tool's radius and length offsets, as notes;
-    the two gradients (rewriter.pipeline.tool_offsets), None where there is nothing to say."""
+    """G-code: the notes on the tool's radius and length offsets join ``warnings``; the two gradients."""
     if options.undo or program.dialect is not Dialect.GCODE:
         return None, None
-    cutter = cutter_gradient(track.points, binding, signature)
-    if cutter is not None:
-        warnings.append(_cutter_note(program, *cutter))
-    length = tool_length_gradient(track.points, track.tool_changes, binding, signature)
-    if length is not None:
-        (line, column, command), gradient = length
-        warnings.append(tool_length_note(program.source.path, line, column, command, gradient))
-    return None if cutter is None else cutter[2], None if length is None else length[1]
-
-
-def _cutter_note(program: Program, first: Point, count: int, gradient: float) -> str:
-    """What correcting the programmed contour means under cutter compensation, in numbers."""
-    target = first.target
-    return (f"{program.source.location(target.span.start)}: note: cutter compensation ({target.modal.cutter}) is in "
-            f"force for {count} target(s): each is corrected at its programmed point on the contour, while the "
-            "controller puts the tool's centre one tool radius away, where the correction differs by up to "
-            f"{gradient * 1e3:.3g} µm per mm of tool radius ({gradient * 1e4:.3g} µm for a 10 mm radius)")
+    notes, cutter, length = tool_offset_notes(program.source, track, binding, signature)
+    warnings += notes
+    return cutter, length
 
 
 def _runtime_plan(program: Program, binding: Binding, signature: Signature, track: Track):

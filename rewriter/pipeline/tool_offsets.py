@@ -25,8 +25,9 @@ import numpy as np
 
 from rewriter.pipeline.binding import Binding
 from rewriter.pipeline.correction import correct
-from rewriter.pipeline.track import PLANE_AXES, Point
+from rewriter.pipeline.track import PLANE_AXES, Point, Track
 from rewriter.robot.signature import Signature
+from rewriter.text.source import SourceText
 
 #: The central-difference step, in program units: the correction is smooth on this scale (a gantry's is
 #: affine; a parallel table's curves over hundreds of millimetres).
@@ -74,6 +75,31 @@ def z_gradient(nominal: np.ndarray, units: list, binding: Binding, signature: Si
     lengths = [i for i, revolute in enumerate(binding.revolute) if not revolute]
     kinds = np.array(units, dtype=object)
     return max(_largest_gradient(nominal[kinds == u], [z], lengths, binding, signature, u) for u in set(units))
+
+
+def tool_offset_notes(source: SourceText, track: Track, binding: Binding, signature: Signature
+                      ) -> tuple[list[str], float | None, float | None]:
+    """What correcting the programmed point implies under the tool's radius and length offsets, as notes;
+    and the two gradients (None where there is nothing to say)."""
+    notes = []
+    cutter = cutter_gradient(track.points, binding, signature)
+    if cutter is not None:
+        first, count, gradient = cutter
+        notes.append(_cutter_note(source, first, count, gradient))
+    length = tool_length_gradient(track.points, track.tool_changes, binding, signature)
+    if length is not None:
+        (line, column, command), gradient = length
+        notes.append(tool_length_note(source.path, line, column, command, gradient))
+    return notes, None if cutter is None else cutter[2], None if length is None else length[1]
+
+
+def _cutter_note(source: SourceText, first: Point, count: int, gradient: float) -> str:
+    """What correcting the programmed contour means under cutter compensation, in numbers."""
+    target = first.target
+    return (f"{source.location(target.span.start)}: note: cutter compensation ({target.modal.cutter}) is in "
+            f"force for {count} target(s): each is corrected at its programmed point on the contour, while the "
+            "controller puts the tool's centre one tool radius away, where the correction differs by up to "
+            f"{gradient * 1e3:.3g} µm per mm of tool radius ({gradient * 1e4:.3g} µm for a 10 mm radius)")
 
 
 def tool_length_note(path: str, line: int, column: int, command: str, gradient: float) -> str:
