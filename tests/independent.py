@@ -188,7 +188,7 @@ def gcode_moves(path: Path, letters: str = "XYZ", start: np.ndarray | None = Non
             centre = position.copy()
             if "R" in words:
                 centre[list(plane)] = _centre_from_r(position[list(plane)], end[list(plane)], words["R"],
-                                                     target.kind is MotionKind.ARC_CW)
+                                                     target.kind is MotionKind.ARC_CW, units)
             else:
                 absolute = target.modal.arc_distance is Reference.ABSOLUTE
                 for k, axis in zip(plane, (a, b)):
@@ -203,9 +203,16 @@ def gcode_moves(path: Path, letters: str = "XYZ", start: np.ndarray | None = Non
     return moves
 
 
-def _centre_from_r(p0: np.ndarray, p1: np.ndarray, r: float, clockwise: bool) -> np.ndarray:
+#: LinuxCNC (interp_arc.cc arc_data_r) runs an R short of half the chord by up to this as the half circle on
+#: the chord, and refuses a shorter one.
+_R_SHORT_OF_HALF_CHORD = {"mm": 0.005, "in": 0.0005}
+
+
+def _centre_from_r(p0: np.ndarray, p1: np.ndarray, r: float, clockwise: bool, units: str) -> np.ndarray:
     chord = p1 - p0
     d = math.hypot(*chord)
+    if d / 2 - abs(r) > _R_SHORT_OF_HALF_CHORD[units]:
+        raise ValueError(f"LinuxCNC refuses R {r} for a chord of {d}: radius too small to reach end point")
     h = math.sqrt(max(r * r - d * d / 4, 0.0))
     left = np.array([-chord[1], chord[0]]) / d
     side = 1.0 if (r > 0) != clockwise else -1.0

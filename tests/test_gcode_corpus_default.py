@@ -40,8 +40,6 @@ REFUSED = {
     "cone.ngc": "give it with --start",
     # Refused by name.
     "lathe_g70_71_demo.ngc": "a lathe cycle cuts a path the controller works out",
-    # R-form half circles in a subroutine: no one R can serve every run.
-    "useful-subroutines.ngc": "the radius's correction differs between runs",
 }
 
 
@@ -73,7 +71,29 @@ def test_each_program_is_rewritten_or_refused_for_its_known_reason(program, wide
 def test_at_least_four_in_five_programs_are_rewritten():
     rewritten = [p for p in PROGRAMS if p.name not in REFUSED]
     assert set(REFUSED) <= {p.name for p in PROGRAMS}  # every pinned refusal is still in the corpus
-    assert len(rewritten) >= 0.75 * len(PROGRAMS)  # 26 of 34 today; issue 13's bar is 80%
+    assert len(rewritten) >= 0.79 * len(PROGRAMS)  # 27 of 34 today; issue 13's bar is 80%
+
+
+def test_useful_subroutines_lands_on_every_run_and_its_half_circles_stay_half_circles(wide_gantry, tmp_path):
+    # Two subroutines called with other arguments each time; the slot cutter's ends are R-form half circles
+    # (R = half the chord), whose R is written short of the corrected half chord so that the controller
+    # makes the half circle on it. Judged from the output file (inch), through the tests' gantry equations;
+    # the tests' evaluator refuses an R LinuxCNC would refuse.
+    program, out = CORPUS / "useful-subroutines.ngc", tmp_path / "useful-subroutines.ngc"
+    assert main(["rewrite", str(program), "-s", str(wide_gantry), "-o", str(out), "-q"]) == 0
+    data = tomllib.loads(wide_gantry.read_text())
+    intended, commanded = gcode_moves(program), gcode_moves(out)
+    assert len(intended) == len(commanded) > 40 and {m.units for m in intended} == {"in"}
+    wanted, ends = np.array([m.end for m in intended]) * 25.4, np.array([m.end for m in commanded]) * 25.4
+    known = ~np.isnan(wanted).any(axis=1)
+    assert np.abs(gantry_landing(data, ends[known]) - wanted[known]).max() < 1e-3  # mm
+    assert np.abs(gantry_landing(data, wanted[known]) - wanted[known]).max() > 0.05  # what it corrects
+    halves = [(a, b) for a, b in zip(intended, commanded) if a.kind == "arc" and b"r#10" in
+              program.read_bytes().splitlines()[a.line - 1]]
+    assert len(halves) == 16 and all(b.kind == "arc" for _, b in halves)
+    for a, b in halves:
+        assert np.linalg.norm(gantry_landing(data, sample(b, 200) * 25.4) - sample(a, 200) * 25.4,
+                              axis=1).max() < 5e-3
 
 
 def test_cam_whose_loops_become_expressions_lands_on_every_run(wide_gantry, tmp_path):

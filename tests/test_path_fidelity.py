@@ -121,6 +121,10 @@ ARCS = {
     "full_circle": START + b"G2 I20 J0 F500\n",
     "modal_arcs": START + b"G2 X120 Y120 I20 J0 F500\nX140 Y100 I0 J-20\nG1 X150\n",
     "inch": b"G20 G90 G17\nG0 X4 Y4 Z2\nG3 X3.5 Y4.5 I-0.5 J0 F20\n",
+    # R-form half circles: an R rounded above the corrected half chord would move the centre off the chord by
+    # sqrt(2 r dR), tens of microns; written short of it, the controller makes the half circle on the chord.
+    "r_half_circles": START + b"G3 X100 Y110 R5 F500\nG2 X100 Y100 R-5\nG3 X90 Y100 R5\n",
+    "inch_r_half_circles": b"G20 G90 G17\nG0 X4 Y4 Z2\nG3 X4 Y5 R0.5 F20\nG2 X4 Y4 R-.5\n",
 }
 
 

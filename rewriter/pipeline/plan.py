@@ -33,7 +33,8 @@ from rewriter.ir import Computed, Dialect, MotionKind, NumberLiteral, Program, R
 from rewriter.text.numbers import GALIL_MAX, GALIL_MIN, format_like, quantize, style_of
 from rewriter.text.source import Span
 from rewriter.pipeline.polar import polar_end, spell
-from rewriter.pipeline.track import ARC_KINDS, Point
+from rewriter.pipeline.track import ARC_KINDS, RADIUS_SHORTFALL, Point
+from rewriter.robot.path import written_radii
 from rewriter.text.words import (
     appended_words,
     block_delete_prefix,
@@ -209,7 +210,7 @@ class Planner:
             edits.append(self._insert_pieces(point, pieces))
         centre = None
         if gcode_arc:
-            centre, arc_edits = self._arc_words(point, start, interior) if keep else (None, [])
+            centre, arc_edits = self._arc_words(point, start, pieces[-1], interior) if keep else (None, [])
             edits += arc_edits + self._motion_mode(point, keep)
         elif spline:
             edits += (self._spline_words(point, interior) if keep and interior is not None else [])
@@ -578,9 +579,10 @@ class Planner:
 
     # --- arcs ------------------------------------------------------------------
 
-    def _arc_words(self, point: Point, start: tuple[Decimal, ...],
+    def _arc_words(self, point: Point, start: tuple[Decimal, ...], end: tuple[Decimal, ...],
                    interior: Interior) -> tuple[tuple[Decimal, Decimal], list[Edit]]:
-        """Centre words of a kept arc, written from the quantised start (G91.1) or absolute (G90.1)."""
+        """Centre words of a kept arc, written from the quantised start (G91.1) or absolute (G90.1), or its R;
+        and the centre the controller makes of them."""
         words = point.arc
         edits: list[Edit] = []
         plane = words.plane
@@ -589,9 +591,14 @@ class Planner:
         centre = tuple(self._on_grid(float(c), p, frame[i]) for c, p, i in zip(interior.centre, places, plane))
         edits += self._turns_word(point, interior.turns)
         if words.radius is not None:
-            radius = np.hypot(*[float(centre[k] - start[plane[k]]) for k in (0, 1)])
-            signed = -radius if words.radius.value.value < 0 else radius
             literal = words.radius.value
+            ends = (np.array([[float(v[i]) for i in plane]]) for v in (start, end))
+            radius, made = written_radii(*ends, np.array([[float(c) for c in centre]]),
+                                         np.array([words.clockwise]), np.array([literal.value < 0]),
+                                         np.array([10.0 ** -max(places)]),
+                                         np.array([RADIUS_SHORTFALL.get(point.units, 0.0)]))
+            signed = float(radius[0])
+            centre = tuple(Decimal(repr(float(c))) for c in made[0])
             if isinstance(literal, Computed):
                 edit, _ = corrected_expression(literal, quantize(signed, max(places)), max(places))
                 edits += [edit] if edit is not None else []

@@ -33,7 +33,7 @@ from rewriter.pipeline.affine import AffineCorrection, affine_correction
 from rewriter.pipeline.binding import Binding
 from rewriter.pipeline.interior import ARC_SAMPLES, RADIUS_AGREEMENT, PathMaps, arc_of, consistent_centres
 from rewriter.pipeline.plan import decimals_for
-from rewriter.pipeline.track import Point, written_arcs_refused
+from rewriter.pipeline.track import RADIUS_SHORTFALL, Point, written_arcs_refused
 from rewriter.robot.path import arc_sweeps, bisector_centres, centres_from_radius, radius_mismatches, sample_arcs
 from rewriter.robot.signature import Signature
 from rewriter.text.edits import Edit
@@ -201,9 +201,16 @@ class _Builder:
         if self.first.arc is not None and self.first.arc.radius is not None:
             own = ("radius", 0)
             # The spread may reach the resolution's rounding: what R costs the path is checked once planned
-            # (arc_problems), since the centre an R gives moves much more than R does near a half circle.
-            radius, text, reason = self._word(own, self._radius_wanted(), [own], self.first.arc.plane[0],
-                                              _fitted_slope, _RADIUS_SPREAD)
+            # (arc_problems), since the centre an R gives moves much more than R does near a half circle. A
+            # half circle's R is written short of its corrected half chord, which the controller takes as the
+            # half circle on that chord (track.RADIUS_SHORTFALL; half of it, for the margin).
+            index = self.first.arc.plane[0]
+            if self._half_circles():
+                radius, text, reason = self._word(own, self._half_chords(), [own], index, _fitted_slope,
+                                                  shortfall=RADIUS_SHORTFALL.get(self.first.units, 0.0) / 2)
+            else:
+                radius, text, reason = self._word(own, self._radius_wanted(), [own], index, _fitted_slope,
+                                                  _RADIUS_SPREAD)
             if reason is not None:
                 return None, f"the radius's correction {reason}"
             self._edit(own, text, "R", edits, added)
@@ -265,6 +272,20 @@ class _Builder:
         radii = np.hypot(*(bisector_centres(starts, ends, starts + offsets) - starts).T)
         return np.where([p.arc.radius.value.value < 0 for p in self.runs], -radii, radii)
 
+    def _half_circles(self) -> bool:
+        """Whether every run's intended arc is a half circle: its centre within the resolution of its chord's
+        middle (where R cannot place the centre better)."""
+        plane = list(self.first.arc.plane)
+        middles = np.array([(p.start[plane] + p.nominal[plane]) / 2 for p in self.runs])
+        centres = np.array([p.arc.centre for p in self.runs])
+        return bool(np.all(np.hypot(*(centres - middles).T) <= self._resolution(plane[0])))
+
+    def _half_chords(self) -> np.ndarray:
+        """Per run, half the chord from the commanded start to the corrected end, with R's sign."""
+        starts, ends, _ = self._corrected_arcs()
+        halves = np.hypot(*(ends - starts).T) / 2
+        return np.where([p.arc.radius.value.value < 0 for p in self.runs], -halves, halves)
+
     def _corrected_arcs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per run, in the arc's plane: the commanded start (NaN where not known), the corrected end, and the
         centre offset the correction's linear part makes of the intended one."""
@@ -315,12 +336,13 @@ class _Builder:
         return indices
 
     def _word(self, own: Source, wanted: np.ndarray, sources: list[Source], index: int,
-              gain: Callable[[Source, np.ndarray, np.ndarray], float] | None = None, spread: float = _SPREAD
-              ) -> tuple[Word, str | None, str | None]:
+              gain: Callable[[Source, np.ndarray, np.ndarray], float] | None = None, spread: float = _SPREAD,
+              shortfall: float | None = None) -> tuple[Word, str | None, str | None]:
         """The word for ``own`` (a slot, or a word to add) that gives ``wanted`` on every run, and its text.
 
         Each source's coefficient is the correction's gain from it (``gain(source, values, residual)`` where
-        the correction is no linear map of the words, as an R word's)."""
+        the correction is no linear map of the words, as an R word's). With ``shortfall`` the word may fall
+        short of ``wanted`` in magnitude by up to that much on every run, and never exceed it."""
         q = self._resolution(index)
         if not np.isfinite(wanted).all():
             return Word(None, (), 0.0), None, "needs where the machine is before a run, which is not known"
@@ -342,10 +364,11 @@ class _Builder:
             terms.append((coefficient, source, decimals))
             residual = residual - coefficient * values
         low, high = float(np.min(residual)), float(np.max(residual))
-        if high - low > 2 * spread * q:
-            return Word(None, (), 0.0), None, (f"differs between runs by {high - low:.3g} beyond what the line's "
-                                               "own expressions carry (something the line does not state changes)")
         decimals = self._places(index) + 2
+        if shortfall is not None:
+            return self._short_word(own, own_value, terms, wanted, low, high, decimals, shortfall)
+        if high - low > 2 * spread * q:
+            return Word(None, (), 0.0), None, _differs(high - low)
         constant = round((low + high) / 2, decimals)
         if isinstance(own_value, NumberLiteral) and not terms:
             # A literal whose correction is the same on every run stays a literal, respelled in its style.
@@ -353,6 +376,21 @@ class _Builder:
             constant = float(text) - float(own_value.value)
             return Word(own, (), constant), text, None
         word = Word(own if own_value is not None else None, tuple((c, s) for c, s, _ in terms), constant)
+        text = _text(own_value, [(c, d, _operand(_value(self.first, s).text)) for c, s, d in terms], constant,
+                     decimals)
+        return word, text, None
+
+    def _short_word(self, own: Source, own_value, terms: list, wanted: np.ndarray, low: float, high: float,
+                    decimals: int, shortfall: float) -> tuple[Word, str | None, str | None]:
+        """:meth:`_word` for a word that may fall short of ``wanted`` (residuals ``low`` to ``high`` after
+        its terms) by up to ``shortfall`` in magnitude: the constant is on the short side of every run."""
+        step = 10.0 ** -decimals
+        positive = bool(np.all(wanted > 0))
+        constant = math.floor(low / step) * step if positive else math.ceil(high / step) * step
+        if (high - constant if positive else constant - low) > shortfall or not (positive or np.all(wanted < 0)):
+            return Word(None, (), 0.0), None, _differs(high - low)
+        constant = round(constant, decimals)
+        word = Word(own, tuple((c, s) for c, s, _ in terms), constant)
         text = _text(own_value, [(c, d, _operand(_value(self.first, s).text)) for c, s, d in terms], constant,
                      decimals)
         return word, text, None
@@ -381,6 +419,11 @@ class _Builder:
         return appended_words(self.source, self.first.target, words)
 
 
+def _differs(spread: float) -> str:
+    return (f"differs between runs by {spread:.3g} beyond what the line's own expressions carry (something the "
+            "line does not state changes)")
+
+
 def _fitted_slope(source: Source, values: np.ndarray, residual: np.ndarray) -> float:
     """The least-squares slope of ``residual`` on ``values``: an R word's correction grows with the radius
     by the correction's scale in the arc's direction, which no single gain gives."""
@@ -399,7 +442,7 @@ def commanded_centre(point: Point, line: LineExpression, start: np.ndarray, end:
     if line.radius is None:
         return start[plane] + np.array([line.centres[k].value(point) for k in (0, 1)])
     centre, ok = centres_from_radius(start[plane][None], end[plane][None], np.array([line.radius.value(point)]),
-                                     np.array([point.arc.clockwise]))
+                                     np.array([point.arc.clockwise]), RADIUS_SHORTFALL.get(point.units, 0.0))
     return centre[0] if ok[0] else np.full(2, np.nan)
 
 

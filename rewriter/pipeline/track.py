@@ -101,6 +101,9 @@ SPIRAL_RELATIVE_TOLERANCE = 0.001
 #: How far apart the radii of an arc the rewriter writes may be beyond those of the program's own arc: a
 #: circle stays a circle to the printed digits (so a centre left unrewritten is caught, not run as a spiral).
 WRITTEN_ARC_TOLERANCE = {"mm": 0.002, "in": 0.0002, None: 0.002, "counts": 1.0}
+#: How far an R word may fall short of half its chord: LinuxCNC makes such an arc the half circle on the
+#: chord and refuses a shorter R (interp_arc.cc ``arc_data_r``; TOLERANCE_MM, TOLERANCE_INCH).
+RADIUS_SHORTFALL = {"mm": 0.005, "in": 0.0005, None: 0.005}
 
 
 def arc_radii_refused(start: np.ndarray, end: np.ndarray, centre: np.ndarray, units: list) -> np.ndarray:
@@ -979,7 +982,8 @@ class Tracker:
                 raise ValueError(f"an arc in the {target.modal.plane} plane needs its centre words or R; "
                                  "a controller refuses it without")
             if radius is not None:
-                centre = centre_from_radius(p0, p1, radius.value.value, clockwise)
+                centre = centre_from_radius(p0, p1, radius.value.value, clockwise,
+                                            RADIUS_SHORTFALL.get(target.modal.units, 0.0))
             else:
                 offsets = np.array([centre_slots[k].value.value if k in centre_slots else 0.0 for k in (0, 1)])
                 centre = offsets + frame[list(plane)] if absolute else p0 + offsets

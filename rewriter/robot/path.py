@@ -156,26 +156,55 @@ def arc_sweeps(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise
     return np.where(clockwise, one - extra, one + extra)
 
 
-def centre_from_radius(start: np.ndarray, end: np.ndarray, radius: float, clockwise: bool) -> np.ndarray:
+def centre_from_radius(start: np.ndarray, end: np.ndarray, radius: float, clockwise: bool,
+                       shortfall: float = 0.0) -> np.ndarray:
     """The centre of an R-form arc; a negative R asks for the arc over 180° (RS-274/NGC §3.5.3)."""
-    centre, ok = centres_from_radius(start[None], end[None], np.array([radius]), np.array([clockwise]))
+    centre, ok = centres_from_radius(start[None], end[None], np.array([radius]), np.array([clockwise]), shortfall)
     if not ok[0]:
         raise ValueError(f"no arc of radius {abs(radius):g} joins points {float(np.hypot(*(end - start))):g} apart")
     return centre[0]
 
 
-def centres_from_radius(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
-                        clockwise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Centres of k R-form arcs (plane points (k, 2)), and which radii can join their end points."""
+def centres_from_radius(start: np.ndarray, end: np.ndarray, radius: np.ndarray, clockwise: np.ndarray,
+                        shortfall: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Centres of k R-form arcs (plane points (k, 2)), and which radii can join their end points.
+
+    An R short of half the chord by up to ``shortfall`` makes the half circle on
+    the chord, as a controller does (LinuxCNC ``arc_data_r``); a shorter one
+    joins nothing.
+    """
     chord = end - start
     length = np.hypot(chord[:, 0], chord[:, 1])
     half = length / 2
-    ok = (length != 0) & (np.abs(radius) >= half - 1e-9)
+    ok = (length != 0) & (np.abs(radius) >= half - 1e-9 - shortfall)
     offset = np.sqrt(np.maximum(radius * radius - half * half, 0.0))
     normal = np.column_stack([-chord[:, 1], chord[:, 0]]) / np.where(ok, length, 1.0)[:, None]  # left of the chord
     # A small counterclockwise arc has its centre on the left of the chord.
     side = np.where((radius > 0) != clockwise, 1.0, -1.0)
     return start + chord / 2 + (side * offset)[:, None] * normal, ok
+
+
+def written_radii(start: np.ndarray, end: np.ndarray, centre: np.ndarray, clockwise: np.ndarray,
+                  negative: np.ndarray, step: np.ndarray, shortfall: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The R words to write for k R-form arcs commanded from ``start`` to ``end`` around the planned ``centre``
+    (plane points (k, 2)), on grids of ``step``, and the centres a controller makes of them.
+
+    Of the two grid values beside the planned radius, the one whose centre
+    lies nearer the planned one: near a half circle an R written δ above the
+    half chord moves the centre off the chord by √(2·r·δ), microns for a
+    rounding of 0.05 µm, while an R short of it by up to ``shortfall`` is the
+    exact half circle on the chord (:func:`centres_from_radius`).
+    """
+    exact = np.hypot(*(centre - start).T)
+    low = np.floor(exact / step) * step
+    sign = np.where(negative, -1.0, 1.0)
+    choices = []
+    for radius in (low, low + step):
+        made, ok = centres_from_radius(start, end, sign * radius, clockwise, shortfall)
+        choices.append((sign * radius, made, np.where(ok, np.hypot(*(made - centre).T), np.inf)))
+    (r0, c0, d0), (r1, c1, d1) = choices
+    lower = d0 <= d1
+    return np.where(lower, r0, r1), np.where(lower[:, None], c0, c1)
 
 
 def radius_mismatches(start: np.ndarray, end: np.ndarray, centre: np.ndarray) -> np.ndarray:

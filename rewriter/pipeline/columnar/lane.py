@@ -63,10 +63,11 @@ from rewriter.robot.path import (
     centres_from_radius,
     line_deviations,
     radius_mismatches,
+    written_radii,
 )
 from rewriter.pipeline.plan import decimals_for
 from rewriter.robot.signature import Signature
-from rewriter.pipeline.track import written_arcs_refused
+from rewriter.pipeline.track import RADIUS_SHORTFALL, written_arcs_refused
 
 if TYPE_CHECKING:
     from rewriter.pipeline.columnar.head import Head
@@ -566,11 +567,13 @@ def arc_rows(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str],
     if len(by_radius):
         radius = _floats(tokens, first[by_radius] + radius_token[by_radius])
         _within_magnitude(radius, first_line + at.lines[rows[by_radius]])
-        centres[by_radius], ok = centres_from_radius(start[by_radius], end[by_radius], radius, clockwise[by_radius])
+        shortfall = _shortfalls(tables.inch[arc[by_radius]])
+        centres[by_radius], ok = centres_from_radius(start[by_radius], end[by_radius], radius, clockwise[by_radius],
+                                                     shortfall)
         for k in np.flatnonzero(~ok)[:1].tolist():
             i = by_radius[k]
             try:  # for its message
-                centre_from_radius(start[i], end[i], float(radius[k]), bool(clockwise[i]))
+                centre_from_radius(start[i], end[i], float(radius[k]), bool(clockwise[i]), float(shortfall[k]))
             except ValueError as error:
                 raise Declined(str(error), first_line + int(at.lines[rows[i]])) from None
     by_centre = np.flatnonzero(radius_token < 0)
@@ -586,6 +589,11 @@ def arc_rows(at: Positions, tables: Tables, tids: np.ndarray, tokens: list[str],
         _check_radii(start[by_centre], end[by_centre], centres[by_centre], tables.units[arc[by_centre]],
                      first_line + at.lines[rows[by_centre]])
     return ArcRows(rows, planes, centres, clockwise)
+
+
+def _shortfalls(inch: np.ndarray) -> np.ndarray:
+    """Per R-form arc, :data:`rewriter.pipeline.track.RADIUS_SHORTFALL` in its units."""
+    return np.where(inch, RADIUS_SHORTFALL["in"], RADIUS_SHORTFALL["mm"])
 
 
 def _within_magnitude(values: np.ndarray, lines: np.ndarray) -> None:
@@ -763,8 +771,8 @@ class Lane:
     def _arc_words(self, at: Positions, rows: Rows, arcs: KeptArcRows, commanded: np.ndarray,
                    tables: Tables, tids: np.ndarray, tokens: np.ndarray) -> None:
         """Kept arcs' centre words, as :meth:`rewriter.pipeline.plan.Planner._arc_words` writes them: the
-        quantised centre, relative to the quantised start (unless G90.1), or the radius it gives.
-        All arcs of the chunk are quantised and spelled in one batch."""
+        quantised centre, relative to the quantised start (unless G90.1), or the R whose centre lies nearest
+        it (:func:`rewriter.robot.path.written_radii`). All arcs of the chunk are quantised and spelled in one batch."""
         r, arc = arcs.rows, tids[arcs.rows]
         planes = tables.arc_plane[arc]
         inch = tables.inch[arc].astype(np.int64)
@@ -780,10 +788,13 @@ class Lane:
         radius_token = tables.arc_radius[arc]
         by_radius = np.flatnonzero(radius_token >= 0)
         where = [first[by_radius] + radius_token[by_radius]]
-        radius = np.hypot(relative[by_radius, 0] / _SCALE, relative[by_radius, 1] / _SCALE)
         negative = np.array([float(t) < 0 for t in tokens[where[0]].tolist()], dtype=bool)
-        values = [np.where(negative, -radius, radius)]
         minimum = [places[by_radius].max(axis=1, initial=0)]
+        ends = np.take_along_axis(commanded[r[by_radius]], planes[by_radius], axis=1) / _SCALE
+        radius, _ = written_radii(np.take_along_axis(before[by_radius], planes[by_radius], axis=1) / _SCALE, ends,
+                                  centre[by_radius] / _SCALE, tables.arc_clockwise[arc[by_radius]], negative,
+                                  10.0 ** -minimum[0], _shortfalls(tables.inch[arc[by_radius]]))
+        values = [radius]
         by_centre = np.flatnonzero(radius_token < 0)
         token = tables.arc_centre[arc[by_centre]]
         offset = np.where(tables.arc_absolute[arc[by_centre], None], centre[by_centre], relative[by_centre])
