@@ -35,7 +35,7 @@ import numpy as np
 
 from rewriter.pipeline.polar import AT_ORIGIN_G90, AT_ORIGIN_G91, RADIUS, ANGLE, PolarWords, polar_end, polar_words
 from rewriter.pipeline.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
-from rewriter.dialects.gcode.modal import TOOL_LENGTH_CODES
+from rewriter.dialects.gcode.modal import FOREIGN_FRAME_CODES, FOREIGN_FRAME_ENDS, MACHINE_MOVE_CODES, TOOL_LENGTH_CODES
 from rewriter.dialects.gcode.work_offsets import SYSTEMS as WORK_SYSTEMS
 from rewriter.dialects.gcode.work_offsets import WorkOffsets, system_of
 from rewriter.ir import (
@@ -126,6 +126,11 @@ def written_arcs_refused(start: np.ndarray, end: np.ndarray, centre: np.ndarray,
 
     slack = np.array([WRITTEN_ARC_TOLERANCE[u] for u in units], dtype=float)
     return arc_radii_refused(start, end, centre, units) | (radius_mismatches(start, end, centre) > intended + slack)
+
+
+def unparsed_motions(program: Program) -> dict[int, str]:
+    """The lines with a motion the reader could not read, and what it said of each."""
+    return {d.line: d.message for d in program.diagnostics if d.code == "unparsed-motion"}
 
 
 class IssueKind(str, Enum):
@@ -300,16 +305,17 @@ class Tracker:
         self.points: list[Point] = []
         self.issues: list[Issue] = []
         self.tool_changes: list[tuple[int, int, str, int]] = []  # G43/G49 after the first robot target
+        self.foreign: tuple[str, int, int] | None = None  # another controller's frame code in force, and where
         # A defined point at index 0 holds the held-at-zero coordinates.
         self._add_defined({i for i, letter in enumerate(binding.letters) if letter is None})
 
     def run(self) -> Track:
-        unparsed_motion = {d.line for d in self.program.diagnostics if d.code == "unparsed-motion"}
+        unparsed_motion = unparsed_motions(self.program)
         for item in self.program.items:
             if isinstance(item, Target):
                 self.on_target(item)
             elif item.kind is EventKind.UNPARSED and item.line in unparsed_motion:
-                self.on_unparsed_motion(item)
+                self.on_unparsed_motion(item, unparsed_motion[item.line])
             else:
                 self.on_event(item)
         return Track(self.points, self.issues, self._settled(), tool_changes=self.tool_changes)
@@ -319,15 +325,22 @@ class Tracker:
             return False
         return all(level.known and level.constant == 0.0 for level in self.offsets.frame())
 
-    def on_unparsed_motion(self, item: Event) -> None:
-        """A motion line the parser could not read: an issue, and the robot may be anywhere after it."""
-        self._issue(IssueKind.UNRESOLVED, item.line, item.column, item.command,
-                    "a motion line the parser could not read; fix the line so it can be checked")
+    def on_unparsed_motion(self, item: Event, why: str) -> None:
+        """A motion line the parser could not read (``why``): an issue, and the robot may be anywhere after it."""
+        self._issue(IssueKind.UNRESOLVED, item.line, item.column, item.command or "a line not read",
+                    f"{why.removesuffix('; the line is kept unchanged')}; the machine may be anywhere after it")
         self._forget(f"the unparsed motion line {item.line}:{item.column}")
 
     # --- targets -----------------------------------------------------------
 
     def on_target(self, target: Target) -> None:
+        if self.foreign is not None:
+            code, line, column = self.foreign
+            what, end = FOREIGN_FRAME_CODES[code]
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
+                        f"{code} at {line}:{column} ({what} on Fanuc and Haas controllers) is in force until {end}, "
+                        "and the rewriter does not follow it: what this line's words mean is not known")
+            return
         if self.program.dialect is Dialect.GCODE:
             self._follow_units(target.modal.units or "mm")
             self.offsets.current = target.modal.coordinate_system or "G54"
@@ -1123,9 +1136,13 @@ class Tracker:
         command = event.command.upper()
         if event.kind in _BARRIERS:
             self._forget(f"{event.kind.value} {event.command} at {event.line}:{event.column}")
+        elif event.kind is EventKind.HOME and command in MACHINE_MOVE_CODES:
+            self._unstate(f"{command} at {event.line}:{event.column}, with which the machine moves on its own")
         elif event.kind is EventKind.HOME and self.program.dialect is Dialect.GCODE:
             robot = {i for i, letter in enumerate(self.binding.letters) if letter is not None}
             self._home(command, robot, event.line, event.column)
+        elif event.kind is EventKind.FRAME and (command in FOREIGN_FRAME_CODES or command in FOREIGN_FRAME_ENDS):
+            self._foreign_frame(event)
         elif event.kind is EventKind.HOME:
             axes = self._mask(event)
             if command in _HOME_ZERO:
@@ -1141,6 +1158,16 @@ class Tracker:
             self.offsets.clear_axis_offsets(command)
             if self.offsets.reference is None:
                 self._unstate(f"{command} at {event.line}:{event.column}")
+
+    def _foreign_frame(self, event: Event) -> None:
+        """Another controller's G68, G16, G51 (or the code that ends it): the words under it are not followed."""
+        command = event.command.upper()
+        if command in FOREIGN_FRAME_CODES:
+            self.foreign = (command, event.line, event.column)
+        elif self.foreign is not None and command == FOREIGN_FRAME_CODES[self.foreign[0]][1]:
+            code, line, column = self.foreign
+            self.foreign = None
+            self._forget(f"the {code} at {line}:{column}, which the rewriter does not follow")
 
     def _home_via(self, target: Target, slots: dict[int, Slot]) -> None:
         """G28/G30 with axis words: those axes pass a point on their way home, then are where home is.

@@ -35,7 +35,7 @@ from rewriter.ir import (
     Unresolvable,
     UnresolvedValue,
 )
-from rewriter.pipeline.track import IssueKind, Point, Track, Tracker
+from rewriter.pipeline.track import IssueKind, Point, Track, Tracker, unparsed_motions
 
 _FLOW = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN}
 #: Passes over the program before a fixpoint of label entries and subroutine exits is given up.
@@ -182,7 +182,7 @@ class GalilTracker(Tracker):
 
     def run(self) -> Track:
         info = flow_info(self.program.items)
-        unparsed_motion = {d.line for d in self.program.diagnostics if d.code == "unparsed-motion"}
+        unparsed_motion = unparsed_motions(self.program)
         previous = _Edges()
         for _ in range(_MAX_PASSES):
             edges = self._pass(info, previous, unparsed_motion)
@@ -200,7 +200,7 @@ class GalilTracker(Tracker):
 
     # --- one pass over the program ----------------------------------------------
 
-    def _pass(self, info: FlowInfo, previous: _Edges, unparsed_motion: set[int],
+    def _pass(self, info: FlowInfo, previous: _Edges, unparsed_motion: dict[int, str],
               conservative: bool = False) -> _Edges:
         """Follow the program once; label entries and subroutine exits come from ``previous`` and this pass."""
         # Each pass starts afresh (and with default options); the signature's affinity is the caller's.
@@ -392,13 +392,13 @@ class GalilTracker(Tracker):
         self.groups.forget(where)
         self.origin = None
 
-    def _item(self, item: Item, unparsed_motion: set[int]) -> None:
+    def _item(self, item: Item, unparsed_motion: dict[int, str]) -> None:
         step = self.groups.on_item(item)
         if isinstance(item, Target):
             if not (item.command in ("PA", "PR") and item.kind is MotionKind.INDEPENDENT):
                 self.on_target(item)  # settings wait for their BG
         elif item.kind is EventKind.UNPARSED and item.line in unparsed_motion:
-            self.on_unparsed_motion(item)
+            self.on_unparsed_motion(item, unparsed_motion[item.line])
         else:
             self.on_event(item)
         if step is not None:

@@ -92,6 +92,35 @@ FRAME_M_CODES = frozenset({"M206", "M290", "M428", "M851"})
 #: M codes that end the program (RETURN events); M99 returns from a subprogram.
 RETURN_CODES = frozenset({"M2", "M30", "M99"})
 
+#: The rest of LinuxCNC's G codes (g-code.adoc), and Marlin's and Grbl's, that neither take positions nor
+#: change what later words mean beyond the modal state read above: dwell, stored homes, cutter
+#: compensation, path control, feed and spindle modes, canned-cycle return levels, Marlin's firmware retract.
+PLAIN_CODES = frozenset({"G4", "G11", "G28.1", "G30.1", "G40", "G41", "G41.1", "G42", "G42.1", "G53", "G61",
+                         "G61.1", "G64", "G93", "G94", "G95", "G96", "G97", "G98", "G99"})
+#: Marlin codes with which the machine moves on its own, to a place the program does not give: G26 mesh
+#: validation, G27 parking, G29 bed levelling, G34/G35 alignment, G425 calibration. (Not G12: Marlin's
+#: nozzle cleaning is Haas's circular pocket, whose Z is a depth; it stays an unknown code.)
+MACHINE_MOVE_CODES = frozenset({"G26", "G27", "G29", "G34", "G35", "G425"})
+#: Codes of other controllers (Fanuc, Haas) that change what every later axis word means until they are
+#: cancelled, which the rewriter does not follow: what each does, and the code that ends it.
+FOREIGN_FRAME_CODES = {
+    "G16": ("polar coordinates", "G15"),
+    "G51": ("scaling", "G50"),
+    "G51.1": ("mirroring", "G50.1"),
+    "G68": ("coordinate rotation", "G69"),
+    "G68.2": ("a tilted working plane", "G69"),
+}
+FOREIGN_FRAME_ENDS = frozenset(end for _, end in FOREIGN_FRAME_CODES.values())
+
+
+def known_code(name: str) -> bool:
+    """Whether the reader knows what the G code ``name`` does (an M code is always read as known)."""
+    return not name.startswith("G") or (
+        name in MOTION or name in MOTION_CANCEL or name in UNITS or name in PLANES or name in DISTANCE
+        or name in ARC_DISTANCE or name in COORDINATE_SYSTEMS or name in FRAME_CODES or name in HOME_CODES
+        or name in ("G10", "G52", "G92") or name in PLAIN_CODES or name in MACHINE_MOVE_CODES
+        or name in FOREIGN_FRAME_CODES or name in FOREIGN_FRAME_ENDS)
+
 
 def code_name(letter: str, value: float) -> str:
     """``G`` 1.0 -> ``G1``, 38.2 -> ``G38.2``: codes are read to one decimal (LinuxCNC)."""

@@ -178,6 +178,7 @@ class _Extractor:
         self.diagnostics: list[Diagnostic] = []
         self.line = 0
         self.line_start = 0
+        self.unknown_codes: set[str] = set()  # G codes said to be unknown (once each)
 
     # -- reporting ----------------------------------------------------------------
 
@@ -324,7 +325,8 @@ class _Extractor:
             )
         modal = self.apply_modal(line, block)
         self.frame_events(line, block)
-        self.motion(block, line, modal)
+        if not self.codes_of_others(block, line):
+            self.motion(block, line, modal)
         for name, word in codes:
             if name in gm.RETURN_CODES:
                 self.event(EventKind.RETURN, word.offset, block.span, name)
@@ -371,6 +373,37 @@ class _Extractor:
             ):
                 self.event(EventKind.FRAME, word.offset, block.span, name)
 
+    def codes_of_others(self, block: Block, line: _LineCodes) -> bool:
+        """G codes that are not LinuxCNC's, Marlin's or Grbl's; True where they take the line's axis words.
+
+        Another controller's frame code (G68 rotation, G16 polar, G51 scaling)
+        changes what every later word means: an event the tracker refuses the
+        targets under, until the code that ends it. An unknown code with axis
+        words may make them a move, arguments (Fanuc's G65 macro call) or a
+        setting: the line is not read as a move, and the machine may be
+        anywhere after it. One without them is read as changing nothing, and
+        said once.
+        """
+        for name, word in line.codes:
+            if name in gm.FOREIGN_FRAME_CODES or name in gm.FOREIGN_FRAME_ENDS:
+                if name in gm.FOREIGN_FRAME_CODES:
+                    what, end = gm.FOREIGN_FRAME_CODES[name]
+                    self.warn(word.offset, "foreign-frame", f"{name} is {what} on Fanuc and Haas controllers, "
+                              f"which the rewriter does not follow: the targets until {end} cannot be compensated")
+                self.event(EventKind.FRAME, word.offset, block.span, name)
+                return True
+            if gm.known_code(name):
+                continue
+            if _has_axes(block):
+                self.keep_unparsed(block.span, word.offset, f"{name} is not a LinuxCNC, Marlin or Grbl code the "
+                                   "rewriter knows, so its axis words may be a move, arguments or a setting", True)
+                return True
+            if name not in self.unknown_codes:
+                self.unknown_codes.add(name)
+                self.warn(word.offset, "unknown-code", f"{name} is not a LinuxCNC, Marlin or Grbl code the rewriter "
+                          "knows; it is read as one that neither moves the machine nor changes what later words mean")
+        return False
+
     def motion(self, block: Block, line: _LineCodes, modal: ModalState) -> None:
         """The target (or event) the line's axis words make, if any."""
         has_axes = _has_axes(block)
@@ -408,9 +441,12 @@ class _Extractor:
     def axis_user(
         self, block: Block, line: _LineCodes, modal: ModalState, has_axes: bool
     ) -> None:
-        """G92, G52, G10, G28/G30, G43.1: axis words that are not a motion target."""
+        """G92, G52, G10, G28/G30, G43.1, Marlin's G29 and the like: axis words that are not a motion target."""
         assert line.axis_user is not None
         name, word = line.axis_user
+        if name in gm.MACHINE_MOVE_CODES:  # its axis words are settings; the machine goes where it will
+            self.event(EventKind.HOME, word.offset, block.span, name)
+            return
         if name in gm.HOME_CODES:
             if has_axes:
                 self.target(
@@ -511,7 +547,8 @@ class _LineCodes:
         ]
         self.g53 = any(n == "G53" for n, _ in codes)
         users = [
-            (n, w) for n, w in codes if n in _AXIS_USERS or n in gm.AXIS_WORD_M_CODES
+            (n, w) for n, w in codes
+            if n in _AXIS_USERS or n in gm.AXIS_WORD_M_CODES or n in gm.MACHINE_MOVE_CODES
         ]
         self.axis_user = users[-1] if users else None
         # G10's L selects what it writes (L2 offsets, L20 offsets from here, L1 tools).
