@@ -141,6 +141,30 @@ def test_g28_with_axis_words_homes_those_axes_and_leaves_its_words_alone(tmp_pat
     assert out.splitlines()[3] == "G28 X0 Y0"
 
 
+def test_marlins_g28_x_y_homes_x_and_y_and_leaves_z_where_the_program_put_it(tmp_path, capsys):
+    # Marlin's flag form: letters without values name the axes to home (before, the line was not read and
+    # the machine's whole position was forgotten).
+    signature = tmp_path / "homed.toml"
+    signature.write_text(GANTRY.read_text() + "\n[gcode.home]\nx = 300.0\ny = 200.0\nz = 100.0\n")
+    text = "G21 G90\nG0 X310 Y210 Z50\nG28 X Y\nG1 Z20 F300\nG1 X320\nM84 X Y E\n"
+    code, out = rewrite(tmp_path, text, signature)
+    err = capsys.readouterr().err
+    assert code == 0, err
+    lines = out.splitlines()
+    assert lines[3] == "G28 X Y" and lines[6] == "M84 X Y E"
+    rows = np.array(words_after(out, "XYZ"))
+    # Every move after G28 X Y states the three axes it needs: X and Y from home, Z from line 2.
+    assert len(rows) == 3  # G28 X Y is no target
+    assert np.abs(gantry_landing(gantry_data(), rows[1:]) - [[300, 200, 20], [320, 200, 20]]).max() < 1e-4
+
+
+def test_a_letter_without_a_value_on_a_move_is_a_line_not_read(tmp_path, capsys):
+    code, _ = rewrite(tmp_path, "G21 G90\nG0 X1 Y1 Z1\nG1 X Y10\n", GANTRY)
+    assert code == EXIT_FAILED
+    assert ("in.ngc:3:4: unresolved target: a line not read: X has no value, and only Marlin's G28, M122, M17, "
+            "M18, M569, M84 take letters alone") in capsys.readouterr().err
+
+
 def test_a_probe_or_g53_move_is_left_as_written_and_its_axes_are_stated_again(tmp_path, capsys):
     text = "G21 G90\nG0 X10 Y10 Z10\nG38.2 Z5 F50\nG0 Z20\nG53 G0 Z0\nG0 X20 Y20\nG0 Z8\n"
     code, out = rewrite(tmp_path, text, GANTRY)

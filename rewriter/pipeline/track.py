@@ -40,6 +40,7 @@ from rewriter.dialects.gcode.work_offsets import SYSTEMS as WORK_SYSTEMS
 from rewriter.dialects.gcode.work_offsets import WorkOffsets, system_of
 from rewriter.ir import (
     Computed,
+    Diagnostic,
     Dialect,
     Event,
     EventKind,
@@ -128,9 +129,9 @@ def written_arcs_refused(start: np.ndarray, end: np.ndarray, centre: np.ndarray,
     return arc_radii_refused(start, end, centre, units) | (radius_mismatches(start, end, centre) > intended + slack)
 
 
-def unparsed_motions(program: Program) -> dict[int, str]:
+def unparsed_motions(program: Program) -> dict[int, Diagnostic]:
     """The lines with a motion the reader could not read, and what it said of each."""
-    return {d.line: d.message for d in program.diagnostics if d.code == "unparsed-motion"}
+    return {d.line: d for d in program.diagnostics if d.code == "unparsed-motion"}
 
 
 class IssueKind(str, Enum):
@@ -325,10 +326,12 @@ class Tracker:
             return False
         return all(level.known and level.constant == 0.0 for level in self.offsets.frame())
 
-    def on_unparsed_motion(self, item: Event, why: str) -> None:
-        """A motion line the parser could not read (``why``): an issue, and the robot may be anywhere after it."""
-        self._issue(IssueKind.UNRESOLVED, item.line, item.column, item.command or "a line not read",
-                    f"{why.removesuffix('; the line is kept unchanged')}; the machine may be anywhere after it")
+    def on_unparsed_motion(self, item: Event, why: Diagnostic) -> None:
+        """A motion line the parser could not read (``why``, at its place): an issue, and the robot may be
+        anywhere after it."""
+        self._issue(IssueKind.UNRESOLVED, item.line, why.column, item.command or "a line not read",
+                    f"{why.message.removesuffix('; the line is kept unchanged')}; the machine may be anywhere "
+                    "after it")
         self._forget(f"the unparsed motion line {item.line}:{item.column}")
 
     # --- targets -----------------------------------------------------------
@@ -1139,7 +1142,8 @@ class Tracker:
         elif event.kind is EventKind.HOME and command in MACHINE_MOVE_CODES:
             self._unstate(f"{command} at {event.line}:{event.column}, with which the machine moves on its own")
         elif event.kind is EventKind.HOME and self.program.dialect is Dialect.GCODE:
-            robot = {i for i, letter in enumerate(self.binding.letters) if letter is not None}
+            robot = {i for i, letter in enumerate(self.binding.letters) if letter is not None
+                     and (not event.text or letter.upper() in event.text)}  # Marlin's G28 X Y: those axes
             self._home(command, robot, event.line, event.column)
         elif event.kind is EventKind.FRAME and (command in FOREIGN_FRAME_CODES or command in FOREIGN_FRAME_ENDS):
             self._foreign_frame(event)

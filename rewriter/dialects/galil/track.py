@@ -22,6 +22,7 @@ from rewriter.dialects.galil.flow import FlowInfo, Snapshot, flow_info, jump_of,
 from rewriter.dialects.galil.groups import Group, GroupState, Immediate, Jogged, Repeat, Setting, Stopped, Unknown
 from rewriter.dialects.galil.runtime import RUNTIME_REASONS, RuntimeGroup, runtime_reason
 from rewriter.ir import (
+    Diagnostic,
     Event,
     EventKind,
     Item,
@@ -200,7 +201,7 @@ class GalilTracker(Tracker):
 
     # --- one pass over the program ----------------------------------------------
 
-    def _pass(self, info: FlowInfo, previous: _Edges, unparsed_motion: dict[int, str],
+    def _pass(self, info: FlowInfo, previous: _Edges, unparsed_motion: dict[int, Diagnostic],
               conservative: bool = False) -> _Edges:
         """Follow the program once; label entries and subroutine exits come from ``previous`` and this pass."""
         # Each pass starts afresh (and with default options); the signature's affinity is the caller's.
@@ -392,7 +393,7 @@ class GalilTracker(Tracker):
         self.groups.forget(where)
         self.origin = None
 
-    def _item(self, item: Item, unparsed_motion: dict[int, str]) -> None:
+    def _item(self, item: Item, unparsed_motion: dict[int, Diagnostic]) -> None:
         step = self.groups.on_item(item)
         if isinstance(item, Target):
             if not (item.command in ("PA", "PR") and item.kind is MotionKind.INDEPENDENT):

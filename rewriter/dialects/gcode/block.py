@@ -115,11 +115,14 @@ class Block:
     oword_args: tuple[Tree | Token, ...] = ()
     #: Axes the line leaves out whose last word was an expression: that expression, evaluated now (flow.py).
     carried: tuple[tuple[str, Computed], ...] = ()
+    #: Letters written without a value (Marlin's ``G28 X Y``), upper-cased, with their offsets.
+    flags: tuple[tuple[str, int], ...] = ()
 
     def run(self, words: tuple[Word, ...], carried: tuple[tuple[str, Computed], ...]) -> Block:
         """This line as one run of it executes: its words evaluated, and what it carries."""
         return Block(self.kind, self.span, self.first, words, self.block_delete, self.line_number, self.checksum,
-                     self.assignments, self.oword, self.setting, self.assigns, self.oword_args, carried)
+                     self.assignments, self.oword, self.setting, self.assigns, self.oword_args, carried,
+                     self.flags)
 
 
 class LineSyntaxError(Exception):
@@ -189,14 +192,16 @@ class _TreeReader:
             return Block(kind, span, self.base + node.start_pos, setting=setting)
         if node.data == "jog":
             words = tuple(self.word(c) for c in node.children[1:] if c.data == "word")
+            flags = tuple(self.flag(c) for c in node.children[1:] if c.data == "flag")
             return Block(
-                BlockKind.JOG, span, self.base + node.children[0].start_pos, words
+                BlockKind.JOG, span, self.base + node.children[0].start_pos, words, flags=flags
             )
         return self.block(node, span)
 
     def block(self, node: Tree, span: Span) -> Block:
         fields: dict[str, object] = {"kind": BlockKind.WORDS}
         words: list[Word] = []
+        flags: list[tuple[str, int]] = []
         assigns: list[Tree] = []
         for child in node.children:
             if isinstance(child, Token):
@@ -208,6 +213,8 @@ class _TreeReader:
                     fields["checksum"] = True
             elif child.data == "word":
                 words.append(self.word(child))
+            elif child.data == "flag":
+                flags.append(self.flag(child))
             elif child.data == "assignment":
                 assigns.append(child)
             elif child.data == "oword":
@@ -224,6 +231,7 @@ class _TreeReader:
             span=span,
             first=first,
             words=tuple(words),
+            flags=tuple(flags),
             assignments=len(assigns),
             assigns=tuple(assigns),
             **fields,
@@ -252,6 +260,10 @@ class _TreeReader:
             unresolved,
             None if plain else value,
         )
+
+    def flag(self, node: Tree) -> tuple[str, int]:
+        (letter,) = node.children
+        return str(letter).upper(), self.base + letter.start_pos
 
     def unresolved(self, node: Tree, text: str) -> UnresolvedValue:
         start = self.base + node.meta.start_pos
@@ -341,7 +353,7 @@ def shape_of(block: Block) -> tuple[object, ...]:
     letters = tuple(
         w.letter + w.text if w.letter in "GM" else w.letter for w in block.words
     )
-    return (block.block_delete, block.line_number is not None, letters)
+    return (block.block_delete, block.line_number is not None, letters, tuple(f for f, _ in block.flags))
 
 
 class BlockReader:

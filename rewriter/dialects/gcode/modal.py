@@ -101,6 +101,9 @@ PLAIN_CODES = frozenset({"G4", "G11", "G28.1", "G30.1", "G40", "G41", "G41.1", "
 #: validation, G27 parking, G29 bed levelling, G34/G35 alignment, G425 calibration. (Not G12: Marlin's
 #: nozzle cleaning is Haas's circular pocket, whose Z is a depth; it stays an unknown code.)
 MACHINE_MOVE_CODES = frozenset({"G26", "G27", "G29", "G34", "G35", "G425"})
+#: Marlin codes that take axis letters alone, as flags (``G28 X Y`` homes X and Y; ``M84 X Y E`` turns those
+#: steppers off; M17/M18 likewise, M122/M569 are driver settings): no letter alone is a position.
+FLAG_CODES = frozenset({"G28", "M17", "M18", "M84", "M122", "M569"})
 #: Codes of other controllers (Fanuc, Haas) that change what every later axis word means until they are
 #: cancelled, which the rewriter does not follow: what each does, and the code that ends it.
 FOREIGN_FRAME_CODES = {

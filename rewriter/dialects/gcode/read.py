@@ -316,6 +316,12 @@ class _Extractor:
             self.keep_unparsed(block.span, bad.offset, message, _has_axes(block))
             return
         line = _LineCodes(codes, block)
+        if block.flags and not any(name in gm.FLAG_CODES for name, _ in codes):
+            letter, offset = block.flags[0]
+            self.keep_unparsed(block.span, offset, f"{letter} has no value, and only Marlin's "
+                               f"{', '.join(sorted(gm.FLAG_CODES))} take letters alone",
+                               _has_axes(block) or any(f in gm.AXES for f, _ in block.flags))
+            return
         if len([n for n, _ in line.motions if n != "G80"]) > 1:
             second = line.motions[1][1]
             self.warn(
@@ -452,8 +458,8 @@ class _Extractor:
                 self.target(
                     block, name, MotionKind.HOME_VIA, modal.distance, word.offset, modal
                 )
-            else:
-                self.event(EventKind.HOME, word.offset, block.span, name)
+            else:  # Marlin's flags name the axes it homes; none, all of them
+                self.event(EventKind.HOME, word.offset, block.span, name, "".join(f for f, _ in block.flags))
             return
         if name in gm.AXIS_WORD_M_CODES:
             if name in gm.FRAME_M_CODES:
