@@ -273,7 +273,7 @@ def test_errors_only_where_the_program_runs():
 
 
 @pytest.mark.parametrize("line", ["M98 P100", "M99", "o1 goto"])
-def test_fanuc_subprograms_and_gotos_are_not_followed(line):
+def test_a_subprogram_not_in_the_file_an_m99_in_the_main_program_and_gotos_are_not_followed(line):
     program = parse(f"#1 = 5\nG0 X#1\n{line}\nG0 X2\n")
     assert [d.code for d in program.diagnostics if d.severity is Severity.WARNING] == ["flow-not-followed"]
     assert isinstance(program.targets[0].slots[0].value, UnresolvedValue)  # file order: parameters unknown

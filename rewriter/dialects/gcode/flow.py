@@ -4,7 +4,9 @@ LinuxCNC's O-codes (``o-code.adoc``): ``sub``/``endsub``/``call`` with up to
 30 arguments in ``#1``..``#30`` (local to the call; the caller's values are
 restored on return), ``return``, ``if``/``elseif``/``else``/``endif``,
 ``while``/``endwhile``, ``do``/``while``, ``repeat``/``endrepeat``, ``break``
-and ``continue``. :class:`Runner` executes the lines as the controller
+and ``continue``; and Fanuc-style subprograms (``M98 P1000 L3`` runs the
+lines after a bare ``O1000`` three times, each up to its ``M99``), which
+LinuxCNC, Mach3 and Fanuc share. :class:`Runner` executes the lines as the controller
 would and hands each executed line, its words evaluated, to the G-code
 interpreter, so the program's items come out in execution order; lines that
 do not run (an uncalled subroutine, an untaken branch) give no items and
@@ -81,6 +83,7 @@ class Structure:
     branches: dict[int, list[int]] = field(default_factory=dict)  # if -> its elseif/else lines
     owner: dict[int, int] = field(default_factory=dict)  # closing, branch, break/continue line -> opener
     closes_do: set[int] = field(default_factory=set)  # `while` lines that end a do-loop
+    programs: dict[int, int] = field(default_factory=dict)  # a bare program number (O1000) -> its line
 
 
 class Runner:
@@ -101,6 +104,8 @@ class Runner:
         self.budget = len(lines) + MAX_EXTRA_LINES  # lines left to run
         self.subs: dict[str, int] = {}  # defined so far: name -> its `sub` line
         self.returns: list[int] = []  # the line after each active call
+        # Each active M98 call: [the line after it, its subprogram's label line, the runs still to come].
+        self.subprograms: list[list[int]] = []
         self.last_expression: dict[str, tuple[int, Word]] = {}  # axis letter -> (line, word) that last set it
         self.repeatable = self._repeatable()  # per line: inside a subroutine or loop (it may run again)
 
@@ -113,6 +118,9 @@ class Runner:
             if line.block is None or line.block.kind is not BlockKind.OWORD:
                 continue
             name, keyword = line.block.oword  # type: ignore[misc]
+            if keyword == "" and name.isdigit():  # O1000 heads a Fanuc-style subprogram (M98 P1000)
+                structure.programs.setdefault(int(name), index)
+                continue
             self.match(structure, open_, index, name, keyword)
         if open_:
             keyword, name, index = open_[-1]
@@ -153,12 +161,17 @@ class Runner:
             structure.owner[index] = found[0]
 
     def _repeatable(self) -> list[bool]:
-        """Per line, whether it is inside a subroutine or a loop body: only those lines can run more than once
-        (M98 and O-word gotos are not followed), so only they need what a run carries."""
+        """Per line, whether it is inside a subroutine, an M98 subprogram (its O number to the next M99) or a
+        loop body: only those lines can run more than once (O-word gotos are not followed), so only they need
+        what a run carries."""
         inside = [False] * len(self.lines)
         for opener, closing in self.structure.end.items():
             if self.lines[opener].block.oword[1] in ("sub", *_LOOPS):
                 inside[opener:closing] = [True] * (closing - opener)
+        for label in self.structure.programs.values():
+            closing = next((i for i in range(label, len(self.lines)) if "M99" in _m_codes(self.lines[i].block)),
+                           len(self.lines))
+            inside[label:closing] = [True] * (closing - label)
         return inside
 
     # --- running -------------------------------------------------------------------
@@ -190,16 +203,47 @@ class Runner:
         return self.after_codes(pc, block)
 
     def after_codes(self, pc: int, block: Block) -> int | None:
-        """``None`` after M2/M30 (the program ends); M98/M99 are not followed."""
+        """``None`` after M2/M30 (the program ends); where an M98 call or its M99 goes."""
         for word in block.words:
             if word.letter != "M" or word.number is None:
                 continue
             code = gm.code_name("M", word.number)
             if code in ("M2", "M30"):
                 return None
-            if code in ("M98", "M99"):
-                raise NotFollowed(word.offset, f"{code} (Fanuc-style subprograms) is not followed offline")
+            if code == "M98":
+                return self._m98(pc, block, word)
+            if code == "M99":
+                return self._m99(pc, word)
         return pc + 1
+
+    def _m98(self, pc: int, block: Block, m98: Word) -> int:
+        """``M98 P<n> [L<k>]``: run subprogram ``O<n>`` of this file k times (Fanuc, Mach3 and LinuxCNC)."""
+        numbers = {w.letter: w.number for w in block.words if w.letter in "PL"}
+        program, repeats = numbers.get("P"), numbers.get("L", 1.0)
+        if program is None or repeats is None or program != int(program) or repeats != int(repeats):
+            raise NotFollowed(m98.offset, "an M98 whose P or L word is not a whole number known offline")
+        label = self.structure.programs.get(int(program))
+        if label is None:
+            raise NotFollowed(m98.offset, f"M98 P{int(program)}, whose subprogram O{int(program)} is not in this "
+                                          "file (one stored on the machine cannot be followed offline)")
+        if repeats < 1:
+            return pc + 1
+        if len(self.returns) + len(self.subprograms) >= MAX_CALL_DEPTH:
+            raise self.error(pc, f"M98 P{int(program)} nests calls deeper than {MAX_CALL_DEPTH} levels",
+                             "check the subprograms' calls")
+        self.subprograms.append([pc + 1, label, int(repeats)])
+        return label + 1
+
+    def _m99(self, pc: int, m99: Word) -> int:
+        """``M99``: the called subprogram runs again (``L``) or returns after its M98."""
+        if not self.subprograms:
+            raise NotFollowed(m99.offset, "an M99 outside a called subprogram (the main program starts over)")
+        call = self.subprograms[-1]
+        call[2] -= 1
+        if call[2] > 0:
+            return self.iterate(pc, call[1] + 1)
+        self.subprograms.pop()
+        return call[0]
 
     def expression(self, pc: int) -> Expression:
         span = self.lines[pc].span
@@ -386,8 +430,8 @@ class Runner:
         self.iterations += 1
         if self.iterations > MAX_ITERATIONS:
             opener = self.lines[self.structure.owner.get(pc, pc)].block
-            name = opener.oword[0] if opener is not None and opener.oword else "?"
-            raise self.error(pc, f"the loop o{name} has not ended after {MAX_ITERATIONS} iterations "
+            what = f"the loop o{opener.oword[0]}" if opener is not None and opener.oword else "an M98 subprogram"
+            raise self.error(pc, f"{what} has not ended after {MAX_ITERATIONS} iterations "
                                  "(the rewriter's bound for one program)",
                              "check the loop's condition; a program that needs more iterations cannot be "
                              "followed offline")
@@ -417,3 +461,10 @@ class Runner:
         if current is not None:
             ranges.append((current[0], current[1]))
         return ranges
+
+
+def _m_codes(block: Block | None) -> set[str]:
+    """The M codes a line gives (plain numbers only)."""
+    if block is None:
+        return set()
+    return {gm.code_name("M", w.number) for w in block.words if w.letter == "M" and w.number is not None}

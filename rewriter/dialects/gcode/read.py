@@ -125,7 +125,7 @@ def _evaluated(
             lines.append(Line(number, span, reader.read(source.text, span)))
         except LineSyntaxError as error:
             lines.append(Line(number, span, None, error))
-    extractor = _Extractor(source.text, use_plans=fast_path)
+    extractor = _Extractor(source.text, use_plans=fast_path, follows_calls=True)
 
     def unparsed(number: int, span: Span, error: LineSyntaxError) -> None:
         extractor.unparsed(number, span, error.offset, error.message)
@@ -167,8 +167,9 @@ def _evaluated(
 class _Extractor:
     """Interprets blocks in file order, tracking LinuxCNC's modal state."""
 
-    def __init__(self, text: str, use_plans: bool = True) -> None:
+    def __init__(self, text: str, use_plans: bool = True, follows_calls: bool = False) -> None:
         self.text = text
+        self.follows_calls = follows_calls  # run by the flow's runner, which follows M98 and M99
         # (shape, modal state) -> what such a line gives; see :meth:`planned`.
         self.plans: dict[tuple[object, ...], _Plan] | None = {} if use_plans else None
         # LinuxCNC starts in G90, G91.1 (IJK relative), G17; units depend
@@ -334,7 +335,10 @@ class _Extractor:
         if not self.codes_of_others(block, line):
             self.motion(block, line, modal)
         for name, word in codes:
-            if name in gm.RETURN_CODES:
+            # M98 and M99 move the flow elsewhere, unless the runner follows them (rewriter.dialects.gcode.flow).
+            if name == "M98" and not self.follows_calls:
+                self.event(EventKind.JUMP, word.offset, block.span, name)
+            elif name in gm.RETURN_CODES and not (name == "M99" and self.follows_calls):
                 self.event(EventKind.RETURN, word.offset, block.span, name)
 
     def apply_modal(self, line: _LineCodes, block: Block) -> ModalState:
