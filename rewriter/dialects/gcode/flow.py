@@ -168,7 +168,11 @@ class Runner:
         for opener, closing in self.structure.end.items():
             if self.lines[opener].block.oword[1] in ("sub", *_LOOPS):
                 inside[opener:closing] = [True] * (closing - opener)
-        for label in self.structure.programs.values():
+        called = {int(w.number) for line in self.lines if "M98" in _m_codes(line.block)
+                  for w in line.block.words if w.letter == "P" and w.number is not None}
+        for number, label in self.structure.programs.items():
+            if number not in called:
+                continue  # a program's own number (O0001 at its top)
             closing = next((i for i in range(label, len(self.lines)) if "M99" in _m_codes(self.lines[i].block)),
                            len(self.lines))
             inside[label:closing] = [True] * (closing - label)
