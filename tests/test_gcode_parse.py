@@ -385,7 +385,7 @@ INVALID = [
     # (line, diagnostic code, column)
     ("G1 X1 (unclosed", "unparsed-motion", 7),
     ("G1 X", "unparsed-motion", 4),  # at the X: a letter alone is a flag, which only Marlin's G28, M84 ... take
-    ("Post Process Timed at; 32 Min, 50.0 sec", "unparsed-line", 2),
+    ("Post Process Timed at; 32 Min, 50.0 sec", "unparsed-line", 1),  # a word, neither G-code nor Klipper
     ("G1 X1..2", "unparsed-motion", 7),
     ("X1 Y2", "unparsed-motion", 1),
     ("G0 N10 X1", "unparsed-motion", 4),

@@ -35,7 +35,14 @@ import numpy as np
 
 from rewriter.pipeline.polar import AT_ORIGIN_G90, AT_ORIGIN_G91, RADIUS, ANGLE, PolarWords, polar_end, polar_words
 from rewriter.pipeline.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
-from rewriter.dialects.gcode.modal import FOREIGN_FRAME_CODES, FOREIGN_FRAME_ENDS, MACHINE_MOVE_CODES, TOOL_LENGTH_CODES
+from rewriter.dialects.gcode.modal import (
+    FOREIGN_FRAME_CODES,
+    FOREIGN_FRAME_ENDS,
+    KLIPPER_FRAME_COMMANDS,
+    MACHINE_MOVE_CODES,
+    TOOL_LENGTH_CODES,
+    klipper_name,
+)
 from rewriter.dialects.gcode.work_offsets import SYSTEMS as WORK_SYSTEMS
 from rewriter.dialects.gcode.work_offsets import WorkOffsets, system_of
 from rewriter.ir import (
@@ -1137,10 +1144,14 @@ class Tracker:
 
     def on_event(self, event: Event) -> None:
         command = event.command.upper()
-        if event.kind in _BARRIERS:
+        if event.kind is EventKind.UNPARSED:
+            self._forget(f"the line at {event.line}:{event.column}, which the rewriter could not read")
+        elif event.kind in _BARRIERS:
             self._forget(f"{event.kind.value} {event.command} at {event.line}:{event.column}")
-        elif event.kind is EventKind.HOME and command in MACHINE_MOVE_CODES:
-            self._unstate(f"{command} at {event.line}:{event.column}, with which the machine moves on its own")
+        elif event.kind is EventKind.HOME and (command in MACHINE_MOVE_CODES or klipper_name(command)):
+            self._unstate(f"{command} at {event.line}:{event.column}, with which the machine may move on its own")
+        elif event.kind is EventKind.FRAME and command in KLIPPER_FRAME_COMMANDS:
+            self._forget(f"{command} at {event.line}:{event.column}, which the rewriter does not follow")
         elif event.kind is EventKind.HOME and self.program.dialect is Dialect.GCODE:
             robot = {i for i, letter in enumerate(self.binding.letters) if letter is not None
                      and (not event.text or letter.upper() in event.text)}  # Marlin's G28 X Y: those axes

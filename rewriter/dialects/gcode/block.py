@@ -41,6 +41,7 @@ class BlockKind(str, Enum):
     JOG = "jog"  # Grbl $J=
     SETTING = "setting"  # Grbl $ command or setting
     PERCENT = "percent"  # % program delimiter
+    KLIPPER = "klipper"  # a Klipper extended command or macro; its name (upper-cased) is the setting
 
 
 @dataclass(slots=True)
@@ -226,6 +227,9 @@ class _TreeReader:
                 )
             elif child.data == "message":
                 fields["kind"] = BlockKind.MESSAGE
+            elif child.data == "klipper":
+                fields["kind"] = BlockKind.KLIPPER
+                fields["setting"] = str(child.children[0]).upper()
         first = self.base + node.meta.start_pos if node.children else span.start
         return Block(
             span=span,

@@ -7,6 +7,8 @@ The tables follow LinuxCNC's G-code reference (``docs/src/gcode/g-code.adoc``,
 
 from __future__ import annotations
 
+import re
+
 from rewriter.ir import MotionKind, Reference, Role
 
 #: Letters whose numbers are axis positions (E is the Marlin extruder).
@@ -114,6 +116,32 @@ FOREIGN_FRAME_CODES = {
     "G68.2": ("a tilted working plane", "G69"),
 }
 FOREIGN_FRAME_ENDS = frozenset(end for _, end in FOREIGN_FRAME_CODES.values())
+
+#: Klipper's extended commands (docs/G-Codes.md) that neither move the toolhead nor change what later
+#: positions mean: object labels, limits, temperatures, fans, extruder and display settings, queries.
+#: PAUSE ... RESUME is one of them: RESUME goes back to where PAUSE left before the program goes on.
+KLIPPER_SETTINGS = frozenset({
+    "EXCLUDE_OBJECT_DEFINE", "EXCLUDE_OBJECT_START", "EXCLUDE_OBJECT_END", "EXCLUDE_OBJECT",
+    "SET_VELOCITY_LIMIT", "SET_PRESSURE_ADVANCE", "SET_INPUT_SHAPER", "SET_RETRACTION",
+    "SET_FAN_SPEED", "SET_HEATER_TEMPERATURE", "SET_TEMPERATURE_FAN_TARGET", "TEMPERATURE_WAIT",
+    "TURN_OFF_HEATERS", "SET_LED", "SET_LED_TEMPLATE", "SET_PIN", "SET_DISPLAY_TEXT", "SET_DISPLAY_GROUP",
+    "SET_PRINT_STATS_INFO", "SET_IDLE_TIMEOUT", "SET_TMC_CURRENT", "SET_TMC_FIELD",
+    "SET_EXTRUDER_ROTATION_DISTANCE", "SYNC_EXTRUDER_MOTION", "ACTIVATE_EXTRUDER", "SET_FILAMENT_SENSOR",
+    "SAVE_VARIABLE", "SET_GCODE_VARIABLE", "UPDATE_DELAYED_GCODE", "SAVE_GCODE_STATE", "RESPOND",
+    "STATUS", "HELP", "GET_POSITION", "QUERY_ENDSTOPS", "QUERY_PROBE", "QUERY_FILAMENT_SENSOR",
+    "PAUSE", "RESUME", "CLEAR_PAUSE",
+    # moonraker-timelapse's macro, which slicers write at every layer change: it parks the head and brings it
+    # back (SAVE_GCODE_STATE, then RESTORE_GCODE_STATE MOVE=1) before the program goes on.
+    "TIMELAPSE_TAKE_FRAME",
+})
+#: Klipper commands that change what later positions mean (an offset, a set position, a restored state).
+KLIPPER_FRAME_COMMANDS = frozenset({"SET_GCODE_OFFSET", "SET_KINEMATIC_POSITION", "RESTORE_GCODE_STATE"})
+_KLIPPER_NAME = re.compile(r"[A-Z][A-Z0-9]*_[A-Z0-9_]*|[A-Z]{2}[A-Z0-9_]*")
+
+
+def klipper_name(name: str) -> bool:
+    """Whether the command ``name`` (upper-cased) is a Klipper command's name, not a G or M code."""
+    return bool(_KLIPPER_NAME.fullmatch(name))
 
 
 def known_code(name: str) -> bool:

@@ -255,6 +255,29 @@ class _Extractor:
             self.oword(block)
         elif block.kind is BlockKind.SETTING and block.setting[:2].upper() == "$H":
             self.event(EventKind.HOME, block.first, block.span, "$H")
+        elif block.kind is BlockKind.KLIPPER:
+            self.klipper(block)
+
+    def klipper(self, block: Block) -> None:
+        """A Klipper extended command: a setting, a change of what positions mean, or a macro that may move."""
+        name = block.setting
+        if name in gm.KLIPPER_SETTINGS:
+            return
+        if name in gm.KLIPPER_FRAME_COMMANDS:
+            self.warn(block.first, "klipper-frame", f"{name} changes what later positions mean, which the rewriter "
+                      "does not follow: the targets after it are unknown until each axis is stated again")
+            self.event(EventKind.FRAME, block.first, block.span, name)
+            return
+        line = self.text[block.span.start : block.span.end]
+        if "_" not in name and "=" not in line:  # no mark of Klipper's: a word the program's controller may not know
+            self.keep_unparsed(block.span, block.first, f"{name} is neither a G-code word nor a Klipper command "
+                               "the rewriter knows", False)
+            return
+        if name not in self.unknown_codes:
+            self.unknown_codes.add(name)
+            self.warn(block.first, "klipper-macro", f"{name} is a Klipper macro or command the rewriter does not "
+                      "know, which may move the machine: where it leaves the axes is unknown, as at the start")
+        self.event(EventKind.HOME, block.first, block.span, name)
 
     def planned(self, block: Block) -> None:
         """Interpret a word line, reusing what the last line of its shape gave.

@@ -212,7 +212,7 @@ class ShapeBook:
         after = extractor.modal
         if extractor.diagnostics:
             return self._new(after, extractor.diagnostics[0].message, noted=True)
-        if block.kind not in (BlockKind.WORDS, BlockKind.PERCENT):
+        if block.kind not in (BlockKind.WORDS, BlockKind.PERCENT, BlockKind.KLIPPER):
             return self._new(after, f"a {block.kind.value} line")
         if block.assigns:  # the whole-file pipeline evaluates parameters (and runs O-words)
             return self._new(after, "a parameter setting")
