@@ -77,8 +77,24 @@ def safe_comment_text(text: str) -> str:
 
 
 def uses_parens(text: str) -> bool:
-    """A G-code file's comment habit: ( ) unless it has ``;`` comments and no ( )."""
-    return "(" in text or ";" not in text
+    """A G-code file's comment habit: ( ) unless it has ``;`` comments and no ( ) comment."""
+    return ";" not in text or has_paren_comment(text)
+
+
+def has_paren_comment(text: str) -> bool:
+    """A ``(`` outside ``;`` comments in ``text`` (whole lines).
+
+    A slicer's ``; sets acceleration (P, T)`` is a ``;`` comment with brackets in it: Marlin reads no
+    ( ) comment by default, so a marker in ( ) would be a command it does not know. Each ``(`` is looked
+    at once (a CAM file's first is a comment; a slicer's few are in ``;`` comments).
+    """
+    at = text.find("(")
+    while at >= 0:
+        line_start = max(text.rfind("\n", 0, at), text.rfind("\r", 0, at)) + 1
+        if text.find(";", line_start, at) < 0:
+            return True
+        at = text.find("(", at + 1)
+    return False
 
 
 def insertion_point(source: SourceText, dialect: Dialect) -> int:

@@ -39,9 +39,8 @@ from rewriter.dialects.gcode.modal import (
     FOREIGN_FRAME_CODES,
     FOREIGN_FRAME_ENDS,
     KLIPPER_FRAME_COMMANDS,
-    MACHINE_MOVE_CODES,
     TOOL_LENGTH_CODES,
-    klipper_name,
+    moves_on_its_own,
 )
 from rewriter.dialects.gcode.work_offsets import SYSTEMS as WORK_SYSTEMS
 from rewriter.dialects.gcode.work_offsets import WorkOffsets, system_of
@@ -1148,13 +1147,15 @@ class Tracker:
             self._forget(f"the line at {event.line}:{event.column}, which the rewriter could not read")
         elif event.kind in _BARRIERS:
             self._forget(f"{event.kind.value} {event.command} at {event.line}:{event.column}")
-        elif event.kind is EventKind.HOME and (command in MACHINE_MOVE_CODES or klipper_name(command)):
+        elif event.kind is EventKind.HOME and moves_on_its_own(command):
             self._unstate(f"{command} at {event.line}:{event.column}, with which the machine may move on its own")
         elif event.kind is EventKind.FRAME and command in KLIPPER_FRAME_COMMANDS:
             self._forget(f"{command} at {event.line}:{event.column}, which the rewriter does not follow")
         elif event.kind is EventKind.HOME and self.program.dialect is Dialect.GCODE:
-            robot = {i for i, letter in enumerate(self.binding.letters) if letter is not None
-                     and (not event.text or letter.upper() in event.text)}  # Marlin's G28 X Y: those axes
+            robot = {i for i, letter in enumerate(self.binding.letters) if letter is not None}
+            # Marlin's G28 X Y homes those axes; flags that name none of the robot's (Prusa's G28 W, "without
+            # mesh levelling"; Marlin's O, R, L) home them all, as G28 alone does.
+            robot = {i for i in robot if self.binding.letters[i].upper() in event.text} or robot
             self._home(command, robot, event.line, event.column)
         elif event.kind is EventKind.FRAME and (command in FOREIGN_FRAME_CODES or command in FOREIGN_FRAME_ENDS):
             self._foreign_frame(event)

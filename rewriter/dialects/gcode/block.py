@@ -251,6 +251,12 @@ class _TreeReader:
 
     def word(self, node: Tree) -> Word:
         letter, value = node.children
+        if isinstance(value, Token):  # Prusa's text or version argument: a value, never a number
+            start = self.base + value.start_pos
+            unresolved = UnresolvedValue(str(value), Span(start, start + len(value)), Unresolvable.OTHER,
+                                         "text, not a number" if value.type == "TEXT" else "a version, not a number")
+            return Word(str(letter).upper(), self.base + letter.start_pos, str(letter), str(value), start,
+                        unresolved)
         start, end = value.meta.start_pos, value.meta.end_pos
         text = self.line[start:end]
         plain = value.data == "number"

@@ -66,7 +66,8 @@ TOOL_LENGTH_CODES = frozenset({"G43", "G43.1", "G43.2", "G49"})
 HOME_CODES = frozenset({"G28", "G30"})
 #: M codes whose X Y Z ... E words are settings, not targets: Marlin machine
 #: limits and offsets (M92 steps, M201-M205 limits, M206 home offset, M290
-#: babystep, M851 probe offset, ...), LinuxCNC M66-M68 (E is an I/O index).
+#: babystep, M851 probe offset, ...), LinuxCNC M66-M68 (E is an I/O index),
+#: Prusa's M115 U (the firmware version the file was sliced for).
 AXIS_WORD_M_CODES = frozenset(
     f"M{n}"
     for n in (
@@ -74,6 +75,7 @@ AXIS_WORD_M_CODES = frozenset(
         67,
         68,
         92,
+        115,
         200,
         201,
         203,
@@ -137,6 +139,12 @@ KLIPPER_SETTINGS = frozenset({
 #: Klipper commands that change what later positions mean (an offset, a set position, a restored state).
 KLIPPER_FRAME_COMMANDS = frozenset({"SET_GCODE_OFFSET", "SET_KINEMATIC_POSITION", "RESTORE_GCODE_STATE"})
 _KLIPPER_NAME = re.compile(r"[A-Z][A-Z0-9]*_[A-Z0-9_]*|[A-Z]{2}[A-Z0-9_]*")
+
+
+def moves_on_its_own(command: str) -> bool:
+    """A HOME event after which the machine is where the program does not say: Marlin's G29 and the like,
+    Prusa's G80 mesh levelling (the reader says when a G80 is one), a Klipper macro."""
+    return command in MACHINE_MOVE_CODES or command == "G80" or klipper_name(command)
 
 
 def klipper_name(name: str) -> bool:

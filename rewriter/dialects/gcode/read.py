@@ -353,8 +353,11 @@ class _Extractor:
                 "modal-conflict",
                 "two motion codes on one line; the last one is used",
             )
+        cycle_before = self.modal.motion_mode is not None and gm.MOTION.get(self.modal.motion_mode) is MotionKind.CANNED
         modal = self.apply_modal(line, block)
         self.frame_events(line, block)
+        if not cycle_before and any(name == "G80" for name, _ in line.motions) and self.just_homed():
+            self.mesh_levelling(block, next(w for n, w in line.motions if n == "G80"))
         if not self.codes_of_others(block, line):
             self.motion(block, line, modal)
         for name, word in codes:
@@ -363,6 +366,22 @@ class _Extractor:
                 self.event(EventKind.JUMP, word.offset, block.span, name)
             elif name in gm.RETURN_CODES and not (name == "M99" and self.follows_calls):
                 self.event(EventKind.RETURN, word.offset, block.span, name)
+
+    def just_homed(self) -> bool:
+        """Whether the machine has been homed (G28, G30, $H) and has not moved since."""
+        for item in reversed(self.items):
+            if isinstance(item, Target):
+                return False
+            if item.kind is EventKind.HOME:
+                return item.command.upper() in ("G28", "G30", "$H")
+        return False
+
+    def mesh_levelling(self, block: Block, word: Word) -> None:
+        """A G80 right after homing, with no canned cycle to cancel, is Prusa's mesh bed levelling."""
+        self.warn(word.offset, "mesh-levelling", "G80 right after homing, with no canned cycle to cancel, is read "
+                  "as Prusa's mesh bed levelling, which probes the bed: where it leaves the axes is unknown, as "
+                  "at the start", Severity.NOTE)
+        self.event(EventKind.HOME, word.offset, block.span, "G80")
 
     def apply_modal(self, line: _LineCodes, block: Block) -> ModalState:
         """The modal state for this line's motion; kept for later lines unless a jog."""

@@ -42,7 +42,7 @@ from rewriter.errors import InputError, VerificationError
 from rewriter.text.files import AtomicFile
 from rewriter.ir import Dialect
 from rewriter.text.limits import first_long_line
-from rewriter.pipeline.marker import MARKER_PHRASE, insertion_point, marker_text
+from rewriter.pipeline.marker import MARKER_PHRASE, has_paren_comment, insertion_point, marker_text
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText
 
@@ -89,7 +89,7 @@ def scan(path: Path) -> Scan:
             raise Declined("a line longer than the rewriter's limit")
         pairs = text.count("\r\n")
         crlf, lf, cr = crlf + pairs, lf + text.count("\n") - pairs, cr + text.count("\r") - pairs
-        parens = parens or "(" in text
+        parens = parens or has_paren_comment(text)
         semicolons = semicolons or ";" in text
     if cr:
         raise Declined("carriage returns that are not followed by a line feed")
