@@ -177,6 +177,20 @@ def test_a_probe_or_g53_move_is_left_as_written_and_its_axes_are_stated_again(tm
     assert lines[4] != "G0 Z20" and lines[7] != "G0 Z8"  # Z stated again: compensated
 
 
+def test_reprapfirmwares_endstop_moves_are_left_as_written_and_a_g43_h_is_no_endstop_move(tmp_path, capsys):
+    # G1 H1 stops at the endstop (RepRapFirmware's homing files); H on a G43 line is a tool number.
+    text = "G21 G90\nG0 X10 Y10 Z10\nG1 H1 X-240 F3000\nG0 X20 Y20\nG0 G43 H1 Z8\n"
+    code, out = rewrite(tmp_path, text, GANTRY)
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "in.ngc:3:1: warning: left as written: G1 H1: RepRapFirmware's H1, H3 and H4 end the move where" in err
+    lines = out.splitlines()
+    assert lines[3] == "G1 H1 X-240 F3000"
+    assert lines[4] != "G0 X20 Y20" and lines[5].startswith("G0 G43 H1 Z") and lines[5] != "G0 G43 H1 Z8"
+    landed = gantry_landing(gantry_data(), words_after(out, "XYZ")[-1])
+    assert np.abs(landed - [20, 20, 8]).max() < 1e-4
+
+
 def test_a_position_lost_later_is_still_an_error(tmp_path, capsys):
     # #5061 is a probe result: only the machine knows it, so X is unknown after the line that uses it.
     text = "G21 G90\nG0 X10 Y10 Z10\nG0 X#5061\nG0 Y20\n"

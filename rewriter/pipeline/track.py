@@ -90,6 +90,11 @@ _UNSUPPORTED = {
     "machine position; move to the point with G0 first",
 }
 # Events after which the program may arrive from anywhere.
+_PROBE_WHY = {
+    "G38": "a probing move ends where the probe trips, which nothing before the run can know",
+    "H": "RepRapFirmware's H1, H3 and H4 end the move where the endstop trips, which nothing before the run "
+         "can know, and H2 moves the motors, not the axes",
+}
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.UNPARSED}
 _NOT_SET_YET = "the program has not set it yet"
 #: Numbers that are positions, not increments: G90 targets, and G53's machine coordinates.
@@ -378,8 +383,7 @@ class Tracker:
                                "their offset from the program's frame")
             return
         if target.kind is MotionKind.PROBE:
-            self._machine_move(target, robot_slots, "a probing move ends where the probe trips, which "
-                               "nothing before the run can know")
+            self._machine_move(target, robot_slots, _PROBE_WHY["H" if " H" in target.command else "G38"])
             return
         refusal = self._refusal(target)
         if not refusal and self.options.refused_runs:

@@ -488,6 +488,10 @@ class _Extractor:
             return
         at = line.motions[-1][1] if line.motions else _first_word(block)
         reference = Reference.MACHINE if line.g53 else modal.distance
+        endstop = _endstop_mode(block, line) if code in ("G0", "G1") else None
+        if endstop is not None:  # RepRapFirmware's G1 H1: the move ends where the machine finds its endstop
+            self.target(block, f"{code} H{endstop}", MotionKind.PROBE, reference, at.offset, modal)
+            return
         self.target(block, code, gm.MOTION[code], reference, at.offset, modal)
 
     def axis_user(
@@ -612,6 +616,17 @@ class _LineCodes:
 
 # Non-modal codes that take the line's axis words for themselves.
 _AXIS_USERS = frozenset({"G92", "G52", "G10", "G28", "G30", "G43.1"})
+
+
+def _endstop_mode(block: Block, line: _LineCodes) -> int | None:
+    """RepRapFirmware's ``G1 H1`` (stop at the endstop and take its position), ``H2`` (motors, not axes),
+    ``H3`` (measure the axis), ``H4`` (stop at the endstop): the H of a move, where no G43 or G10 owns it."""
+    if any(name.startswith(("G43", "G10")) for name, _ in line.codes):
+        return None
+    for word in block.words:
+        if word.letter == "H" and word.number in (1.0, 2.0, 3.0, 4.0):
+            return int(word.number)
+    return None
 
 
 def _codes(block: Block) -> list[tuple[str, Word]] | None:
