@@ -98,6 +98,12 @@ def gantry_axes(xy: float, xz: float, yz: float) -> np.ndarray:
     return np.stack([ex, ey, np.array([a, b, np.sqrt(1 - a * a - b * b)])])
 
 
+def gantry_data(path: Path = SIGNATURES / "cartesian-example.toml") -> dict:
+    """A gantry signature file as data, its identified values completed with the nominal ones."""
+    data = tomllib.loads(path.read_text())
+    return {**data, "identified": {**data["nominal"], **data["identified"]}}
+
+
 def gantry_landing(data: dict, command_mm: np.ndarray) -> np.ndarray:
     """Where the identified gantry goes for commands in mm (the controller's model is the identity)."""
     ident = data["identified"]

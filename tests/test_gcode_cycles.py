@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import json
 import re
-import tomllib
 
 import numpy as np
 import pytest
-from independent import ROOT, gantry_landing
+from independent import ROOT, gantry_data, gantry_landing
 
 from rewriter.cli import EXIT_FAILED, main
 
@@ -29,11 +28,6 @@ Y80 Z1.5
 G80
 G0 Z10
 """
-
-
-def gantry_data() -> dict:
-    data = tomllib.loads(GANTRY.read_text())
-    return {**data, "identified": {**data["nominal"], **data["identified"]}}
 
 
 def holes(text: str) -> list[tuple[np.ndarray, float]]:

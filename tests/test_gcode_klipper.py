@@ -13,12 +13,11 @@ independent gantry model of ``independent.py``.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-from independent import ROOT, gantry_landing
+from independent import ROOT, gantry_data, gantry_landing
 
 from rewriter.cli import EXIT_FAILED, main
 from rewriter.dialects import parse_program
@@ -53,11 +52,6 @@ EXCLUDE_OBJECT_END NAME=cube_id_0_copy_0
 PRINT_END
 """
 INTENDED = [[10, 10, 0.2], [115, 95, 0.2], [135, 95, 0.2], [135, 115, 0.2], [115, 115, 0.2]]
-
-
-def gantry_data() -> dict:
-    data = tomllib.loads(GANTRY.read_text())
-    return {**data, "identified": {**data["nominal"], **data["identified"]}}
 
 
 def rewrite(tmp_path: Path, text: str, signature: Path, *args: str) -> tuple[int, str]:

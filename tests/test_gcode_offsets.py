@@ -9,21 +9,15 @@ at the first robot target.
 from __future__ import annotations
 
 import re
-import tomllib
 
 import numpy as np
 import pytest
-from independent import ROOT, gantry_landing
+from independent import ROOT, gantry_data, gantry_landing
 
 from rewriter.cli import EXIT_FAILED, main
 
 GANTRY = ROOT / "signatures" / "cartesian-example.toml"
 SYSTEMS = ["G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3"]
-
-
-def gantry_data() -> dict:
-    data = tomllib.loads(GANTRY.read_text())
-    return {**data, "identified": {**data["nominal"], **data["identified"]}}
 
 
 def words(line: str) -> dict[str, float]:

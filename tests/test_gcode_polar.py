@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 
 import numpy as np
 import pytest
-from independent import ROOT, gantry_landing, prexyt_pose_errors
+from independent import ROOT, gantry_data, gantry_landing, prexyt_pose_errors
 
 from rewriter.cli import EXIT_FAILED, main
 from rewriter.pipeline.columnar import Declined, rewrite_file
@@ -112,11 +111,6 @@ def follow(text: str, letters: str = "XYZ") -> list[tuple[str, np.ndarray]]:
         position[2] = r_level if retract == "G99" or level <= r_level else level
         machine = position + offset
     return out
-
-
-def gantry_data() -> dict:
-    data = tomllib.loads(GANTRY.read_text())
-    return {**data, "identified": {**data["nominal"], **data["identified"]}}
 
 
 def wide_gantry(tmp_path):

@@ -12,11 +12,10 @@ judged from the output file with the independent gantry model of
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
-from independent import ROOT, gantry_landing
+from independent import ROOT, gantry_data, gantry_landing
 
 from rewriter.cli import EXIT_FAILED, main
 from rewriter.dialects import parse_program
@@ -36,11 +35,6 @@ G90 ; use absolute coordinates
 M83 ; extruder relative mode
 G28 W ; home all without mesh bed level
 """
-
-
-def gantry_data() -> dict:
-    data = tomllib.loads(GANTRY.read_text())
-    return {**data, "identified": {**data["nominal"], **data["identified"]}}
 
 
 def rewrite(tmp_path: Path, text: str, signature: Path) -> tuple[int, str]:

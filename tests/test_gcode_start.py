@@ -11,12 +11,11 @@ file with the independent models of ``independent.py``.
 from __future__ import annotations
 
 import re
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-from independent import ROOT, gantry_landing, prexyt_constants, prexyt_landing_of_poses
+from independent import ROOT, gantry_data, gantry_landing, prexyt_constants, prexyt_landing_of_poses
 
 from rewriter.cli import EXIT_FAILED, main
 from rewriter.ir import Dialect
@@ -45,11 +44,6 @@ def words_after(text: str, letters: str) -> list[np.ndarray]:
                 position[letters.index(slot.axis)] = slot.value.value
         rows.append(position.copy())
     return rows
-
-
-def gantry_data() -> dict:
-    data = tomllib.loads(GANTRY.read_text())
-    return {**data, "identified": {**data["nominal"], **data["identified"]}}
 
 
 def test_a_leading_z_retract_on_a_gantry_is_compensated_without_x_and_y(tmp_path, capsys):
