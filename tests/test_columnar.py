@@ -151,8 +151,9 @@ def test_crlf_inch_and_a_last_line_without_a_break(tmp_path):
 
 
 def test_a_barrier_makes_positions_unknown_again(tmp_path):
-    """After M30 nothing is known: a target giving every robot word is fine, a partial one is not."""
-    full = "G21 G90\nG0 X10 Y10 Z10\nM30\nG1 X20 Y20 Z20 F100\nX21\n"
+    """After M99 (in a main program, back to its start) nothing is known: a target giving every robot word is
+    fine, a partial one is not."""
+    full = "G21 G90\nG0 X10 Y10 Z10\nM99\nG1 X20 Y20 Z20 F100\nX21\n"
     path = tmp_path / "barrier.ngc"
     path.write_text(full)
     agree(path, tmp_path, GANTRY, chunk=12)
@@ -276,8 +277,9 @@ def test_the_worker_process_gives_the_same_bytes(tmp_path, profile, signature):
 
 def test_the_worker_process_declines_like_the_lane(tmp_path):
     path = generate.write_gcode(tmp_path / "p.ngc", 4000, 22, "gantry", arcs=False)
-    with path.open("a") as program:
-        program.write("G1 X700 Y20 Z20\n")  # out of the gantry's travel, in the last chunk (after M2)
+    text = path.read_text()
+    assert text.endswith("M2\n")
+    path.write_text(text[: -len("M2\n")] + "G1 X700 Y20 Z20\nM2\n")  # out of the gantry's travel, in the last chunk
     with pytest.raises(Declined, match="cannot reach"):
         rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6, chunk_bytes=4096, parallel=True)
     assert not (tmp_path / "out.ngc").exists()
@@ -487,3 +489,18 @@ def test_a_g91_step_with_more_decimals_than_the_lane_compares_is_declined_not_an
     assert not (tmp_path / "out.ngc").exists()
     source = SourceText.from_bytes(path.read_bytes(), str(path))
     assert rewrite_text(source, Dialect.GCODE, PREXYT, RewriteOptions()).changed
+
+
+@pytest.mark.parametrize("chunk", [64, 1 << 20])
+def test_a_program_ending_in_m30_streams_and_a_move_after_its_end_is_declined(tmp_path, chunk):
+    # Nothing after M2 or M30 runs: the whole-file path leaves such a move as written, with a note; the lane
+    # takes the program whose end only a % follows, and declines the one with a move after it.
+    body = "".join(f"G1 X{100 + i} Y{50 + i % 9} Z{5 + i % 3} F300\n" for i in range(40))
+    ended = tmp_path / "ended.ngc"
+    ended.write_text(f"G21 G90\n{body}M30\n%\n")
+    agree(ended, tmp_path, GANTRY, chunk=chunk)
+    after = tmp_path / "after.ngc"
+    after.write_text(f"G21 G90\n{body}M30\nG0 X300 Y300 Z10\n")
+    assert lane(after, tmp_path, GANTRY, chunk=chunk) is None
+    expected = whole_file(after, GANTRY)
+    assert expected is not None and expected.decode().splitlines()[-1] == "G0 X300 Y300 Z10"

@@ -180,6 +180,17 @@ def test_a_lathe_cycle_is_refused_with_the_reason_not_read_as_a_line_without_mot
     assert not (tmp_path / "out.ngc").exists()
 
 
+@pytest.mark.parametrize("cycle", ["G71 P1 Q3 D0.5 F900 I0.5 K0.5", "G72 P1 Q3 D0.5", "G70 P1 Q3"])
+def test_a_lathe_cycle_on_contour_lines_p_to_q_and_without_axis_words_is_refused_too(tmp_path, capsys, cycle):
+    # The Fanuc-style form cuts from where the machine is, along the lines N1 to N3: before, a cycle line
+    # without X or Z was read as no motion, and the program came back "unchanged" with its cycle uncompensated.
+    source = tmp_path / "lathe.ngc"
+    source.write_text(f"G18 G90 G21\nG0 X25 Y0 Z1\n{cycle}\nN1 G0 X5\nN2 G1 Z-10\nN3 G1 X25\nM2\n")
+    assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(tmp_path / "out.ngc")]) == EXIT_FAILED
+    assert f"lathe.ngc:3:1: unsupported: {cycle.split()[0]}: a lathe cycle cuts a path" in capsys.readouterr().err
+    assert not (tmp_path / "out.ngc").exists()
+
+
 def test_from_below_r_the_retract_level_is_r_whether_or_not_g98_or_g99_is_set(tmp_path, capsys):
     # LinuxCNC raises the tool to R first and takes R as the level to go back to: G98 and G99 agree.
     text = "G17 G90 G21\nG0 X10 Y10 Z4\nG81 X20 Y20 Z1 R5 F100\nX30 Y40\nG80\nG1 X50 Y50 F100\n"

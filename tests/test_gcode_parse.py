@@ -513,3 +513,17 @@ def test_the_fast_reader_and_lark_agree_on_generated_lines(line):
     fast = fast_block(text, span)
     assert fast is not None, "generated lines are plain"
     assert lark_block(text, span) == fast
+
+
+@pytest.mark.parametrize("text, kept", [
+    ("G0 X1 Y1\nM30\nG0 X2 Y2\nG1 X3\n%\n", 1),  # after the end: not read as targets
+    ("G0 X1 Y1\n/M30\nG0 X2 Y2\n", 2),  # a block-deleted M30 may not run: the line after it may
+    ("G0 X1 Y1 M2\nG0 X2 Y2\n", 1),  # the move on the M2 line runs first
+])
+def test_nothing_after_the_programs_m2_or_m30_is_a_target(text, kept):
+    program = parse(text)
+    assert len(program.targets) == kept
+    notes = [d for d in program.diagnostics if d.code == "not-executed"]
+    assert len(notes) == (kept == 1)
+    if notes:
+        assert notes[0].line == (3 if "M30" in text else 2) and "after the program's end" in notes[0].message

@@ -84,8 +84,9 @@ CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}
 _UNSUPPORTED = {
     MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
-    MotionKind.LATHE_CYCLE: "a lathe cycle cuts a path the controller works out from its contour subroutine "
-    "and its stock allowances, which is not compensated; write the passes out as G0/G1/G2/G3 moves",
+    MotionKind.LATHE_CYCLE: "a lathe cycle cuts a path the controller works out from its contour (a subroutine, "
+    "or the lines P to Q) and its stock allowances, which is not compensated; write the passes out as G0/G1/G2/G3 "
+    "moves",
     MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
     "machine position; move to the point with G0 first",
 }
@@ -829,10 +830,10 @@ class Tracker:
         return slots
 
     def _moves_robot_implicitly(self, target: Target) -> bool:
-        """Arcs and Galil CR move their plane's axes even without end-point words."""
+        """Arcs, lathe cycles and Galil CR move their plane's axes even without end-point words."""
         if target.kind is MotionKind.CIRCLE:
             return any(self.binding.index(a) is not None for a in target.modal.motion_axes)
-        if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW):
+        if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.LATHE_CYCLE):
             return any(self.binding.index(a) is not None for a in PLANE_AXES.get(target.modal.plane, ()))
         return target.kind is MotionKind.HOME_VIA
 

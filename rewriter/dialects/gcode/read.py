@@ -74,18 +74,60 @@ def parse_gcode(source: SourceText, *, fast_path: bool = True) -> Program:
     reader = _READER if fast_path else BlockReader(use_fast_path=False)
     extractor = _Extractor(source.text, use_plans=fast_path)
     evaluate = False
+    end = 0  # the line of the first M2 or M30, after which nothing runs when read in file order
+    after_end: list[int] = []  # the lines with words after it
     for number, span in enumerate(line_spans(source.text), start=1):
         try:
             block = reader.read(source.text, span)
         except LineSyntaxError as error:
             extractor.unparsed(number, span, error.offset, error.message)
+            after_end += [number] if end else []
             continue
         evaluate = evaluate or _needs_evaluator(block)
         extractor.block(number, block)
+        if end and _has_words(block):
+            after_end.append(number)
+        elif not end and ends_program(block):
+            end = number
     in_file_order = Program(
         source, Dialect.GCODE, tuple(extractor.items), tuple(extractor.diagnostics)
     )
-    return _evaluated(source, reader, fast_path, in_file_order) if evaluate else in_file_order
+    if evaluate:  # the runner knows where the program ends, subroutines and all
+        return _evaluated(source, reader, fast_path, in_file_order)
+    return _ended(in_file_order, end, after_end) if after_end else in_file_order
+
+
+def ends_program(block: Block) -> bool:
+    """An M2 or M30 that runs (not behind a block delete ``/``): the program ends after the line.
+
+    Read in file order (a program without O-words), nothing after it runs; the runner of
+    :mod:`rewriter.dialects.gcode.flow` decides for the others.
+    """
+    return not block.block_delete and any(w.letter == "M" and w.number in (2.0, 30.0) for w in block.words)
+
+
+def _ended(program: Program, end: int, after: list[int]) -> Program:
+    """A program read in file order without what follows its M2 or M30 at line ``end``, with a note."""
+    items = tuple(item for item in program.items if item.line <= end)
+    diagnostics = tuple(d for d in program.diagnostics if d.line <= end)
+    return replace(program, items=items, diagnostics=(*diagnostics, _not_reached(after[0], after[-1])))
+
+
+def _has_words(block: Block) -> bool:
+    return block.kind is not BlockKind.PERCENT and (
+        block.kind is not BlockKind.WORDS or bool(block.words or block.flags or block.assigns))
+
+
+def _not_reached(first: int, last: int) -> Diagnostic:
+    return Diagnostic(
+        first,
+        1,
+        Severity.NOTE,
+        "not-executed",
+        (f"lines {first}-{last} are" if last > first else f"line {first} is")
+        + " not reached by the program's flow (a subroutine that is not called, a branch"
+        " that is not taken, or after the program's end); left as written",
+    )
 
 
 def runs_in_file_order(source: SourceText) -> bool:
@@ -148,18 +190,7 @@ def _evaluated(
     # Every run of a line is a target of its own: the rewrite makes one edit per line where every run
     # needs the same, or one expression serves them all (rewriter.pipeline.repeated), and says where not.
     items = extractor.items
-    notes = [
-        Diagnostic(
-            first,
-            1,
-            Severity.NOTE,
-            "not-executed",
-            (f"lines {first}-{last} are" if last > first else f"line {first} is")
-            + " not reached by the program's flow (a subroutine that is not called, a branch"
-            " that is not taken, or after the program's end); left as written",
-        )
-        for first, last in runner.not_executed()
-    ]
+    notes = [_not_reached(first, last) for first, last in runner.not_executed()]
     diagnostics = list(dict.fromkeys(extractor.diagnostics))  # a loop repeats its lines' notes
     return Program(source, Dialect.GCODE, tuple(items), tuple(diagnostics + notes))
 
@@ -470,7 +501,9 @@ class _Extractor:
                 )
             return
         code = line.motions[-1][0] if line.motions else modal.motion_mode
-        if not has_axes and not _is_full_circle(block, code):
+        # A lathe cycle (G71 P1 Q8 D0.5) cuts from where the machine is: a motion without axis words.
+        lathe_cycle = bool(line.motions) and gm.MOTION.get(code) is MotionKind.LATHE_CYCLE
+        if not has_axes and not _is_full_circle(block, code) and not lathe_cycle:
             return
         if code is None or code not in gm.MOTION:
             where = next(

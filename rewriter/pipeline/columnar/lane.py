@@ -98,6 +98,7 @@ class Tables:
         self.line = np.array([t.line for t in ts], dtype=bool)
         self.barrier = np.array([t.barrier for t in ts], dtype=bool)
         self.tool_length = np.array([t.tool_length for t in ts], dtype=bool)
+        self.ends = np.array([t.ends for t in ts], dtype=bool)
         self.relative = np.array([t.relative for t in ts], dtype=bool)
         self.units = np.array([t.units for t in ts], dtype=object)
         self.inch = np.array([t.units == "in" for t in ts], dtype=bool)  # else mm (or never set: read as mm)
@@ -194,12 +195,14 @@ class Tracker:
         self.system_set = False  # the first target fixed the robot's work coordinate system
         self.system: str | None = None
         self.inch: bool | None = None  # the targets so far are in inches (the first target's; None before it)
+        self.ended = False  # an M2 or M30 has ended the program: nothing after it runs
 
     def positions(self, read: ChunkRead, tables: Tables, tokens: list[str], first_line: int) -> Positions:
         tids = read.transitions
         barrier = tables.barrier[tids]
         before = np.cumsum(barrier) - barrier  # barriers strictly before each line
         lines = np.flatnonzero(tables.point[tids])
+        self._check_end(tables.ends[tids], lines, first_line)
         k, n = len(lines), len(self.known)
         segment = before[lines]
         token = tables.robot[tids[lines]]
@@ -232,6 +235,16 @@ class Tracker:
         barriers = int(before[-1] + barrier[-1]) if len(tids) else 0
         self._advance(nominal, barriers > (int(segment[-1]) if k else 0))
         return Positions(lines, nominal, token, read.first_token[lines], starts, has_start)
+
+    def _check_end(self, ends: np.ndarray, lines: np.ndarray, first_line: int) -> None:
+        """A target after the program's M2 or M30 does not run: the whole-file path leaves it as written, noted."""
+        end = -1 if self.ended else (int(np.flatnonzero(ends)[0]) if ends.any() else None)
+        if end is None:
+            return
+        after = lines[lines > end]
+        if len(after):
+            raise Declined("a move after the program's end (M2, M30)", first_line + int(after[0]))
+        self.ended = True
 
     def _check_systems(self, systems: np.ndarray, lines: np.ndarray, first_line: int) -> None:
         if not len(systems):

@@ -36,7 +36,7 @@ from rewriter.ir import (
 )
 from rewriter.dialects.gcode.block import Block, BlockKind, LineSyntaxError, lark_block
 from rewriter.dialects.gcode.modal import TOOL_LENGTH_CODES
-from rewriter.dialects.gcode.read import _Extractor
+from rewriter.dialects.gcode.read import _Extractor, ends_program
 from rewriter.text.limits import MAX_LINE_LENGTH
 from rewriter.text.source import Span
 from rewriter.pipeline.track import CENTRE_AXIS, PLANE_AXES
@@ -52,7 +52,8 @@ _NUMBER_GOES_ON = re.compile(r"(?<=[A-FH-LN-Za-fh-ln-z])(?>[-+]?(?:\d+\.?\d*|\.\
 #: Events after which the program may arrive from anywhere (as in rewriter.pipeline.track).
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.HOME}
 #: Targets that move robot axes their words do not name (rewriter.pipeline.track: _moves_robot_implicitly).
-_MOVES_WITHOUT_WORDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.CIRCLE, MotionKind.HOME_VIA}
+_MOVES_WITHOUT_WORDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.CIRCLE, MotionKind.HOME_VIA,
+                        MotionKind.LATHE_CYCLE}
 _MAX_SHAPES = 200_000  # past this the lane's cache would grow with the file: decline
 #: Slot roles the lane reads: positions, and an arc's centre and radius.
 _TAKEN_ROLES = {Role.POSITION, Role.CENTRE, Role.RADIUS, Role.TURNS}  # TURNS: refused in _arc_shape
@@ -96,6 +97,7 @@ class Transition:
     lower: bool = False
     arc: ArcShape | None = None  # a G2/G3 in the robot's plane
     tool_length: bool = False  # sets a tool length offset (G43, G43.1, G43.2, G49): noted after a target
+    ends: bool = False  # an M2 or M30: nothing after the line runs (rewriter.dialects.gcode.read.ends_program)
 
 
 @dataclass(frozen=True, slots=True)
@@ -225,6 +227,7 @@ class ShapeBook:
         transition = self._target(targets[0], line, after, barrier) if targets else self._new(after, barrier=barrier)
         transition.tool_length = any(e.kind is EventKind.FRAME and e.command.upper() in TOOL_LENGTH_CODES
                                      for e in events)
+        transition.ends = ends_program(block)
         return transition
 
     def _event_reason(self, events: list[Event]) -> str:
