@@ -32,6 +32,8 @@ class RewriterError(Exception):
 
     #: The exit code ``rewriter`` uses when this error fails a program.
     exit_code: int = EXIT_FAILED
+    #: The warnings of the program it fails, printed before it (a flow not followed says why a parameter is unknown).
+    warnings: tuple[str, ...] = ()
 
 
 #: Characters of a line shown under an error; a longer line is shown around the column.

@@ -279,6 +279,22 @@ def test_a_subprogram_not_in_the_file_an_m99_in_the_main_program_and_gotos_are_n
     assert isinstance(program.targets[0].slots[0].value, UnresolvedValue)  # file order: parameters unknown
 
 
+@pytest.mark.parametrize("line", ["o[150+50] call [1]", "o2 if [#1 GT 0] (a comment):w"])
+def test_an_o_word_line_the_grammar_cannot_read_stops_the_flow_being_followed(line):
+    # LinuxCNC's interp_test_sub.ngc calls o[150+50]; ngcgui's backlash.ngc has an editor's :w after an if.
+    # Before, the subroutine seemed never called (its move "not reached", left as written) or the if's
+    # endif was an error at the wrong line.
+    program = parse(f"#1 = 5\no200 sub\nG0 X#1\no200 endsub\n{line}\no2 endif\nG0 X2\n")
+    (warning,) = [d for d in program.diagnostics if d.code == "flow-not-followed"]
+    assert warning.line == 5 and "the O-word line 5" in warning.message
+    assert isinstance(program.targets[0].slots[0].value, UnresolvedValue)  # the sub's move: not known, not skipped
+
+
+def test_an_o_number_is_a_number():
+    # LinuxCNC reads O0100 and O100 as the same O-word (its G71test1_L2R.ngc opens one and closes the other).
+    assert xs("O0100 sub\nG0 X[#1 * 2]\nO100 endsub\nO00100 call [4]\n") == [8.0]
+
+
 def test_a_long_running_program_is_stopped_by_the_line_bound(monkeypatch):
     from rewriter.dialects.gcode import flow as _gcode_flow
 

@@ -256,3 +256,10 @@ def test_the_summary_counts_the_targets_left_as_written(tmp_path, capsys):
     assert code == 0
     assert capsys.readouterr().err.splitlines()[-1] == (
         "1 program rewritten, 0 unchanged, 0 failed; 1 target left as written (see the warnings)")
+
+
+def test_with_q_the_summary_says_where_the_reasons_are(tmp_path, capsys):
+    code, _ = rewrite(tmp_path, "G21 G90\nG0 Y100\nG0 X150 Y100 C0\n", PREXYT, "-q")
+    assert code == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "1 program rewritten, 0 unchanged, 0 failed; 1 target left as written (run without -q to see why)"]

@@ -309,3 +309,13 @@ def test_python_dash_m_rewriter_runs_the_command_line():
 
     done = subprocess.run([sys.executable, "-m", "rewriter", "--version"], capture_output=True, text=True)
     assert done.returncode == 0 and done.stdout.strip() == "rewriter 0.1.0"
+
+
+def test_a_failed_program_shows_its_warnings_with_its_errors(tmp_path, capsys):
+    # The error says only that X is a parameter; the warning before it says why nothing knows it.
+    program = write(tmp_path, "sub.ngc", b"G21 G90\n#1 = 5\no200 sub\nG0 X#1 Y0 Z0\no200 endsub\no[100+100] call\n")
+    err = rewrite_fails(capsys, program, signature=GANTRY)
+    warning = err.index("sub.ngc:6:1: warning: the program's flow depends on what the O-word line 6 does")
+    assert warning < err.index("sub.ngc:4:1: unresolved target: G0: X is parameter '#1'")
+    assert main(["rewrite", str(program), "-s", GANTRY, "-o", str(tmp_path / "out.ngc"), "-q"]) == EXIT_FAILED
+    assert "warning" not in capsys.readouterr().err  # -q: the errors alone

@@ -36,7 +36,8 @@ def add_unresolved_argument(parser: argparse.ArgumentParser) -> None:
     """--unresolved, shared by rewrite, simulate and review."""
     parser.add_argument("--unresolved", type=Unresolved, choices=list(Unresolved), default=Unresolved.ERROR,
                         help="targets whose position cannot be known offline fail the program (default) or are "
-                             "left as written, with a warning")
+                             "left as written, with a warning (moves before the program states an axis, or after "
+                             "homing, are left as written with a warning either way: see --start)")
 
 
 def add_path_arguments(parser: argparse.ArgumentParser) -> None:

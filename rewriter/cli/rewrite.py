@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     if args.programs == ["-"]:
         return _run_stdio(args, signature, options)
     jobs = _jobs(args, signature, options)
-    summary = Summary(check=args.check)
+    summary = Summary(check=args.check, quiet=args.quiet)
     reports = []
     for done, outcome in enumerate(_execute(jobs, args.jobs), start=1):
         summary.add(outcome)

@@ -52,6 +52,7 @@ class Summary:
     counts: dict[Status, int] = field(default_factory=lambda: {s: 0 for s in Status})
     internal: int = 0  # failed programs whose failure is a bug of the rewriter (exit code 125)
     left_as_written: int = 0  # targets the rewritten programs leave as written, each with its warning
+    quiet: bool = False  # -q: the warnings are not shown
 
     def add(self, outcome: FileOutcome) -> None:
         self.counts[outcome.status] += 1
@@ -79,7 +80,8 @@ class Summary:
         noun = "program" if changed == 1 else "programs"
         internal = f" ({self.internal} internal error{'s' if self.internal != 1 else ''})" if self.internal else ""
         left = self.left_as_written
-        kept = f"; {left} target{'s' if left != 1 else ''} left as written (see the warnings)" if left else ""
+        where = "run without -q to see why" if self.quiet else "see the warnings"
+        kept = f"; {left} target{'s' if left != 1 else ''} left as written ({where})" if left else ""
         return (f"{changed} {noun} {verb}, {self.counts[Status.UNCHANGED]} unchanged, "
                 f"{self.counts[Status.FAILED]} failed{internal}{kept}")
 
@@ -94,7 +96,7 @@ def failed(path: str, error: BaseException) -> FileOutcome:
         message = str(error)
         if path not in message:
             message = f"{path}: {message}"
-        return FileOutcome(path, Status.FAILED, message=message, exit_code=error.exit_code)
+        return FileOutcome(path, Status.FAILED, message=message, exit_code=error.exit_code, warnings=error.warnings)
     return FileOutcome(path, Status.FAILED, exit_code=EXIT_INTERNAL, message=(
         f"{path}: internal error: {type(error).__name__}: {error} "
         "(please report this; nothing was written for this program)"))

@@ -306,8 +306,7 @@ class _Stages:
         if self.batch is not None and not options.undo:
             self.errors += _limit_errors(program, self.signature, self.batch)
             if self.errors and not np.isfinite(self.batch.correction.values).all():
-                # A target out of reach has no corrected value to spell: report what is known now.
-                raise self.errors[0] if len(self.errors) == 1 else MultipleErrors(self.errors)
+                self.raise_errors()  # a target out of reach has no corrected value to spell: what is known now
 
     def plan(self) -> dict[tuple[int, int], str]:
         """The edits, one per place; returns the lines whose runs no edit serves, with the reason."""
@@ -347,7 +346,16 @@ class _Stages:
             self.errors += _line_length_errors(self.source, self.edits, self.options.line_length)
             self.errors += overflow_errors(self.program, {p.target.span.start: len(p.pieces) for p in self.planned})
         if self.errors:
-            raise self.errors[0] if len(self.errors) == 1 else MultipleErrors(self.errors)
+            self.raise_errors()
+
+    def raise_errors(self) -> None:
+        """The errors found so far, in file order and each once (a line in a loop fails the same way on every
+        run), as one error, with the program's warnings (which often say why)."""
+        errors = list({e.render(): e for e in sorted(self.errors, key=lambda e: (e.location.line,
+                                                                                  e.location.column))}.values())
+        error = errors[0] if len(errors) == 1 else MultipleErrors(errors)
+        error.warnings = tuple(self.warnings)
+        raise error
 
     def splice(self) -> RewriteResult:
         """The edits applied to the original text, the output read back and checked, and what to report."""

@@ -884,7 +884,8 @@ class Tracker:
             registers = sorted({name for i in unknown for name, _ in levels[i].unknown})
             rotated = [self.offsets.rotated[r.removesuffix(" rotated")] for r in registers
                        if r.removesuffix(" rotated") in self.offsets.rotated]
-            what = "machine coordinates (G53)" if machine else f"this frame ({self.offsets.current}, G92)"
+            g92 = ", G92" if "G92" in registers else ""  # the G92 offset is part of the frame: named when unknown
+            what = "machine coordinates (G53)" if machine else f"this frame ({self.offsets.current}{g92})"
             why = rotated[0] if rotated else "; ".join(_register_text(r) for r in registers)
             return (f"the offset between {what} and the robot's frame (the program's at its first robot "
                     f"target) is unknown ({why}); set it in the program with G10 L2, or give the origins "

@@ -289,6 +289,8 @@ class _TreeReader:
 
     def oword(self, node: Tree) -> tuple[str, str]:
         name = str(node.children[0])[1:].translate(_BLANKS).lower()
+        if name.isdigit():
+            name = str(int(name))  # a number, as LinuxCNC reads it: O0100 and O100 are one O-word
         keyword = str(node.children[1]).lower() if len(node.children) > 1 else ""
         return name, keyword
 

@@ -22,6 +22,8 @@ with :class:`NotFollowed` and the caller reads the program in file order.
 
 from __future__ import annotations
 
+import re
+
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -66,6 +68,10 @@ class Line:
     error: LineSyntaxError | None = None
 
 
+#: The start of an O-word line (after a block delete and a line number): o100, o<name>, o[expression].
+_OWORD_START = re.compile(r"[ \t]*(?:/[ \t]*)?(?:n[ \t]*\d[\d. \t]*)?o[ \t]*[\d<\[]", re.IGNORECASE)
+
+
 class NotFollowed(Exception):
     """The flow depends on something the rewriter cannot know offline."""
 
@@ -98,6 +104,7 @@ class Runner:
         self.interpret = interpret
         self.unparsed = unparsed
         self.params = Parameters()
+        self.unread_owords()
         self.structure = self.scan()
         self.runs = [0] * len(lines)
         self.iterations = 0
@@ -110,6 +117,16 @@ class Runner:
         self.repeatable = self._repeatable()  # per line: inside a subroutine or loop (it may run again)
 
     # --- before running: matching O-words ----------------------------------------
+
+    def unread_owords(self) -> None:
+        """An O-word line the grammar cannot read (``o[150+50] call``, ``o<l20> if [...] (c):w``): which lines run,
+        and how often, is not known (a subroutine that seems not to be called may be, a block may not close)."""
+        for line in self.lines:
+            if line.block is None and _OWORD_START.match(self.text, line.span.start, line.span.end):
+                assert line.error is not None
+                where = self.locate(line.span.start)
+                raise NotFollowed(line.span.start, f"what the O-word line {where.line} does (the rewriter cannot "
+                                                   f"read it: {line.error.message})")
 
     def scan(self) -> Structure:
         structure = Structure()

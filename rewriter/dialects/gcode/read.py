@@ -172,8 +172,8 @@ def _evaluated(
     def unparsed(number: int, span: Span, error: LineSyntaxError) -> None:
         extractor.unparsed(number, span, error.offset, error.message)
 
-    runner = Runner(source.text, lines, source.location, extractor.block, unparsed)
     try:
+        runner = Runner(source.text, lines, source.location, extractor.block, unparsed)
         runner.run()
     except NotFollowed as stop:
         location = source.location(stop.offset)
