@@ -319,3 +319,14 @@ def test_a_failed_program_shows_its_warnings_with_its_errors(tmp_path, capsys):
     assert warning < err.index("sub.ngc:4:1: unresolved target: G0: X is parameter '#1'")
     assert main(["rewrite", str(program), "-s", GANTRY, "-o", str(tmp_path / "out.ngc"), "-q"]) == EXIT_FAILED
     assert "warning" not in capsys.readouterr().err  # -q: the errors alone
+
+
+def test_warnings_come_in_file_order_and_a_line_run_in_a_loop_says_its_once(tmp_path, capsys):
+    program = write(tmp_path, "probe.ngc", b"G21 G90\n#1 = 0\no1 while [#1 LT 3]\nG38.2 Z-5 F50\nG0 Z10\n"
+                                           b"#1 = [#1 + 1]\no1 endwhile\nG0 X10 Y10 Z10\n")
+    out = tmp_path / "out.ngc"
+    assert main(["rewrite", str(program), "-s", GANTRY, "-o", str(out)]) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if ": warning: " in line]
+    assert [w.split(":")[1] for w in warnings] == sorted((w.split(":")[1] for w in warnings), key=int)
+    (probe,) = [w for w in warnings if "G38.2" in w]
+    assert probe.startswith(f"{program}:4:1: warning: left as written: G38.2") and probe.endswith("(on 3 runs of the line)")

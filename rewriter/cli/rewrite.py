@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -304,14 +306,24 @@ def _streamed(job: Job, signature: Signature) -> FileOutcome | None:
                        warnings=streamed.warnings)
 
 
+_PLACE = re.compile(r":(\d+):(\d+): ")
+
+
+def _place(message: str) -> tuple[int, int]:
+    """The line and column a ``path:line:col: ...`` message names (0, 0 for one that names none)."""
+    found = _PLACE.search(message)
+    return (int(found[1]), int(found[2])) if found else (0, 0)
+
+
 def _print_outcome(args: argparse.Namespace, outcome: FileOutcome, done: int, total: int) -> None:
     if sys.stderr.isatty() and total >= _PROGRESS_MIN:
         print(f"\r\033[K[{done}/{total}] {outcome.path}", end="", file=sys.stderr, flush=True)
         if done == total:
             print(file=sys.stderr)
-    for warning in outcome.warnings:
-        if not args.quiet:
-            print(warning, file=sys.stderr)
+    if not args.quiet:
+        # In file order; a line in a loop says the same on every run: once, with how many.
+        for warning, times in sorted(Counter(outcome.warnings).items(), key=lambda item: _place(item[0])):
+            print(warning if times == 1 else f"{warning} (on {times} runs of the line)", file=sys.stderr)
     if outcome.status is Status.FAILED:
         print(f"error: {outcome.message}", file=sys.stderr)
     elif outcome.diff:
