@@ -10,6 +10,7 @@ line and the output file.
 
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 
@@ -36,7 +37,8 @@ def test_targets_under_a_fanuc_rotation_are_refused_naming_it(tmp_path, capsys):
     assert code == EXIT_FAILED and not out.exists()
     assert "in.ngc:4:1: unsupported: G1: G68 at 3:1 (coordinate rotation on Fanuc and Haas" in err
     assert "in.ngc:5:1: unsupported: G1: G68 at 3:1" in err
-    assert "in.ngc:3:" not in err and "in.ngc:7:" not in err  # G69 ends it; the next line states every axis
+    # No error on the G68 line itself (its warning says what it is), nor after G69 ends it (the line states every axis).
+    assert not re.search(r"in\.ngc:[37]:\d+: (unsupported|unresolved)", err)
 
 
 def test_under_warn_the_lines_under_a_rotation_come_back_as_written_and_the_rest_is_compensated(tmp_path, capsys):
