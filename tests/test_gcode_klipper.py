@@ -151,3 +151,11 @@ def test_the_streaming_lane_takes_a_print_with_klipper_settings_and_agrees(tmp_p
     whole = rewrite_text(SourceText(text, str(program)), Dialect.GCODE, signature, RewriteOptions(max_deviation=None))
     assert (tmp_path / "lane.gcode").read_text() == whole.text
     assert whole.text != text
+
+
+@pytest.mark.parametrize("line", ["var count = 0", "set var.count = var.count + 1", "while iterations < 3"])
+def test_a_reprapfirmware_meta_command_is_a_line_not_read_not_a_klipper_macro(line):
+    program = parse_program(SourceText(f"G0 X1 Y1 Z1\n{line}\nG0 X2\n", "in.gcode"), Dialect.GCODE)
+    (diagnostic,) = program.diagnostics
+    assert diagnostic.code == "unparsed-line" and "RepRapFirmware meta command" in diagnostic.message
+    assert [i.kind for i in program.items if isinstance(i, Event)] == [EventKind.UNPARSED]

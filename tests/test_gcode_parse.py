@@ -515,15 +515,17 @@ def test_the_fast_reader_and_lark_agree_on_generated_lines(line):
     assert lark_block(text, span) == fast
 
 
-@pytest.mark.parametrize("text, kept", [
-    ("G0 X1 Y1\nM30\nG0 X2 Y2\nG1 X3\n%\n", 1),  # after the end: not read as targets
-    ("G0 X1 Y1\n/M30\nG0 X2 Y2\n", 2),  # a block-deleted M30 may not run: the line after it may
-    ("G0 X1 Y1 M2\nG0 X2 Y2\n", 1),  # the move on the M2 line runs first
+@pytest.mark.parametrize("text, kept, warned", [
+    ("G0 X1 Y1\nM30\nG0 X2 Y2\nG1 X3\n%\n", 1, [3, 4]),  # after the end: not targets, each warned about
+    ("G0 X1 Y1\n/M30\nG0 X2 Y2\n", 2, []),  # a block-deleted M30 may not run: the line after it may
+    ("G0 X1 Y1 M2\nG0 X2 Y2\n", 1, [2]),  # the move on the M2 line runs first
+    ("#1 = 2\nG0 X#1 Y1\n/M30\nG0 X2 Y2\n", 2, []),  # the runner reads the block-deleted M30 the same way
 ])
-def test_nothing_after_the_programs_m2_or_m30_is_a_target(text, kept):
+def test_nothing_after_the_programs_m2_or_m30_is_a_target(text, kept, warned):
     program = parse(text)
     assert len(program.targets) == kept
-    notes = [d for d in program.diagnostics if d.code == "not-executed"]
-    assert len(notes) == (kept == 1)
-    if notes:
-        assert notes[0].line == (3 if "M30" in text else 2) and "after the program's end" in notes[0].message
+    after = [d for d in program.diagnostics if d.code == "after-end"]
+    assert [d.line for d in after] == warned
+    for warning in after:
+        assert warning.severity is Severity.WARNING and warning.message.startswith("left as written: G")
+        assert "Grbl would run it, uncompensated" in warning.message

@@ -15,11 +15,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from independent import ROOT, gantry_data, gantry_landing
 
 from rewriter.cli import EXIT_FAILED, main
 from rewriter.dialects import parse_program
 from rewriter.ir import Dialect, Event, EventKind
+from rewriter.pipeline.columnar import rewrite_file
+from rewriter.pipeline.rewrite import RewriteOptions, rewrite_text
+from rewriter.robot.signature import load_signature
 from rewriter.text.source import SourceText
 
 GANTRY = ROOT / "signatures" / "cartesian-example.toml"
@@ -90,11 +94,34 @@ def test_g80_right_after_homing_is_mesh_levelling_and_leaves_the_axes_unstated(t
                         homed(tmp_path))
     err = capsys.readouterr().err
     assert code == 0, err
-    assert "in.gcode:9:1: note: G80 right after homing, with no canned cycle to cancel, is read as Prusa's" in err
+    assert "in.gcode:9:1: note: G80 right after G28 with flags, with no canned cycle to cancel, is read as Prusa's" in err
     lines = out.splitlines()
     assert "X" not in lines[-2] and "Y" not in lines[-2]
     landed = gantry_landing(gantry_data(), last_position(out, (np.nan, np.nan, np.nan)))
     assert np.abs(landed - [60.0, 3.0, 0.2]).max() < 1e-4
+
+
+def test_prusas_g80_with_a_region_probes_it_and_moves_nothing(tmp_path, capsys):
+    # Prusa's firmware 3.14 levels a region: G80 X50 Y50 W100 H100. Its X and Y are no move to compensate.
+    code, out = rewrite(tmp_path, START + "G80 X50 Y50 W100 H100\nG1 Z0.2 F720\nG1 X60 Y3 F1000\n", homed(tmp_path))
+    assert code == 0, capsys.readouterr().err
+    lines = out.splitlines()
+    assert lines[-3] == "G80 X50 Y50 W100 H100" and "X" not in lines[-2]
+    landed = gantry_landing(gantry_data(), last_position(out, (np.nan, np.nan, np.nan)))
+    assert np.abs(landed - [60.0, 3.0, 0.2]).max() < 1e-4
+
+
+def test_a_g80_in_a_safety_line_after_a_bare_g28_is_linuxcncs_cycle_cancel(tmp_path, capsys):
+    # LinuxCNC and Grbl programs home with G28 or $H and then write G17 G21 G40 G49 G80 G90: the axes stay home.
+    for homing in ("G28", "$H"):
+        code, out = rewrite(tmp_path, f"G21 G90\n{homing}\nG17 G21 G40 G49 G80 G90\nG0 Z5\n", homed(tmp_path))
+        err = capsys.readouterr().err
+        assert code == 0, err
+        assert "mesh" not in err
+        moved = out.splitlines()[-1]
+        assert "X" in moved and "Y" in moved  # held at home, corrected
+        landed = gantry_landing(gantry_data(), last_position(out, (10.0, 5.0, 20.0)))
+        assert np.abs(landed - [10.0, 5.0, 5.0]).max() < 1e-4
 
 
 def test_a_g80_that_follows_a_move_is_linuxcncs_cycle_cancel(tmp_path, capsys):
@@ -107,7 +134,37 @@ def test_a_g80_that_follows_a_move_is_linuxcncs_cycle_cancel(tmp_path, capsys):
     assert np.abs(landed - [120.0, 100.0, 10.0]).max() < 1e-4
 
 
+@pytest.mark.parametrize("text, parens", [
+    ("; sliced\nM117 Printing (1/2)\nG1 X10 Y10 Z1 F100\n", False),  # a message's brackets are text
+    ("SET_DISPLAY_TEXT MSG=Layer(1)\nG1 X10 Y10 Z1 F100\n", False),  # so are a Klipper command's
+    ("M862.3 P \"MK3S(+)\"\nM104 S215\nG1 X10 Y10 Z1 F100\n", False),  # no comment at all, a printer's codes
+    ("G21 G90\nG1 X10 Y10 Z1 F100\n", True),  # no comment, no printer: Fanuc and Haas read no ;
+    ("G1 X10 Y10 Z1 F100 (feed)\nM104 S0 ; off\n", True),  # a ( ) comment
+])
+def test_the_marker_follows_the_files_comments_and_a_printers_firmware(tmp_path, capsys, text, parens):
+    code, out = rewrite(tmp_path, text, GANTRY)
+    assert code == 0, capsys.readouterr().err
+    first = out.splitlines()[0]
+    assert first.startswith("(compensated by rewriter" if parens else "; compensated by rewriter"), first
+
+
 def test_the_marker_of_a_file_whose_brackets_are_all_in_semicolon_comments_is_a_semicolon_comment(tmp_path, capsys):
     code, out = rewrite(tmp_path, START + "G1 X60 Y50 Z0.2 F720\n", GANTRY)
     assert code == 0, capsys.readouterr().err
     assert out.splitlines()[0].startswith("; compensated by rewriter")  # Marlin reads no ( ) comment
+
+
+def test_the_lane_hands_a_prusa_start_to_the_whole_file_reader_and_says_what_it_says(tmp_path):
+    # The lane reads each line alone, so it cannot tell Prusa's G80 from a cycle cancel: it declines G28 W, and
+    # the head (through the G80) goes through the whole-file pipeline, whose note the lane passes on.
+    body = "".join(f"G1 X{100 + i % 50} Y{90 + i % 7} E0.1\n" for i in range(20000))  # a head is worth it
+    text = "G90\nM83\nG28 W\nG80 ; mesh bed leveling\nG1 X60 Y3 Z0.2 F720\n" + body  # every axis stated at once
+    program = tmp_path / "print.gcode"
+    program.write_text(text)
+    signature = load_signature(homed(tmp_path))
+    options = RewriteOptions(max_deviation=None)
+    streamed = rewrite_file(program, tmp_path / "lane.gcode", signature, None, head_options=options)
+    whole = rewrite_text(SourceText(text, str(program)), Dialect.GCODE, signature, options)
+    assert (tmp_path / "lane.gcode").read_text() == whole.text
+    assert [w for w in streamed.warnings if "mesh bed levelling" in w] == \
+        [w for w in whole.warnings if "mesh bed levelling" in w] != []

@@ -322,11 +322,21 @@ def test_a_failed_program_shows_its_warnings_with_its_errors(tmp_path, capsys):
 
 
 def test_warnings_come_in_file_order_and_a_line_run_in_a_loop_says_its_once(tmp_path, capsys):
-    program = write(tmp_path, "probe.ngc", b"G21 G90\n#1 = 0\no1 while [#1 LT 3]\nG38.2 Z-5 F50\nG0 Z10\n"
-                                           b"#1 = [#1 + 1]\no1 endwhile\nG0 X10 Y10 Z10\n")
+    # The G38.2's warning comes from tracking, the first move's (X unstated: on the PreXYT the correction of Y
+    # and C depends on it) from correcting, which runs after: they are printed by line all the same.
+    program = write(tmp_path, "probe.ngc", b"G21 G90\nG0 Y100\n#1 = 0\no1 while [#1 LT 3]\nG38.2 Y90 F50\n"
+                                           b"#1 = [#1 + 1]\no1 endwhile\nG0 X150 Y100 C0\n")
     out = tmp_path / "out.ngc"
-    assert main(["rewrite", str(program), "-s", GANTRY, "-o", str(out)]) == 0
+    assert main(["rewrite", str(program), "-s", PREXYT, "-o", str(out)]) == 0
     warnings = [line for line in capsys.readouterr().err.splitlines() if ": warning: " in line]
-    assert [w.split(":")[1] for w in warnings] == sorted((w.split(":")[1] for w in warnings), key=int)
-    (probe,) = [w for w in warnings if "G38.2" in w]
-    assert probe.startswith(f"{program}:4:1: warning: left as written: G38.2") and probe.endswith("(on 3 runs of the line)")
+    assert [w.split(":")[1] for w in warnings] == ["2", "5"]
+    assert warnings[1].startswith(f"{program}:5:1: warning: left as written: G38.2")
+    assert warnings[1].endswith("(on 3 runs of the line)")
+
+
+def test_standard_input_shows_a_failed_programs_warnings_too(tmp_path, capsys, monkeypatch):
+    text = b"G21 G90\n#1 = 5\no200 sub\nG0 X#1 Y0 Z0\no200 endsub\no[100+100] call\n"
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text)))
+    assert main(["rewrite", "-", "-s", GANTRY, "--dialect", "gcode"]) == EXIT_FAILED
+    err = capsys.readouterr().err
+    assert err.index("<stdin>:6:1: warning: the program's flow depends on") < err.index("<stdin>:4:1: unresolved")

@@ -306,6 +306,15 @@ def _streamed(job: Job, signature: Signature) -> FileOutcome | None:
                        warnings=streamed.warnings)
 
 
+def _print_warnings(args: argparse.Namespace, warnings: tuple[str, ...]) -> None:
+    """A program's warnings (unless -q), in file order; a line in a loop says the same on every run: once, with
+    how many."""
+    if args.quiet:
+        return
+    for warning, times in sorted(Counter(warnings).items(), key=lambda item: _place(item[0])):
+        print(warning if times == 1 else f"{warning} (on {times} runs of the line)", file=sys.stderr)
+
+
 _PLACE = re.compile(r":(\d+):(\d+): ")
 
 
@@ -320,10 +329,7 @@ def _print_outcome(args: argparse.Namespace, outcome: FileOutcome, done: int, to
         print(f"\r\033[K[{done}/{total}] {outcome.path}", end="", file=sys.stderr, flush=True)
         if done == total:
             print(file=sys.stderr)
-    if not args.quiet:
-        # In file order; a line in a loop says the same on every run: once, with how many.
-        for warning, times in sorted(Counter(outcome.warnings).items(), key=lambda item: _place(item[0])):
-            print(warning if times == 1 else f"{warning} (on {times} runs of the line)", file=sys.stderr)
+    _print_warnings(args, outcome.warnings)
     if outcome.status is Status.FAILED:
         print(f"error: {outcome.message}", file=sys.stderr)
     elif outcome.diff:
@@ -341,9 +347,12 @@ def _run_stdio(args: argparse.Namespace, signature: str, options: RewriteOptions
     data = sys.stdin.buffer.read()
     source = SourceText.from_bytes(data, "<stdin>")
     with internal_errors_name("<stdin>"):
-        result = rewrite_text(source, dialect_of("-", args.dialect), load_signature_cached(signature), options)
-    for warning in result.warnings:
-        print(warning, file=sys.stderr)
+        try:
+            result = rewrite_text(source, dialect_of("-", args.dialect), load_signature_cached(signature), options)
+        except RewriterError as error:
+            _print_warnings(args, error.warnings)  # before the error, which the command line prints
+            raise
+    _print_warnings(args, result.warnings)
     if args.check:
         return 1 if result.changed else 0
     if args.diff:

@@ -77,24 +77,41 @@ def safe_comment_text(text: str) -> str:
 
 
 def uses_parens(text: str) -> bool:
-    """A G-code file's comment habit: ( ) unless it has ``;`` comments and no ( ) comment."""
-    return ";" not in text or has_paren_comment(text)
+    """A G-code file's comment habit: ``( )`` where it has a ( ) comment, or neither comment and no sign of a
+    printer; else ``;``."""
+    return comment_in_parens(has_paren_comment(text), ";" in text, PRINTER_CODE.search(text) is not None)
+
+
+def comment_in_parens(paren_comment: bool, semicolon: bool, printer: bool) -> bool:
+    """The marker's syntax from what the whole file has: a ( ) comment; a ``;``; a printer's codes.
+
+    Fanuc and Haas read no ``;`` comment (``;`` ends a block there), and Marlin, Prusa's and Klipper's
+    firmware read no ( ) comment, so a file that shows neither habit gets ( ) unless it is a printer's.
+    """
+    return paren_comment or not (semicolon or printer)
 
 
 def has_paren_comment(text: str) -> bool:
-    """A ``(`` outside ``;`` comments in ``text`` (whole lines).
+    """A ( ) comment in ``text`` (whole lines): a ``(`` outside ``;`` comments, quoted text, Marlin's M117/M118
+    message and Klipper's command arguments (``; sets acceleration (P, T)``, ``M117 Layer (1/2)``).
 
-    A slicer's ``; sets acceleration (P, T)`` is a ``;`` comment with brackets in it: Marlin reads no
-    ( ) comment by default, so a marker in ( ) would be a command it does not know. Each ``(`` is looked
-    at once (a CAM file's first is a comment; a slicer's few are in ``;`` comments).
+    Each ``(`` is looked at once (a CAM file's first is a comment; a slicer's few are in text of those kinds).
     """
     at = text.find("(")
     while at >= 0:
         line_start = max(text.rfind("\n", 0, at), text.rfind("\r", 0, at)) + 1
-        if text.find(";", line_start, at) < 0:
+        before = text[line_start:at]
+        if ";" not in before and before.count('"') % 2 == 0 and not _TEXT_LINE.match(before):
             return True
         at = text.find("(", at + 1)
     return False
+
+
+#: A line whose rest is text, not words: Marlin's M117/M118, a Klipper command (rewriter.dialects.gcode's grammar).
+_TEXT_LINE = re.compile(r"[ \t]*(?:n[ \t]*\d+[ \t]*)?(?:m[ \t]*11[78]|[a-z][a-z0-9]*_|[a-z]{2})", re.IGNORECASE)
+#: A 3D printer's codes: temperatures (M104, M109, M140, M190), extrusion modes (M82, M83), a Klipper command.
+PRINTER_CODE = re.compile(r"(?<![\w.])M(?:10[49]|140|190|8[23])(?![\d.])|^[ \t]*[a-z][a-z0-9]*_[a-z0-9_]*(?![^ \t\r\n;])",
+                          re.IGNORECASE | re.MULTILINE)
 
 
 def insertion_point(source: SourceText, dialect: Dialect) -> int:

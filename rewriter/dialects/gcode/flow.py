@@ -229,7 +229,7 @@ class Runner:
             if word.letter != "M" or word.number is None:
                 continue
             code = gm.code_name("M", word.number)
-            if code in ("M2", "M30"):
+            if code in ("M2", "M30") and gm.ends_program(block):
                 return None
             if code == "M98":
                 return self._m98(pc, block, word)

@@ -8,8 +8,12 @@ The tables follow LinuxCNC's G-code reference (``docs/src/gcode/g-code.adoc``,
 from __future__ import annotations
 
 import re
+from typing import TYPE_CHECKING
 
 from rewriter.ir import MotionKind, Reference, Role
+
+if TYPE_CHECKING:
+    from rewriter.dialects.gcode.block import Block
 
 #: Letters whose numbers are axis positions (E is the Marlin extruder).
 AXES = frozenset("XYZABCUVWE")
@@ -136,9 +140,20 @@ KLIPPER_SETTINGS = frozenset({
     # back (SAVE_GCODE_STATE, then RESTORE_GCODE_STATE MOVE=1) before the program goes on.
     "TIMELAPSE_TAKE_FRAME",
 })
+#: RepRapFirmware's meta commands (its GCode-Meta-Commands docs), whose lines look like a Klipper command: flow
+#: and variables, which the rewriter does not run (``echo`` only prints).
+RRF_META_COMMANDS = frozenset({"IF", "ELIF", "ELSE", "WHILE", "BREAK", "CONTINUE", "ABORT", "VAR", "GLOBAL", "SET"})
 #: Klipper commands that change what later positions mean (an offset, a set position, a restored state).
 KLIPPER_FRAME_COMMANDS = frozenset({"SET_GCODE_OFFSET", "SET_KINEMATIC_POSITION", "RESTORE_GCODE_STATE"})
 _KLIPPER_NAME = re.compile(r"[A-Z][A-Z0-9]*_[A-Z0-9_]*|[A-Z]{2}[A-Z0-9_]*")
+
+
+def ends_program(block: Block) -> bool:
+    """An M2 or M30 that runs for sure (not behind a block delete ``/``, which may skip it): the program ends.
+
+    Read by the runner (rewriter.dialects.gcode.flow), the file-order reader and the streaming lane alike.
+    """
+    return not block.block_delete and any(w.letter == "M" and w.number in (2.0, 30.0) for w in block.words)
 
 
 def moves_on_its_own(command: str) -> bool:

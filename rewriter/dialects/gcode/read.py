@@ -74,48 +74,40 @@ def parse_gcode(source: SourceText, *, fast_path: bool = True) -> Program:
     reader = _READER if fast_path else BlockReader(use_fast_path=False)
     extractor = _Extractor(source.text, use_plans=fast_path)
     evaluate = False
-    end = 0  # the line of the first M2 or M30, after which nothing runs when read in file order
-    after_end: list[int] = []  # the lines with words after it
+    end = 0  # the line of the first M2 or M30: when read in file order, LinuxCNC runs nothing after it
     for number, span in enumerate(line_spans(source.text), start=1):
         try:
             block = reader.read(source.text, span)
         except LineSyntaxError as error:
             extractor.unparsed(number, span, error.offset, error.message)
-            after_end += [number] if end else []
             continue
         evaluate = evaluate or _needs_evaluator(block)
         extractor.block(number, block)
-        if end and _has_words(block):
-            after_end.append(number)
-        elif not end and ends_program(block):
+        if not end and gm.ends_program(block):
             end = number
     in_file_order = Program(
         source, Dialect.GCODE, tuple(extractor.items), tuple(extractor.diagnostics)
     )
     if evaluate:  # the runner knows where the program ends, subroutines and all
         return _evaluated(source, reader, fast_path, in_file_order)
-    return _ended(in_file_order, end, after_end) if after_end else in_file_order
+    return _ended(in_file_order, end) if end else in_file_order
 
 
-def ends_program(block: Block) -> bool:
-    """An M2 or M30 that runs (not behind a block delete ``/``): the program ends after the line.
+def _ended(program: Program, end: int) -> Program:
+    """A program read in file order, ended by its M2 or M30 at line ``end``: what follows is no target.
 
-    Read in file order (a program without O-words), nothing after it runs; the runner of
-    :mod:`rewriter.dialects.gcode.flow` decides for the others.
+    LinuxCNC and Fanuc-style controllers stop there; Grbl resets its modes and goes on with the lines a sender
+    streams after it. So a move after it is left as written with a warning, not compensated and not refused.
     """
-    return not block.block_delete and any(w.letter == "M" and w.number in (2.0, 30.0) for w in block.words)
-
-
-def _ended(program: Program, end: int, after: list[int]) -> Program:
-    """A program read in file order without what follows its M2 or M30 at line ``end``, with a note."""
-    items = tuple(item for item in program.items if item.line <= end)
+    after = [item for item in program.items if item.line > end]
+    if not after:
+        return program
+    warnings = tuple(Diagnostic(t.line, t.column, Severity.WARNING, "after-end", (
+        f"left as written: {t.command}: it comes after the program's end (line {end}), where LinuxCNC and "
+        "Fanuc-style controllers stop; Grbl would run it, uncompensated")) for t in after if isinstance(t, Target))
     diagnostics = tuple(d for d in program.diagnostics if d.line <= end)
-    return replace(program, items=items, diagnostics=(*diagnostics, _not_reached(after[0], after[-1])))
-
-
-def _has_words(block: Block) -> bool:
-    return block.kind is not BlockKind.PERCENT and (
-        block.kind is not BlockKind.WORDS or bool(block.words or block.flags or block.assigns))
+    return replace(program, items=tuple(item for item in program.items if item.line <= end),
+                   diagnostics=diagnostics + warnings)
 
 
 def _not_reached(first: int, last: int) -> Diagnostic:
@@ -292,7 +284,11 @@ class _Extractor:
     def klipper(self, block: Block) -> None:
         """A Klipper extended command: a setting, a change of what positions mean, or a macro that may move."""
         name = block.setting
-        if name in gm.KLIPPER_SETTINGS:
+        if name in gm.KLIPPER_SETTINGS or name == "ECHO":
+            return
+        if name in gm.RRF_META_COMMANDS:
+            self.keep_unparsed(block.span, block.first, f"{name.lower()} is a RepRapFirmware meta command (flow or a "
+                               "variable), which the rewriter does not run", False)
             return
         if name in gm.KLIPPER_FRAME_COMMANDS:
             self.warn(block.first, "klipper-frame", f"{name} changes what later positions mean, which the rewriter "
@@ -387,9 +383,10 @@ class _Extractor:
         cycle_before = self.modal.motion_mode is not None and gm.MOTION.get(self.modal.motion_mode) is MotionKind.CANNED
         modal = self.apply_modal(line, block)
         self.frame_events(line, block)
-        if not cycle_before and any(name == "G80" for name, _ in line.motions) and self.just_homed():
+        mesh = not cycle_before and any(name == "G80" for name, _ in line.motions) and self.just_homed_by_marlin()
+        if mesh:  # its X Y W H, if any, are the region it probes (Prusa's firmware 3.14), not a move
             self.mesh_levelling(block, next(w for n, w in line.motions if n == "G80"))
-        if not self.codes_of_others(block, line):
+        if not self.codes_of_others(block, line) and not mesh:
             self.motion(block, line, modal)
         for name, word in codes:
             # M98 and M99 move the flow elsewhere, unless the runner follows them (rewriter.dialects.gcode.flow).
@@ -398,20 +395,24 @@ class _Extractor:
             elif name in gm.RETURN_CODES and not (name == "M99" and self.follows_calls):
                 self.event(EventKind.RETURN, word.offset, block.span, name)
 
-    def just_homed(self) -> bool:
-        """Whether the machine has been homed (G28, G30, $H) and has not moved since."""
+    def just_homed_by_marlin(self) -> bool:
+        """Whether the machine was homed by a G28 with Marlin's flags (Prusa's ``G28 W``) and has not moved since.
+
+        LinuxCNC and Grbl programs home with a bare G28 or $H and then often write G80 in a safety line,
+        where it cancels a canned cycle; Prusa's start code always homes with ``G28 W`` right before its G80.
+        """
         for item in reversed(self.items):
             if isinstance(item, Target):
                 return False
             if item.kind is EventKind.HOME:
-                return item.command.upper() in ("G28", "G30", "$H")
+                return item.command.upper() == "G28" and bool(item.text)
         return False
 
     def mesh_levelling(self, block: Block, word: Word) -> None:
-        """A G80 right after homing, with no canned cycle to cancel, is Prusa's mesh bed levelling."""
-        self.warn(word.offset, "mesh-levelling", "G80 right after homing, with no canned cycle to cancel, is read "
-                  "as Prusa's mesh bed levelling, which probes the bed: where it leaves the axes is unknown, as "
-                  "at the start", Severity.NOTE)
+        """A G80 right after Marlin's G28 W, with no canned cycle to cancel, is Prusa's mesh bed levelling."""
+        self.warn(word.offset, "mesh-levelling", "G80 right after G28 with flags, with no canned cycle to cancel, is "
+                  "read as Prusa's mesh bed levelling, which probes the bed: where it leaves the axes is unknown, "
+                  "as at the start", Severity.NOTE)
         self.event(EventKind.HOME, word.offset, block.span, "G80")
 
     def apply_modal(self, line: _LineCodes, block: Block) -> ModalState:

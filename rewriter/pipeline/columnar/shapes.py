@@ -35,8 +35,8 @@ from rewriter.ir import (
     Target,
 )
 from rewriter.dialects.gcode.block import Block, BlockKind, LineSyntaxError, lark_block
-from rewriter.dialects.gcode.modal import TOOL_LENGTH_CODES
-from rewriter.dialects.gcode.read import _Extractor, ends_program
+from rewriter.dialects.gcode.modal import TOOL_LENGTH_CODES, ends_program
+from rewriter.dialects.gcode.read import _Extractor
 from rewriter.text.limits import MAX_LINE_LENGTH
 from rewriter.text.source import Span
 from rewriter.pipeline.track import CENTRE_AXIS, PLANE_AXES
@@ -97,7 +97,7 @@ class Transition:
     lower: bool = False
     arc: ArcShape | None = None  # a G2/G3 in the robot's plane
     tool_length: bool = False  # sets a tool length offset (G43, G43.1, G43.2, G49): noted after a target
-    ends: bool = False  # an M2 or M30: nothing after the line runs (rewriter.dialects.gcode.read.ends_program)
+    ends: bool = False  # an M2 or M30: nothing after the line runs (rewriter.dialects.gcode.modal.ends_program)
 
 
 @dataclass(frozen=True, slots=True)
@@ -236,6 +236,8 @@ class ShapeBook:
                 return f"{event.command} changes the work offset"
             if event.kind in (EventKind.UNPARSED, EventKind.MODE, EventKind.MARKER):
                 return f"a {event.kind.value} event"
+            if event.kind is EventKind.HOME and event.text:  # what a G80 after it is, the reader says from context
+                return f"{event.command} with Marlin's flags"
         return ""
 
     def _target(self, target: Target, line: str, after: ModalState, barrier: bool) -> Transition:

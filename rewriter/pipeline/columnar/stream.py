@@ -42,7 +42,14 @@ from rewriter.errors import InputError, VerificationError
 from rewriter.text.files import AtomicFile
 from rewriter.ir import Dialect
 from rewriter.text.limits import first_long_line
-from rewriter.pipeline.marker import MARKER_PHRASE, has_paren_comment, insertion_point, marker_text
+from rewriter.pipeline.marker import (
+    MARKER_PHRASE,
+    PRINTER_CODE,
+    comment_in_parens,
+    has_paren_comment,
+    insertion_point,
+    marker_text,
+)
 from rewriter.robot.signature import Signature
 from rewriter.text.source import SourceText
 
@@ -83,7 +90,7 @@ def chunks(path: Path, size: int = CHUNK_BYTES, start: int = 0) -> Iterator[str]
 def scan(path: Path) -> Scan:
     """Line breaks and comment habit of the whole file (as ``dominant_newline`` and the marker read them)."""
     crlf = lf = cr = 0
-    parens = semicolons = False
+    parens = semicolons = printer = False
     for text in chunks(path):
         if first_long_line(text) is not None:  # chunks hold whole lines
             raise Declined("a line longer than the rewriter's limit")
@@ -91,11 +98,12 @@ def scan(path: Path) -> Scan:
         crlf, lf, cr = crlf + pairs, lf + text.count("\n") - pairs, cr + text.count("\r") - pairs
         parens = parens or has_paren_comment(text)
         semicolons = semicolons or ";" in text
+        printer = printer or (not parens and not semicolons and PRINTER_CODE.search(text) is not None)
     if cr:
         raise Declined("carriage returns that are not followed by a line feed")
     counts = {"\r\n": crlf, "\r": cr, "\n": lf}
     best = max(counts, key=counts.__getitem__)
-    return Scan(best if counts[best] else "\n", parens or not semicolons)
+    return Scan(best if counts[best] else "\n", comment_in_parens(parens, semicolons, printer))
 
 
 def rewrite_file(path: Path, output: Path | None, signature: Signature, tolerance: float | None,
