@@ -39,8 +39,8 @@ from rewriter.dialects.gcode.modal import (
     FOREIGN_FRAME_CODES,
     FOREIGN_FRAME_ENDS,
     KLIPPER_FRAME_COMMANDS,
+    HOME_CODES,
     TOOL_LENGTH_CODES,
-    moves_on_its_own,
 )
 from rewriter.dialects.gcode.work_offsets import SYSTEMS as WORK_SYSTEMS
 from rewriter.dialects.gcode.work_offsets import WorkOffsets, system_of
@@ -100,6 +100,8 @@ _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN
 _NOT_SET_YET = "the program has not set it yet"
 #: Numbers that are positions, not increments: G90 targets, and G53's machine coordinates.
 _ABSOLUTE = (Reference.ABSOLUTE, Reference.MACHINE)
+#: G-code HOME events that home (to the signature's [gcode.home] / [gcode.g30] position); any other moves on its own.
+HOMING = HOME_CODES | {"$H"}
 _HOME_ZERO = {"HM", "FI"}  # both leave the position at 0 once the move is done (DMC ref. HM, FI)
 
 
@@ -1153,7 +1155,9 @@ class Tracker:
             self._forget(f"the line at {event.line}:{event.column}, which the rewriter could not read")
         elif event.kind in _BARRIERS:
             self._forget(f"{event.kind.value} {event.command} at {event.line}:{event.column}")
-        elif event.kind is EventKind.HOME and moves_on_its_own(command):
+        elif event.kind is EventKind.HOME and self.program.dialect is Dialect.GCODE and command not in HOMING:
+            # Marlin's G29 and the like, Prusa's mesh levelling, a Klipper macro (the reader says which): the
+            # machine goes where the program does not say.
             self._unstate(f"{command} at {event.line}:{event.column}, with which the machine may move on its own")
         elif event.kind is EventKind.FRAME and command in KLIPPER_FRAME_COMMANDS:
             self._forget(f"{command} at {event.line}:{event.column}, which the rewriter does not follow")

@@ -7,7 +7,6 @@ The tables follow LinuxCNC's G-code reference (``docs/src/gcode/g-code.adoc``,
 
 from __future__ import annotations
 
-import re
 from typing import TYPE_CHECKING
 
 from rewriter.ir import MotionKind, Reference, Role
@@ -145,7 +144,6 @@ KLIPPER_SETTINGS = frozenset({
 RRF_META_COMMANDS = frozenset({"IF", "ELIF", "ELSE", "WHILE", "BREAK", "CONTINUE", "ABORT", "VAR", "GLOBAL", "SET"})
 #: Klipper commands that change what later positions mean (an offset, a set position, a restored state).
 KLIPPER_FRAME_COMMANDS = frozenset({"SET_GCODE_OFFSET", "SET_KINEMATIC_POSITION", "RESTORE_GCODE_STATE"})
-_KLIPPER_NAME = re.compile(r"[A-Z][A-Z0-9]*_[A-Z0-9_]*|[A-Z]{2}[A-Z0-9_]*")
 
 
 def ends_program(block: Block) -> bool:
@@ -154,17 +152,6 @@ def ends_program(block: Block) -> bool:
     Read by the runner (rewriter.dialects.gcode.flow), the file-order reader and the streaming lane alike.
     """
     return not block.block_delete and any(w.letter == "M" and w.number in (2.0, 30.0) for w in block.words)
-
-
-def moves_on_its_own(command: str) -> bool:
-    """A HOME event after which the machine is where the program does not say: Marlin's G29 and the like,
-    Prusa's G80 mesh levelling (the reader says when a G80 is one), a Klipper macro."""
-    return command in MACHINE_MOVE_CODES or command == "G80" or klipper_name(command)
-
-
-def klipper_name(name: str) -> bool:
-    """Whether the command ``name`` (upper-cased) is a Klipper command's name, not a G or M code."""
-    return bool(_KLIPPER_NAME.fullmatch(name))
 
 
 def known_code(name: str) -> bool:
