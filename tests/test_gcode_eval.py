@@ -279,15 +279,35 @@ def test_a_subprogram_not_in_the_file_an_m99_in_the_main_program_and_gotos_are_n
     assert isinstance(program.targets[0].slots[0].value, UnresolvedValue)  # file order: parameters unknown
 
 
-@pytest.mark.parametrize("line", ["o[150+50] call [1]", "o2 if [#1 GT 0] (a comment):w"])
+@pytest.mark.parametrize("line", ["o200 callsub [1]", "o2 if [#1 GT 0] (a comment):w"])
 def test_an_o_word_line_the_grammar_cannot_read_stops_the_flow_being_followed(line):
-    # LinuxCNC's interp_test_sub.ngc calls o[150+50]; ngcgui's backlash.ngc has an editor's :w after an if.
+    # LinuxCNC's nestedcall.ngc has an O<g20sub> callsub; ngcgui's backlash.ngc has an editor's :w after an if.
     # Before, the subroutine seemed never called (its move "not reached", left as written) or the if's
     # endif was an error at the wrong line.
     program = parse(f"#1 = 5\no200 sub\nG0 X#1\no200 endsub\n{line}\no2 endif\nG0 X2\n")
     (warning,) = [d for d in program.diagnostics if d.code == "flow-not-followed"]
     assert warning.line == 5 and "the O-word line 5" in warning.message
     assert isinstance(program.targets[0].slots[0].value, UnresolvedValue)  # the sub's move: not known, not skipped
+
+
+def test_a_computed_o_number_calls_the_subroutine_it_names():
+    # LinuxCNC's interp_test_sub.ngc: o[150+50] call; and the multipass idiom, O#<sub> call.
+    assert xs("o200 sub\nG0 X#1\no200 endsub\no[150+50] call [3]\n#<s> = 200\nO#<s> call [4]\n") == [3.0, 4.0]
+
+
+@pytest.mark.parametrize("text, words", [
+    ("o200 sub\nG0 X1\no200 endsub\no[200.5] call\n", ["o[200.5] call", "not a whole number"]),
+])
+def test_a_computed_o_number_that_is_no_whole_number_is_a_located_error(text, words):
+    with pytest.raises(EvaluationError) as caught:
+        parse(text)
+    assert caught.value.location.line == 4 and all(w in caught.value.message for w in words)
+
+
+def test_a_computed_o_number_on_anything_but_a_call_or_from_the_machine_is_not_followed():
+    for text in ("o[100] sub\nG0 X#1\no[100] endsub\nG0 X1\n", "o200 sub\nG0 X1\no200 endsub\no[#5061] call\n"):
+        program = parse("#1 = 2\n" + text)
+        assert [d.code for d in program.diagnostics if d.severity is Severity.WARNING] == ["flow-not-followed"]
 
 
 def test_an_o_number_is_a_number():

@@ -13,9 +13,12 @@ import re
 import tomllib
 
 import numpy as np
-from independent import ROOT, gantry_landing
+from independent import ROOT, gantry_data, gantry_landing
 
 from rewriter.cli import EXIT_FAILED, main
+from rewriter.dialects import parse_program
+from rewriter.ir import Dialect
+from rewriter.text.source import SourceText
 
 GANTRY = ROOT / "signatures" / "cartesian-example.toml"
 # A pocket row: the subprogram steps 10 mm in X (G91) and cuts down and up; called three times.
@@ -86,3 +89,17 @@ def test_m99_in_the_main_program_is_not_followed(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 0, err
     assert "an M99 outside a called subprogram (the main program starts over)" in err
+
+
+def test_a_subroutine_called_by_a_computed_o_number_is_followed_and_lands(tmp_path):
+    # LinuxCNC's interp_test_sub.ngc: o100 calls o[150+50] with its arguments plus one, two and three.
+    text = ("G21 G90\no100 sub\no[150+50] call [100+#1] [200+#2] [10+#3]\no100 endsub\n"
+            "o200 sub\nG0 X#1 Y#2 Z#3\no200 endsub\no100 call [.1] [.2] [.3]\no100 call [.4] [.5] [.6]\nM2\n")
+    code, out = rewrite(tmp_path, text)
+    assert code == 0
+    written = out.read_text()
+    assert "X[#1" in written  # one line, two runs: written as an expression of its arguments
+    runs = parse_program(SourceText(written, "out.ngc"), Dialect.GCODE).targets
+    commanded = np.array([[s.value.value for s in t.positions()] for t in runs])
+    landed = gantry_landing(gantry_data(), commanded)
+    assert np.abs(landed - [[100.1, 200.2, 10.3], [100.4, 200.5, 10.6]]).max() < 1e-4

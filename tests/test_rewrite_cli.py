@@ -313,7 +313,7 @@ def test_python_dash_m_rewriter_runs_the_command_line():
 
 def test_a_failed_program_shows_its_warnings_with_its_errors(tmp_path, capsys):
     # The error says only that X is a parameter; the warning before it says why nothing knows it.
-    program = write(tmp_path, "sub.ngc", b"G21 G90\n#1 = 5\no200 sub\nG0 X#1 Y0 Z0\no200 endsub\no[100+100] call\n")
+    program = write(tmp_path, "sub.ngc", b"G21 G90\n#1 = 5\no200 sub\nG0 X#1 Y0 Z0\no200 endsub\no200 callsub\n")
     err = rewrite_fails(capsys, program, signature=GANTRY)
     warning = err.index("sub.ngc:6:1: warning: the program's flow depends on what the O-word line 6 does")
     assert warning < err.index("sub.ngc:4:1: unresolved target: G0: X is parameter '#1'")
@@ -335,7 +335,7 @@ def test_warnings_come_in_file_order_and_a_line_run_in_a_loop_says_its_once(tmp_
 
 
 def test_standard_input_shows_a_failed_programs_warnings_too(tmp_path, capsys, monkeypatch):
-    text = b"G21 G90\n#1 = 5\no200 sub\nG0 X#1 Y0 Z0\no200 endsub\no[100+100] call\n"
+    text = b"G21 G90\n#1 = 5\no200 sub\nG0 X#1 Y0 Z0\no200 endsub\no200 callsub\n"
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text)))
     assert main(["rewrite", "-", "-s", GANTRY, "--dialect", "gcode"]) == EXIT_FAILED
     err = capsys.readouterr().err

@@ -118,12 +118,14 @@ class Block:
     carried: tuple[tuple[str, Computed], ...] = ()
     #: Letters written without a value (Marlin's ``G28 X Y``), upper-cased, with their offsets.
     flags: tuple[tuple[str, int], ...] = ()
+    #: A computed O-number (``o[150+50] call``): its expression, for the runner; ``oword`` names it as written.
+    oword_number: Tree | Token | None = None
 
     def run(self, words: tuple[Word, ...], carried: tuple[tuple[str, Computed], ...]) -> Block:
         """This line as one run of it executes: its words evaluated, and what it carries."""
         return Block(self.kind, self.span, self.first, words, self.block_delete, self.line_number, self.checksum,
                      self.assignments, self.oword, self.setting, self.assigns, self.oword_args, carried,
-                     self.flags)
+                     self.flags, self.oword_number)
 
 
 class LineSyntaxError(Exception):
@@ -225,6 +227,9 @@ class _TreeReader:
                     c for c in child.children[2:]
                     if not (isinstance(c, Token) and c.type in ("LSQB", "RSQB"))
                 )
+            elif child.data == "oword_indirect":
+                fields["kind"] = BlockKind.OWORD
+                fields["oword"], fields["oword_number"], fields["oword_args"] = self.oword_indirect(child)
             elif child.data == "message":
                 fields["kind"] = BlockKind.MESSAGE
             elif child.data == "klipper":
@@ -286,6 +291,18 @@ class _TreeReader:
             )
         detail = "function" if node.data == "func" else "expression"
         return UnresolvedValue(text, span, Unresolvable.EXPRESSION, detail)
+
+    def oword_indirect(self, node: Tree) -> tuple[tuple[str, str], Tree | Token, tuple[Tree | Token, ...]]:
+        """``o[150+50] call [1]``: (its number as written, keyword), the number's expression, the arguments."""
+        keyword_at = next(i for i, c in enumerate(node.children) if isinstance(c, Token) and c.type == "O_KEYWORD")
+        number = [c for c in node.children[1:keyword_at] if not (isinstance(c, Token) and c.type in ("LSQB", "RSQB"))]
+        first, last = node.children[1], node.children[keyword_at - 1]
+        start = first.start_pos if isinstance(first, Token) else first.meta.start_pos
+        end = last.end_pos if isinstance(last, Token) else last.meta.end_pos
+        arguments = tuple(c for c in node.children[keyword_at + 1:]
+                          if not (isinstance(c, Token) and c.type in ("LSQB", "RSQB")))
+        written = self.line[start:end].translate(_BLANKS).lower()
+        return (written, str(node.children[keyword_at]).lower()), number[0], arguments
 
     def oword(self, node: Tree) -> tuple[str, str]:
         name = str(node.children[0])[1:].translate(_BLANKS).lower()

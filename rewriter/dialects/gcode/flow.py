@@ -135,6 +135,9 @@ class Runner:
             if line.block is None or line.block.kind is not BlockKind.OWORD:
                 continue
             name, keyword = line.block.oword  # type: ignore[misc]
+            if line.block.oword_number is not None and keyword != "call":
+                raise NotFollowed(line.span.start, f"o{name} {keyword}, whose O-number is computed (only a call's "
+                                                   "is followed)")
             if keyword == "" and name.isdigit():  # O1000 heads a Fanuc-style subprogram (M98 P1000)
                 structure.programs.setdefault(int(name), index)
                 continue
@@ -336,12 +339,23 @@ class Runner:
 
     def oword(self, pc: int, block: Block) -> int | None:
         name, keyword = block.oword  # type: ignore[misc]
+        if block.oword_number is not None:  # o[150+50] call: the subroutine is the one its value names
+            name = self.o_number(pc, block, name)
         handler = getattr(self, f"_o_{keyword}", None)
         if handler is None:
             if keyword == "":
                 return pc + 1  # a bare program number
             raise NotFollowed(block.first, f"o{name} {keyword} is not followed offline")
         return handler(pc, block, name)
+
+    def o_number(self, pc: int, block: Block, written: str) -> str:
+        """The O-number a computed ``o[...] call`` names, as LinuxCNC reads it (a whole number)."""
+        value = self.expression(pc).value(block.oword_number)
+        if isinstance(value, Unknown):
+            raise NotFollowed(block.first, f"the O-number of o{written} call ({value.reason})")
+        if value != int(value) or value < 0:
+            raise self.error(pc, f"o{written} call: its O-number is {value:g}, not a whole number")
+        return str(int(value))
 
     def condition(self, pc: int, block: Block) -> float:
         name, keyword = block.oword  # type: ignore[misc]
