@@ -13,12 +13,11 @@ tests skip with a reason when it is absent.
 from __future__ import annotations
 
 import re
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-from independent import gantry_landing, gcode_moves, sample
+from independent import gantry_data, gantry_landing, gcode_moves, sample
 
 from rewriter.cli import main
 
@@ -81,7 +80,7 @@ def test_useful_subroutines_lands_on_every_run_and_its_half_circles_stay_half_ci
     # the tests' evaluator refuses an R LinuxCNC would refuse.
     program, out = CORPUS / "useful-subroutines.ngc", tmp_path / "useful-subroutines.ngc"
     assert main(["rewrite", str(program), "-s", str(wide_gantry), "-o", str(out), "-q"]) == 0
-    data = tomllib.loads(wide_gantry.read_text())
+    data = gantry_data(wide_gantry)
     intended, commanded = gcode_moves(program), gcode_moves(out)
     assert len(intended) == len(commanded) > 40 and {m.units for m in intended} == {"in"}
     wanted, ends = np.array([m.end for m in intended]) * 25.4, np.array([m.end for m in commanded]) * 25.4
@@ -102,7 +101,7 @@ def test_cam_whose_loops_become_expressions_lands_on_every_run(wide_gantry, tmp_
     # through the tests' own gantry equations.
     program, out = CORPUS / "cam.ngc", tmp_path / "cam.ngc"
     assert main(["rewrite", str(program), "-s", str(wide_gantry), "-o", str(out), "-q"]) == 0
-    data = tomllib.loads(wide_gantry.read_text())
+    data = gantry_data(wide_gantry)
     intended, commanded = gcode_moves(program), gcode_moves(out)
     assert len(intended) == len(commanded) > 300
     wanted, ends = np.array([m.end for m in intended]), np.array([m.end for m in commanded])

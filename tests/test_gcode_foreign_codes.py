@@ -11,11 +11,10 @@ line and the output file.
 from __future__ import annotations
 
 import re
-import tomllib
 from pathlib import Path
 
 import numpy as np
-from independent import ROOT, gantry_landing, gcode_moves
+from independent import ROOT, gantry_data, gantry_landing, gcode_moves
 
 from rewriter.cli import EXIT_FAILED, main
 
@@ -51,7 +50,7 @@ def test_under_warn_the_lines_under_a_rotation_come_back_as_written_and_the_rest
     assert lines[2:5] == original[2:5]  # G68 (its X0 Y0 are no move), the G1 under it, G69
     assert lines[1] != original[1] and lines[5] != original[5] and lines[6] != original[6]
     assert "in.ngc:3:1: warning: G68 is coordinate rotation on Fanuc and Haas controllers" in err
-    data = tomllib.loads(GANTRY.read_text())
+    data = gantry_data()
     moves = [m for m in gcode_moves(out) if m.line in (3, 7, 8)]  # the marker is line 1
     wanted = np.array([[10.0, 20.0, 5.0], [5.0, 5.0, 1.0], [6.0, 5.0, 1.0]])
     assert np.abs(gantry_landing(data, np.array([m.end for m in moves])) - wanted).max() < 1e-3
@@ -87,7 +86,7 @@ def test_an_unknown_code_without_axis_words_is_said_once_and_the_program_is_comp
     assert code == 0, err
     assert err.count("G187 is not a LinuxCNC, Marlin or Grbl code") == 1
     assert "in.ngc:3:1: warning: G187" in err
-    data = tomllib.loads(GANTRY.read_text())
+    data = gantry_data()
     ends = np.array([m.end for m in gcode_moves(out)])
     wanted = np.array([[10.0, 20.0, 5.0], [30.0, 20.0, 5.0], [30.0, 40.0, 5.0]])
     assert np.abs(gantry_landing(data, ends) - wanted).max() < 1e-3

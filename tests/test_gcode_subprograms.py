@@ -10,7 +10,6 @@ judged from the output file, whose runs the test follows itself.
 from __future__ import annotations
 
 import re
-import tomllib
 
 import numpy as np
 from independent import ROOT, gantry_data, gantry_landing
@@ -63,7 +62,7 @@ def test_a_subprogram_called_three_times_lands_on_every_run(tmp_path, capsys):
             at = at + move
             commanded.append(at)
             wanted.append([20.0 + 10 * k, 30.0, z])
-    data = tomllib.loads(GANTRY.read_text())
+    data = gantry_data()
     landed = gantry_landing(data, np.array(commanded))
     assert np.abs(landed - wanted).max() < 1e-3  # mm
     assert np.abs(gantry_landing(data, np.array(wanted)) - wanted).max() > 0.04  # what it corrects

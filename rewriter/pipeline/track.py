@@ -90,12 +90,13 @@ _UNSUPPORTED = {
     MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
     "machine position; move to the point with G0 first",
 }
-# Events after which the program may arrive from anywhere.
+#: Why a probing move (G38.x) or RepRapFirmware's endstop move (G1 H1) is left as written.
 _PROBE_WHY = {
     "G38": "a probing move ends where the probe trips, which nothing before the run can know",
     "H": "RepRapFirmware's H1, H3 and H4 end the move where the endstop trips, which nothing before the run "
          "can know, and H2 moves the motors, not the axes",
 }
+# Events after which the program may arrive from anywhere.
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.UNPARSED}
 _NOT_SET_YET = "the program has not set it yet"
 #: Numbers that are positions, not increments: G90 targets, and G53's machine coordinates.

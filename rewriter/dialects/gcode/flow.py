@@ -23,7 +23,6 @@ with :class:`NotFollowed` and the caller reads the program in file order.
 from __future__ import annotations
 
 import re
-
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -119,7 +118,7 @@ class Runner:
     # --- before running: matching O-words ----------------------------------------
 
     def unread_owords(self) -> None:
-        """An O-word line the grammar cannot read (``o[150+50] call``, ``o<l20> if [...] (c):w``): which lines run,
+        """An O-word line the grammar cannot read (``o100 callsub``, ``o<l20> if [...] (c):w``): which lines run,
         and how often, is not known (a subroutine that seems not to be called may be, a block may not close)."""
         for line in self.lines:
             if line.block is None and _OWORD_START.match(self.text, line.span.start, line.span.end):

@@ -237,7 +237,8 @@ class Tracker:
         return Positions(lines, nominal, token, read.first_token[lines], starts, has_start)
 
     def _check_end(self, ends: np.ndarray, lines: np.ndarray, first_line: int) -> None:
-        """A target after the program's M2 or M30 does not run: the whole-file path leaves it as written, noted."""
+        """A target after the program's M2 or M30 does not run: the whole-file path leaves it as written, with a
+        warning."""
         end = -1 if self.ended else (int(np.flatnonzero(ends)[0]) if ends.any() else None)
         if end is None:
             return
