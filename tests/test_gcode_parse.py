@@ -59,6 +59,24 @@ def slots(target: Target) -> list[tuple[str, Role, str, float | str]]:
     return out
 
 
+# --- a part of a program -----------------------------------------------------------
+
+
+def test_a_part_of_a_program_keeps_the_files_line_numbers_and_starts_in_the_given_modal_state():
+    """What the streaming lane hands over: lines 41-43 of a file, read after a G91 G20 G2 the lines before set."""
+    text = "X1 Y1 I1 J0\nG1 X2\n(done)\n"
+    before = ModalState(units="in", distance=REL, motion_mode="G2")
+    part = SourceText(text, "p.ngc", first_line=41)
+    program = parse_gcode(part, modal=before)
+    arc, line = program.targets
+    assert (arc.line, arc.kind, arc.reference, arc.modal.units) == (41, MotionKind.ARC_CW, REL, "in")
+    assert (line.line, line.kind, line.reference) == (42, MotionKind.LINEAR, REL)
+    assert part.line_col(text.index("G1")) == (42, 1) and part.line_text(43) == "(done)"
+    assert part.after_line(42) == text.index("(done)") and part.location(text.index("X2")).line == 42
+    with pytest.raises(ValueError, match="file order"):  # a part never carries the flow of its program
+        parse_gcode(SourceText("#1 = 2\nG1 X#1\n", "p.ngc", 41), modal=before)
+
+
 # --- golden programs --------------------------------------------------------------
 
 

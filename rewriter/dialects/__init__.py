@@ -20,7 +20,7 @@ from pathlib import PurePath
 from types import ModuleType
 
 from rewriter.errors import InputError
-from rewriter.ir import Dialect, Program
+from rewriter.ir import Dialect, ModalState, Program
 from rewriter.text.source import SourceText
 
 __all__ = ["DIALECT_EXTENSIONS", "dialect_for_path", "dialect_package", "names_a_program", "parse_program",
@@ -89,14 +89,20 @@ def dialect_for_path(path: str) -> Dialect:
         ) from None
 
 
-def parse_program(source: SourceText, dialect: Dialect) -> Program:
+def parse_program(source: SourceText, dialect: Dialect, modal: ModalState | None = None) -> Program:
     """Parse a program in the given dialect into a :class:`~rewriter.ir.Program`.
 
     A line beyond :mod:`rewriter.text.limits` (which no controller accepts) is a
-    :class:`~rewriter.errors.ProgramSyntaxError`.
+    :class:`~rewriter.errors.ProgramSyntaxError`. ``modal`` (G-code only) is the
+    state in force before the text's first line, for a part of a program read
+    from where the streaming lane stands; None is the controller's start.
     """
     from rewriter.text.limits import check_limits  # lines too long or too deep: a located error, not a hang
 
     package = dialect_package(dialect)  # first: an unsupported dialect is named before any limit
     check_limits(source, dialect)
+    if modal is not None:
+        if dialect is not Dialect.GCODE:
+            raise ValueError("only a G-code program is read from a given modal state")
+        return package.parse(source, modal)
     return package.parse(source)

@@ -172,6 +172,8 @@ class Planner:
         return self.commanded[point.base[index]][index] if point.base[index] >= 0 else Decimal(0)
 
     def _defined(self, point: Point) -> tuple[Decimal, ...]:
+        if point.commanded is not None:  # where the text before a part of a program left the machine
+            return point.commanded
         if point.rescale is not None or point.shift is not None:  # G20/G21, a move left as written
             scale = point.rescale if point.rescale is not None else np.ones(len(point.nominal))
             shift = point.shift if point.shift is not None else np.zeros(len(point.nominal))

@@ -36,7 +36,7 @@ from rewriter.pipeline.interior import (
     plan_interiors,
     undo_interiors,
 )
-from rewriter.ir import Diagnostic, Dialect, MotionKind, Program, Target
+from rewriter.ir import Diagnostic, Dialect, ModalState, MotionKind, Program, Target
 from rewriter.text.limits import check_magnitudes
 from rewriter.pipeline.options import (  # noqa: F401 - GALIL_LINE_LENGTH, DEFAULT_MAX_DEVIATION re-exported
     DEFAULT_MAX_DEVIATION,
@@ -59,10 +59,12 @@ from rewriter.text.source import SourceText, Span
 from rewriter.pipeline.track import (
     WRITTEN_ARC_TOLERANCE,
     written_arcs_refused,
+    Continuation,
     Issue,
     IssueKind,
     Point,
     Track,
+    Resume,
     TrackOptions,
     track_program,
 )
@@ -83,21 +85,6 @@ class TargetReport:
     deviation_before: float | None = None  # largest distance from the intended path, as written, SI
     deviation_after: float | None = None  # the same, rewritten
     lines_added: int = 0
-
-
-@dataclass(frozen=True)
-class Continuation:
-    """Where a G-code program's rewrite leaves the machine after its last line, for a reader that goes on.
-
-    Given only when every robot coordinate is known after an absolute, compensated G0/G1 at the end, with no
-    offset in force: then the next line's move starts at ``nominal`` (program values), commanded as
-    ``commanded`` (what the rewritten text says), and its path is measured from ``corrected``.
-    """
-
-    nominal: tuple[float, ...]
-    corrected: tuple[float, ...]  # unquantised, as the path checks use it
-    commanded: tuple[Decimal, ...]
-    units: str | None
 
 
 @dataclass(frozen=True)
@@ -126,6 +113,9 @@ class RewriteResult:
     #: G-code whose tool length is set after the first robot target: the largest gradient of the correction
     #: along Z over the targets after it, per unit of tool length change; None without such a change.
     tool_length_gradient: float | None = None
+    #: What every statement of the output commands, in file order (a split move's pieces each): absolute,
+    #: program units; what the read-back checked. The streaming lane checks a part it splices in with it.
+    commanded: tuple[tuple[Decimal, ...], ...] = field(default=(), compare=False)
 
     @property
     def changed(self) -> bool:
@@ -133,15 +123,19 @@ class RewriteResult:
 
 
 def rewrite_text(source: SourceText, dialect: Dialect, signature: Signature,
-                 options: RewriteOptions = RewriteOptions()) -> RewriteResult:
-    """Rewrite one program's text for a signature; raises a located error on failure."""
+                 options: RewriteOptions = RewriteOptions(), resume: Resume | None = None) -> RewriteResult:
+    """Rewrite one program's text for a signature; raises a located error on failure.
+
+    ``resume``: the text is a part of a G-code program that runs in file order, read from where the
+    lines before it left the reader and the machine (the streaming lane hands such parts over).
+    """
     if dialect is Dialect.MAVLINK:  # missions: degrees and metres through the site's ENU plane
         from rewriter.dialects.mavlink import rewrite_mission
 
         return rewrite_mission(source, signature, options)
     if options.undo and dialect is Dialect.GALIL:
         return _undo_galil(source, signature, options)
-    result = _rewrite(source, dialect, signature, options)
+    result = _rewrite(source, dialect, signature, options, resume=resume)
     if options.undo and dialect is Dialect.GCODE:
         runs = linearized_runs(source)
         if runs:
@@ -216,39 +210,40 @@ def _verify_restored(result: RewriteResult, text: str, runs: tuple[Edit, ...], t
 
 
 def _rewrite(source: SourceText, dialect: Dialect, signature: Signature, options: RewriteOptions,
-             refused_lines: dict[tuple[int, int], str] | None = None) -> RewriteResult:
+             refused_lines: dict[tuple[int, int], str] | None = None, resume: Resume | None = None) -> RewriteResult:
     """:func:`rewrite_text` of G-code and Galil programs; ``refused_lines``: lines (statement spans) that run with
     different values no edit serves, left as written under ``--unresolved warn`` (with the reason)."""
     refused_lines = refused_lines or {}
-    read = _read(source, dialect, signature, options)
+    read = _read(source, dialect, signature, options, None if resume is None else resume.modal)
     if isinstance(read, RewriteResult):
         return read
-    rewrite = _Stages(*read, signature, options, refused_lines)
+    rewrite = _Stages(*read, signature, options, refused_lines, resume)
     rewrite.track()
     rewrite.correct()
     repeated = rewrite.plan()
     if repeated and options.unresolved is Unresolved.WARN:
         # Those lines run as written, every run: unresolved targets, after which the machine's place is
         # forgotten (so nothing later is planned from where they would have left it).
-        return _rewrite(source, dialect, signature, options, {**refused_lines, **repeated})
+        return _rewrite(source, dialect, signature, options, {**refused_lines, **repeated}, resume)
     rewrite.refuse(repeated)
     return rewrite.splice()
 
 
-def _read(source: SourceText, dialect: Dialect, signature: Signature, options: RewriteOptions
-          ) -> tuple[Program, list[Edit], list[str]] | RewriteResult:
+def _read(source: SourceText, dialect: Dialect, signature: Signature, options: RewriteOptions,
+          modal: ModalState | None = None) -> tuple[Program, list[Edit], list[str]] | RewriteResult:
     """The program, its marker's edits and its parse warnings; or the result already, for an identity
     signature (which changes nothing and is never an error: the program goes back as it is)."""
     identity = signature.is_identity and options.identity_shortcut and not options.undo
     try:
-        program = parse_program(source, dialect)
+        program = parse_program(source, dialect, modal)
     except EvaluationError as error:
         if not identity:
             raise
         return RewriteResult(source, dialect, source.text, (),
                              warnings=(f"{error.location}: warning: {error.message} (left as it is: the "
                                        "signature is an identity)",))
-    marker_edits = _marker_edits(program, signature, options)
+    # A part of a program (read from a given state) has no top: the streaming lane looked at the file's.
+    marker_edits = [] if modal is not None else _marker_edits(program, signature, options)
     warnings = [_diagnostic_text(source, d) for d in program.diagnostics]
     if identity:
         return RewriteResult(source, dialect, source.text, (), (), tuple(warnings), program.diagnostics)
@@ -264,12 +259,13 @@ class _Stages:
     """
 
     def __init__(self, program: Program, marker_edits: list[Edit], warnings: list[str], signature: Signature,
-                 options: RewriteOptions, refused_lines: dict[tuple[int, int], str]) -> None:
+                 options: RewriteOptions, refused_lines: dict[tuple[int, int], str], resume: Resume | None) -> None:
         self.program, self.source, self.dialect = program, program.source, program.dialect
         self.marker_edits, self.warnings = marker_edits, warnings
         self.signature, self.options, self.refused_lines = signature, options, refused_lines
         self.binding = binding_for(signature, program.dialect)
-        self.tracking = replace(track_options(signature, self.binding, options), refused_runs=refused_lines)
+        self.tracking = replace(track_options(signature, self.binding, options), refused_runs=refused_lines,
+                                resume=resume)
         self.errors: list[LocatedError] = []
 
     def track(self) -> None:
@@ -378,7 +374,8 @@ class _Stages:
         runtime = self.runtime
         return RewriteResult(source, self.dialect, text, tuple(edits), reports, tuple(self.warnings),
                              self.program.diagnostics, self.binding, owners, end,
-                             runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0, *tool)
+                             runtime.targets if runtime else 0, runtime.rounding if runtime else 0.0, *tool,
+                             commanded=tuple(piece for plan in planned for piece in plan.pieces))
 
 
 def _tool_offsets(program: Program, track: Track, binding: Binding, signature: Signature, options: RewriteOptions,
@@ -406,9 +403,10 @@ def _runtime_plan(program: Program, binding: Binding, signature: Signature, trac
 
 
 def plain_move(point: Point) -> bool:
-    """An absolute, compensated G0/G1 with every coordinate known and no offset: a reader can go on after it."""
+    """A compensated G0/G1 (G90 or G91) with every coordinate known and no offset: a reader can go on after it
+    from the absolute position it commands."""
     target = point.target
-    if target is None or target.kind not in (MotionKind.RAPID, MotionKind.LINEAR) or point.relative:
+    if target is None or target.kind not in (MotionKind.RAPID, MotionKind.LINEAR):
         return False
     offset = point.frame is not None and bool(np.any(point.frame))
     return not (offset or point.free or point.rebase or point.retract is not None or point.rescale is not None)
@@ -422,7 +420,8 @@ def _continuation(track: Track, corrected: np.ndarray, planned: list[PlannedTarg
     index, last, plan = len(track.points) - 1, track.points[-1], planned[-1]
     if plan.point is not last or index in as_written or not plain_move(last):
         return None
-    return Continuation(tuple(last.nominal.tolist()), tuple(corrected[index].tolist()), plan.pieces[-1], last.units)
+    return Continuation(tuple(last.nominal.tolist()), tuple(corrected[index].tolist()), plan.pieces[-1], last.units,
+                        last.target.modal)
 
 
 def _reported(point: Point) -> bool:
@@ -936,7 +935,12 @@ def _verify(source: SourceText, dialect: Dialect, binding: Binding, text: str,
     Every statement's end point must be what was planned (split pieces
     included), and every arc must pass a controller's radius check.
     """
-    program = _read_back(SourceText(text, source.path), dialect)
+    resume = None if options is None else options.resume
+    program = _read_back(SourceText(text, source.path, source.first_line), dialect,
+                         None if resume is None else resume.modal)
+    if resume is not None:  # the output's reader starts where the text before commands the machine
+        end = replace(resume.end, nominal=tuple(float(v) for v in resume.end.commanded))
+        options = replace(options, resume=replace(resume, end=end))
     track = track_program(program, binding, options)
     again = [p for p in track.points if p.target is not None]
     pieces = [(plan.point, piece) for plan in planned for piece in plan.pieces]
@@ -976,7 +980,7 @@ def _check_spline_controls(path: str, point: Point, plan: PlannedTarget) -> None
                                           f"{read.tolist()}, planned {wanted.tolist()}")
 
 
-def _read_back(output: SourceText, dialect: Dialect) -> Program:
+def _read_back(output: SourceText, dialect: Dialect, modal: ModalState | None = None) -> Program:
     """The output as the reader sees it, for :func:`_verify`.
 
     A Galil read-back leaves out the warnings that need a pass over the whole
@@ -985,7 +989,7 @@ def _read_back(output: SourceText, dialect: Dialect) -> Program:
     of them. The lines are read and tracked in full, as for any dialect.
     """
     if dialect is not Dialect.GALIL:
-        return parse_program(output, dialect)
+        return parse_program(output, dialect, modal)
     from rewriter.dialects.galil.read import parse_galil
     from rewriter.text.limits import check_limits
 

@@ -29,6 +29,7 @@ import math
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
+from decimal import Decimal
 from enum import Enum
 
 import numpy as np
@@ -50,6 +51,7 @@ from rewriter.ir import (
     Dialect,
     Event,
     EventKind,
+    ModalState,
     MotionKind,
     NumberLiteral,
     Program,
@@ -156,6 +158,36 @@ class IssueKind(str, Enum):
     NOTE = "note"  # compensated as far as it can be, with something the user should know
 
 
+@dataclass(frozen=True)
+class Continuation:
+    """Where a G-code program's rewrite leaves the machine after its last line, for a reader that goes on.
+
+    Given only when every robot coordinate is known after a compensated G0/G1 (G90 or G91) at the end, with no
+    offset in force: then the next line's move starts at ``nominal`` (program values), commanded as
+    ``commanded`` (what the rewritten text says), and its path is measured from ``corrected``.
+    """
+
+    nominal: tuple[float, ...]
+    corrected: tuple[float, ...]  # unquantised, as the path checks use it
+    commanded: tuple[Decimal, ...]
+    units: str | None
+    modal: ModalState | None = None  # in force after the last line, as the whole-file reader reads it
+
+
+@dataclass(frozen=True)
+class Resume:
+    """Where a part of a G-code program starts: the state a reader of the lines before it reached.
+
+    The streaming lane hands the whole-file pipeline a part of a program it
+    declines (a segment to split, an arc to linearize) from where it stands: the
+    modal state before the part's first line and, as ``end``, the machine's
+    position, what the text before commands there, and the units it is in.
+    """
+
+    modal: ModalState
+    end: Continuation
+
+
 @dataclass(frozen=True, slots=True)
 class TrackOptions:
     """What the program does not say but the user or the signature does, in SI per model coordinate.
@@ -177,6 +209,8 @@ class TrackOptions:
     #: G-code lines (statement spans) that run with different values no one edit serves, refused with the
     #: reason: their targets are unresolved and the machine's place after them forgotten (--unresolved warn).
     refused_runs: dict[tuple[int, int], str] = field(default_factory=dict)
+    #: A part of a program read from where the streaming lane stands: the tracker starts there.
+    resume: Resume | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -277,6 +311,9 @@ class Point:
     #: G-code: coordinates the line leaves out whose last word was an expression, that expression's value
     #: on this run (not checked against where the machine is: rewriter.pipeline.repeated does).
     carried: dict[int, Computed] = field(default_factory=dict)
+    #: A defined point whose commanded value is given, not its nominal one: where the text before a part of a
+    #: program (:class:`Resume`) leaves the machine.
+    commanded: tuple[Decimal, ...] | None = None
 
 
 @dataclass
@@ -324,6 +361,20 @@ class Tracker:
         self.foreign: tuple[str, int, int] | None = None  # another controller's frame code in force, and where
         # A defined point at index 0 holds the held-at-zero coordinates.
         self._add_defined({i for i, letter in enumerate(binding.letters) if letter is None})
+        if self.options.resume is not None:
+            self._resume(self.options.resume)
+
+    def _resume(self, resume: Resume) -> None:
+        """Start where the lines before this part left the machine: every coordinate known, as they command it,
+        in the frame of their first target (the lane hands over only where no offset is in force)."""
+        end = resume.end
+        self.units = end.units or "mm"
+        self.start_pending = False
+        self.points.append(Point(np.array(end.nominal, dtype=float), tuple(self.source),
+                                 defines=frozenset(range(len(end.nominal))), commanded=end.commanded))
+        self._set(range(len(end.nominal)), list(end.nominal), len(self.points) - 1)
+        self.offsets.current = resume.modal.coordinate_system or "G54"
+        self.offsets.fix_reference()
 
     def run(self) -> Track:
         unparsed_motion = unparsed_motions(self.program)

@@ -56,10 +56,16 @@ class Span:
 
 @dataclass(frozen=True)
 class SourceText:
-    """A program's text (latin-1 decoded) and its path for messages."""
+    """A program's text (latin-1 decoded) and its path for messages.
+
+    ``first_line`` numbers the text's first line: a part of a file (the lines the
+    streaming lane hands to the whole-file pipeline) keeps the file's line numbers,
+    so what is said about it names the file's lines. ``line_count`` stays a count.
+    """
 
     text: str
     path: str = "<string>"
+    first_line: int = 1
     _line_starts: tuple[int, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -78,18 +84,20 @@ class SourceText:
     def line_col(self, offset: int) -> tuple[int, int]:
         """1-based line and column of a byte offset."""
         index = bisect.bisect_right(self._line_starts, offset) - 1
-        return index + 1, offset - self._line_starts[index] + 1
+        return index + self.first_line, offset - self._line_starts[index] + 1
 
     def line_span(self, line: int) -> Span:
         """Span of a 1-based line, without its line break."""
-        start = self._line_starts[line - 1]
-        end = self._line_starts[line] if line < len(self._line_starts) else len(self.text)
+        index = line - self.first_line
+        start = self._line_starts[index]
+        end = self._line_starts[index + 1] if index + 1 < len(self._line_starts) else len(self.text)
         match = LINE_BREAK.search(self.text, start, end)
         return Span(start, match.start() if match else end)
 
     def after_line(self, line: int) -> int:
         """The offset just past a 1-based line and its line break (where the next line starts)."""
-        return self._line_starts[line] if line < len(self._line_starts) else len(self.text)
+        index = line - self.first_line + 1
+        return self._line_starts[index] if index < len(self._line_starts) else len(self.text)
 
     def line_text(self, line: int) -> str:
         """The text of a 1-based line, without its line break."""

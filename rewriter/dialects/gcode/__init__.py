@@ -6,14 +6,15 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from rewriter.ir import Program
+    from rewriter.ir import ModalState, Program
     from rewriter.text.source import SourceText
 
 EXTENSIONS = (".nc", ".ngc", ".gcode", ".tap", ".cnc")
 
 
-def parse(source: SourceText) -> Program:
-    """The program's blocks, evaluated parameters and O-word flow as the :mod:`rewriter.ir` model."""
+def parse(source: SourceText, modal: ModalState | None = None) -> Program:
+    """The program's blocks, evaluated parameters and O-word flow as the :mod:`rewriter.ir` model
+    (``modal``: the state before its first line, for a part of a program)."""
     from rewriter.dialects.gcode.read import parse_gcode  # the grammar loads only for a G-code program
 
-    return parse_gcode(source)
+    return parse_gcode(source, modal=modal)

@@ -65,17 +65,20 @@ _COMMENTS = re.compile(r"\([^)\r\n]*\)?|;.*")
 _READER = BlockReader()
 
 
-def parse_gcode(source: SourceText, *, fast_path: bool = True) -> Program:
+def parse_gcode(source: SourceText, *, fast_path: bool = True, modal: ModalState | None = None) -> Program:
     """Parse a G-code program; never raises for program text.
 
     ``fast_path=False`` reads every line with lark (the reference the fast
-    reader is tested against).
+    reader is tested against). ``modal`` is the state before the first line
+    (a part of a program that runs in file order; None: LinuxCNC's start).
     """
     reader = _READER if fast_path else BlockReader(use_fast_path=False)
     extractor = _Extractor(source.text, use_plans=fast_path)
+    if modal is not None:
+        extractor.modal = modal
     evaluate = False
     end = 0  # the line of the first M2 or M30: when read in file order, LinuxCNC runs nothing after it
-    for number, span in enumerate(line_spans(source.text), start=1):
+    for number, span in enumerate(line_spans(source.text), start=source.first_line):
         try:
             block = reader.read(source.text, span)
         except LineSyntaxError as error:
@@ -89,6 +92,8 @@ def parse_gcode(source: SourceText, *, fast_path: bool = True) -> Program:
         source, Dialect.GCODE, tuple(extractor.items), tuple(extractor.diagnostics)
     )
     if evaluate:  # the runner knows where the program ends, subroutines and all
+        if modal is not None:
+            raise ValueError("a part of a program is read from a given state only when it runs in file order")
         return _evaluated(source, reader, fast_path, in_file_order)
     return _ended(in_file_order, end) if end else in_file_order
 
@@ -154,7 +159,7 @@ def _evaluated(
     read in file order (parameters unresolved, O-words barriers), with a warning.
     """
     lines = []
-    for number, span in enumerate(line_spans(source.text), start=1):
+    for number, span in enumerate(line_spans(source.text), start=source.first_line):
         try:
             lines.append(Line(number, span, reader.read(source.text, span)))
         except LineSyntaxError as error:
