@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import fuzzing  # noqa: E402
 
-_FINE = {"ok", "failed", "refused", "accepted"}
+_FINE = {"ok", "declined", "failed", "refused", "accepted"}
 
 
 def main() -> int:

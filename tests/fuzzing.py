@@ -213,9 +213,10 @@ def lane_verdict(text: str, seed: Seed, signature: Signature, folder: Path) -> V
     out = folder / "lane-out.ngc"
     out.unlink(missing_ok=True)
     try:
-        rewrite_file(program, out, signature, 5e-6)
+        # With the options, the lane hands what it declines to the whole-file pipeline (a head, later parts).
+        rewrite_file(program, out, signature, RewriteOptions().max_deviation, head_options=RewriteOptions())
     except Declined:
-        return Verdict("ok") if not out.exists() else Verdict("declined but wrote")
+        return Verdict("declined") if not out.exists() else Verdict("declined but wrote")
     except RewriterError as error:
         if error.exit_code == EXIT_INTERNAL:
             return Verdict("internal", str(error)[:300])

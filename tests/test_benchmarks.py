@@ -254,8 +254,8 @@ def test_without_a_tolerance_the_interior_check_does_not_run(tmp_path: Path) -> 
 
 
 def test_a_declined_program_is_booked_to_the_whole_file_path(tmp_path: Path) -> None:
-    program = tmp_path / "circle.ngc"  # the lane does not take full circles; the whole-file pipeline does
-    program.write_text("G21 G90 G17\nG0 X150 Y100 Z5 C0\nG1 X160 Y100 F500\nG2 I5 J0\nG1 X180\nM2\n")
+    program = tmp_path / "computed.ngc"  # the lane does not evaluate expressions; the whole-file pipeline does
+    program.write_text("G21 G90 G17\nG0 X150 Y100 Z5 C0\nG1 X160 Y100 F500\nG1 X[150+20]\nG1 X180\nM2\n")
     prof = _profile(tmp_path, program, "prexyt-ets")
     assert prof["path"] == "whole-file"
     assert len(prof["lane_outcomes"]) == 1 and prof["lane_outcomes"][0].startswith("raised Declined: line 4")

@@ -69,7 +69,7 @@ def test_an_identity_signature_gives_every_mutant_back_byte_for_byte(drawn):
 def test_the_lane_gives_the_whole_file_bytes_or_declines(tmp_path_factory, drawn):
     seed, text = _mutant(drawn)
     verdict = lane_verdict(text, seed, SIGNATURES[seed.signature], tmp_path_factory.mktemp("lane"))
-    assert verdict.outcome in ("ok", "failed"), f"{verdict.outcome}: {verdict.detail}"
+    assert verdict.outcome in ("ok", "declined", "failed"), f"{verdict.outcome}: {verdict.detail}"
 
 
 @BOUNDED

@@ -24,9 +24,11 @@ does not reproduce raises :class:`~rewriter.pipeline.columnar.shapes.Declined`.
 
 from __future__ import annotations
 
+import copy
 import functools
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
+from decimal import Decimal
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -67,10 +69,10 @@ from rewriter.robot.path import (
 )
 from rewriter.pipeline.plan import decimals_for
 from rewriter.robot.signature import Signature
-from rewriter.pipeline.track import RADIUS_SHORTFALL, written_arcs_refused
+from rewriter.pipeline.track import RADIUS_SHORTFALL, Continuation, Resume, written_arcs_refused
 
 if TYPE_CHECKING:
-    from rewriter.pipeline.columnar.head import Head
+    from rewriter.pipeline.columnar.parts import Part
 
 _SCALE = 10.0**SCALE_DECIMALS
 _NO_ROWS = np.zeros(0, dtype=np.int64)
@@ -310,10 +312,12 @@ class KeptArcRows:
 
 @dataclass(frozen=True, slots=True)
 class Corrected:
-    """The kinematics stage's answer for a chunk: corrected values (k, n), and its kept arcs."""
+    """The kinematics stage's answer for a chunk: corrected values (k, n), its kept arcs, and the rows of the
+    segments that must be split to stay on their paths (the whole-file pipeline's: :mod:`.parts`)."""
 
     values: np.ndarray
     arcs: KeptArcRows | None
+    split: np.ndarray = field(default_factory=lambda: _NO_ROWS)
 
 
 @dataclass(frozen=True, slots=True)
@@ -323,6 +327,7 @@ class Plan:
     commanded: np.ndarray  # (k, n), units of 10**-SCALE_DECIMALS
     arc_rows: np.ndarray  # (a,) rows of the kept arcs
     sweeps: np.ndarray  # (a,) the intended arcs' sweeps (rad)
+    added: int = 0  # lines the rewritten chunk has beyond the input's (the pieces of split moves)
 
 
 class Kinematics:
@@ -342,21 +347,23 @@ class Kinematics:
         self.last_corrected = np.zeros(len(binding.letters))
         self.last_units: str | None = None
 
-    def go_on_from(self, head: Head) -> None:
-        """The first segment after a head starts at the head's corrected end, in the units the lane reads."""
-        self.last_corrected = np.array(head.end.corrected)
-        self.last_units = head.modal.units
+    def go_on_from(self, part: Part) -> None:
+        """The first segment after a part starts at the part's corrected end, in the units the lane reads."""
+        self.stand_at(np.array(part.end.corrected), part.modal.units)
+
+    def stand_at(self, corrected: np.ndarray, units: str | None) -> None:
+        """Go on from the last target's corrected value and units (a part, or where the lane stood before)."""
+        self.last_corrected, self.last_units = corrected.copy(), units
 
     def run(self, rows: Rows) -> Corrected:
         """Corrected values in program units, and kept arcs; :class:`Declined` for what the lane does not do."""
         correction = self._correct(rows.nominal, rows.units)
         self._check_limits(correction, rows)
         arcs = self._keep_arcs(rows)
-        if self.tolerance is not None:
-            self._check_interiors(rows, correction.values)
+        split = _NO_ROWS if self.tolerance is None else self._check_interiors(rows, correction.values)
         self.last_corrected = correction.values[-1].copy()
         self.last_units = rows.units[-1]
-        return Corrected(correction.values, arcs)
+        return Corrected(correction.values, arcs, split)
 
     def _keep_arcs(self, rows: Rows) -> KeptArcRows | None:
         """Each arc kept as an arc, as :func:`rewriter.pipeline.interior.plan_interiors` decides (one batch per unit
@@ -405,11 +412,11 @@ class Kinematics:
         if np.any(bad):
             raise Declined("a target the identified robot cannot reach", int(rows.lines[np.flatnonzero(bad)[0]]))
 
-    def _check_interiors(self, rows: Rows, corrected: np.ndarray) -> None:
-        """Every G1 with a known start must stay within the tolerance unsplit (else: whole-file path)."""
+    def _check_interiors(self, rows: Rows, corrected: np.ndarray) -> np.ndarray:
+        """The rows of the G1s with a known start that do not stay within the tolerance unsplit (ascending)."""
         checked = np.flatnonzero(rows.checked)
         if not len(checked):
-            return
+            return _NO_ROWS
         start_commands = np.where((checked > 0)[:, None], corrected[checked - 1], self.last_corrected)
         all_units = np.array([self.last_units, *rows.units], dtype=object)
         units = all_units[checked + 1]
@@ -417,6 +424,7 @@ class Kinematics:
         if len(changed):
             # The whole-file path corrects a segment's start in the segment's units: not the batch's value.
             raise Declined("a move right after a change of units", int(rows.lines[checked[changed[0]]]))
+        split = []
         for unit in set(units.tolist()):
             pick = units == unit
             group = checked[pick]
@@ -424,9 +432,20 @@ class Kinematics:
                 rows.starts[group], rows.nominal[group], start_commands[pick], corrected[group],
                 functools.partial(self.maps.intended, units=unit), functools.partial(self.maps.landing, units=unit),
                 self.maps.lengths, self.screen)
-            over = np.flatnonzero(worst > self.tolerance)
-            if len(over):
-                raise Declined("a segment that must be split to stay on its path", int(rows.lines[group[over[0]]]))
+            split.append(group[worst > self.tolerance])
+        return np.sort(np.concatenate(split))
+
+
+@dataclass(frozen=True)
+class LaneState:
+    """What the lane carries from one line to the next (:meth:`Lane.standing`): enough to read on from there."""
+
+    modal: int
+    line: int
+    tracker: Tracker
+    last_commanded: np.ndarray
+    changed: bool
+    tool: ToolLengths
 
 
 @dataclass(frozen=True, slots=True)
@@ -497,7 +516,7 @@ class Checker:
             raise VerificationError(self.path, f"line {start.line + int(at.lines[i])}: read back "
                                                f"{at.nominal[i].tolist()}, planned {expected[i].tolist()}")
         self._check_arcs(at, read, plan, start.line)
-        return _state(self.book.modals[read.modal_after], start.line + len(read.transitions), tracker)
+        return _state(self.book.modals[read.modal_after], start.line + len(read.transitions) - plan.added, tracker)
 
 
     def _check_arcs(self, at: Positions, read: ChunkRead, plan: Plan, first_line: int) -> None:
@@ -546,10 +565,11 @@ def _stepped(held: np.ndarray, steps: np.ndarray, sets: np.ndarray) -> np.ndarra
     return out
 
 
-def modal_after(signature: Signature, text: str) -> ModalState:
-    """The modal state in force after ``text``, a program's first lines, as the lane reads it."""
+def modal_after(signature: Signature, text: str, start: ModalState | None = None) -> ModalState:
+    """The modal state in force after ``text``, lines of a program read from ``start`` (None: its first
+    lines), as the lane reads it."""
     book = shared_book(binding_for(signature, Dialect.GCODE))
-    read = Reader(book).read(text, book.modal_id(ModalState()), 1, parse_only=True)
+    read = Reader(book).read(text, book.modal_id(start or ModalState()), 1, parse_only=True)
     return book.modals[read.modal_after]
 
 
@@ -649,8 +669,8 @@ class ToolLengths:
         self.rows: list[np.ndarray] = []
         self.units: list = []
 
-    def after_head(self, noted: bool) -> None:
-        self.targets_seen, self.noted = True, noted  # a head ends at a target
+    def after_part(self, noted: bool) -> None:
+        self.targets_seen, self.noted = True, self.noted or noted  # a part ends at a target
 
     def chunk(self, text: str, first: int, tool_lines: np.ndarray, at: Positions,
               units: Callable[[], np.ndarray]) -> None:
@@ -715,22 +735,57 @@ class Lane:
         self._decimals = np.array([[decimals_for(binding, j, u) for u in ("mm", "in")] for j in range(n)],
                                   dtype=np.int64)
 
-    def go_on_from(self, head: Head) -> None:
-        """Continue after a head the whole-file pipeline rewrote: its modal state, position and last command."""
-        end = head.end
-        self.modal = self.book.modal_id(head.modal)
-        self.line = head.lines + 1
+    def go_on_from(self, part: Part) -> None:
+        """Continue after a part the whole-file pipeline rewrote: its modal state, position and last command."""
+        end = part.end
+        self.modal = self.book.modal_id(part.modal)
+        self.line = part.last_line + 1
         tracker = self.tracker
         tracker.known[:], tracker.nominal[:] = True, end.nominal
         tracker.has_start = True
-        tracker.system_set, tracker.system = True, head.modal.coordinate_system
-        tracker.inch = head.modal.units == "in"
+        if not tracker.system_set:  # a head: the robot's frame is its first target's
+            tracker.system_set, tracker.system = True, part.modal.coordinate_system
+        tracker.inch = part.modal.units == "in"
         scaled = [value.scaleb(SCALE_DECIMALS) for value in end.commanded]
         if any(value != value.to_integral_value() for value in scaled):
-            raise Declined("a head that ends on a number with more decimals than the lane spells", head.lines)
+            raise Declined("a part that ends on a number with more decimals than the lane spells", part.last_line)
         self.last_commanded = np.array([int(value) for value in scaled], dtype=np.int64)
-        self.changed = head.changed
-        self.tool.after_head(head.tool_length_noted)
+        self.changed = self.changed or part.changed
+        self.tool.after_part(part.tool_length_noted)
+
+    def standing(self) -> LaneState:
+        """Where the lane stands now, to come back to (:meth:`stand_at`)."""
+        return LaneState(self.modal, self.line, copy.deepcopy(self.tracker), self.last_commanded.copy(),
+                         self.changed, copy.deepcopy(self.tool))
+
+    def stand_at(self, state: LaneState) -> None:
+        self.modal, self.line, self.changed = state.modal, state.line, state.changed
+        self.tracker, self.tool = copy.deepcopy(state.tracker), copy.deepcopy(state.tool)
+        self.last_commanded = state.last_commanded.copy()
+
+    def resume(self, corrected: np.ndarray, units: str | None) -> Resume | None:
+        """Where a part that starts at the next line starts (``corrected``, ``units``: the kinematics' last
+        target), or None where only the whole program says (see :meth:`resume_at`)."""
+        tracker = self.tracker
+        if not (tracker.known.all() and tracker.has_start) or tracker.ended:
+            return None
+        return self.resume_at(self.book.modals[self.modal], tracker.nominal, self.last_commanded, corrected, units)
+
+    def resume_at(self, modal: ModalState, nominal: np.ndarray, commanded: np.ndarray, corrected: np.ndarray,
+                  units: str | None) -> Resume | None:
+        """Where a part starts after a target at ``nominal``, commanded as ``commanded`` (scaled integers),
+        corrected to ``corrected``; None while a tool length or cutter compensation is in force (their notes
+        read along the whole program)."""
+        if self.tool.line is not None or modal.cutter is not None:
+            return None
+        spelled = tuple(Decimal(int(v)).scaleb(-SCALE_DECIMALS) for v in commanded)
+        return Resume(modal, Continuation(tuple(nominal.tolist()), tuple(corrected.tolist()), spelled, units))
+
+    def modal_before(self, pending: Pending, index: int) -> ModalState:
+        """The modal state in force before the chunk's line ``index`` (0-based)."""
+        if index == 0:
+            return pending.before.modal
+        return self.book.modals[self.book.transitions[int(pending.read.transitions[index - 1])].modal_after]
 
     def read(self, text: str) -> Pending:
         """Read and track a chunk: what its kinematics need (``rows``; None when it has no target)."""

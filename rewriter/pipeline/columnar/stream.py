@@ -8,22 +8,32 @@ and verified: an error on the last line still leaves no output file
 
 What the marker needs from the whole file (its line break, its comment
 habit) comes from a first, cheap pass over the bytes.
+
+A line the lane declines goes to the whole-file pipeline with the lines up to
+the next plain move, from where the lane stands, and the lane goes on after
+them (:mod:`rewriter.pipeline.columnar.parts`): a move to split is spliced
+into its chunk's output; anything else is written after the lane reads the
+lines before it again.
 """
 
 from __future__ import annotations
 
-import itertools
 import multiprocessing
 import os
 import shutil
 import threading
 import time
+import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from decimal import Decimal
 from pathlib import Path
 
-from rewriter.pipeline.columnar.head import Head, head_for
+import numpy as np
+
+from rewriter.pipeline.columnar.parts import PART_LOOKAHEAD, Part, head_for, part_for, read_lines
+from rewriter.pipeline.columnar.spelling import SCALE_DECIMALS
 from rewriter.pipeline.options import ArcMode, RewriteOptions
 from rewriter.pipeline.binding import binding_for
 from rewriter.pipeline.columnar.lane import (
@@ -31,6 +41,7 @@ from rewriter.pipeline.columnar.lane import (
     Corrected,
     Kinematics,
     Lane,
+    LaneState,
     Pending,
     Plan,
     ReadState,
@@ -40,7 +51,7 @@ from rewriter.pipeline.columnar.lane import (
 from rewriter.pipeline.columnar.shapes import Declined
 from rewriter.errors import InputError, VerificationError
 from rewriter.text.files import AtomicFile
-from rewriter.ir import Dialect
+from rewriter.ir import Dialect, ModalState
 from rewriter.text.limits import first_long_line
 from rewriter.pipeline.marker import (
     MARKER_PHRASE,
@@ -57,6 +68,15 @@ from rewriter.text.source import SourceText
 HEAD_ATTEMPTS = 3
 #: Bytes read per chunk: large enough for numpy to pay off, small enough to keep memory flat.
 CHUNK_BYTES = 1 << 19
+#: Chunk size after a part: the lane reads on in small chunks, growing to an eighth of what it has read since
+#: (up to CHUNK_BYTES), so a line declined soon after costs a small chunk read again (and the one read ahead
+#: of it), not a large one.
+AFTER_PART_BYTES = 1 << 15
+CLEAN_SHARE = 16
+#: Later parts handed to the whole-file pipeline: at least this many, and one per this many bytes of the file
+#: (a part costs a few milliseconds, the whole-file pipeline about 0.2 ms a line).
+PARTS_MIN = 64
+PART_BYTES = 4096
 
 
 @dataclass(frozen=True)
@@ -67,13 +87,15 @@ class Scan:
     uses_parens: bool
 
 
-def chunks(path: Path, size: int = CHUNK_BYTES, start: int = 0) -> Iterator[str]:
-    """The file's text from byte ``start`` in pieces that end at a line break (the last piece may not)."""
+def chunks(path: Path, size: int | Callable[[], int] = CHUNK_BYTES, start: int = 0) -> Iterator[str]:
+    """The file's text from byte ``start`` in pieces that end at a line break (the last piece may not);
+    ``size`` may be a function, asked before each read."""
+    next_size = size if callable(size) else (lambda: size)
     try:
         with path.open("rb") as handle:
             handle.seek(start)
             rest = b""
-            while block := handle.read(size):
+            while block := handle.read(next_size()):
                 block = rest + block
                 cut = block.rfind(b"\n") + 1
                 if cut == 0:
@@ -113,17 +135,18 @@ def rewrite_file(path: Path, output: Path | None, signature: Signature, toleranc
 
     Raises :class:`Declined` (before anything is written, or with the
     temporary output removed) when the whole-file pipeline must do it. With
-    ``head_options``, a program the lane declines near its start goes on
-    through the lane after its head is rewritten by the whole-file pipeline
-    with those options (:mod:`rewriter.pipeline.columnar.head`). ``parallel``
-    runs the kinematics and the read-back checks of a program of several
-    chunks in a worker process, beside the reading and spelling here: the
-    same work, on two cores.
+    ``head_options``, the lines the lane declines go to the whole-file
+    pipeline with those options, and the lane goes on after them
+    (:mod:`rewriter.pipeline.columnar.parts`): a program's head, up to where
+    the machine is known, and later the lines from a declined one to the next
+    plain move. ``parallel`` runs the kinematics and the read-back checks of a
+    program of several chunks in a worker process, beside the reading and
+    spelling here: the same work, on two cores.
     """
     head = None
     for attempt in range(HEAD_ATTEMPTS + 1):
         try:
-            return _rewrite_file(path, output, signature, tolerance, chunk_bytes, parallel, arcs, head)
+            return _rewrite_file(path, output, signature, tolerance, chunk_bytes, parallel, arcs, head, head_options)
         except Declined as declined:
             # A longer head each time: the lane declines a line the last head did not reach.
             if head_options is None or signature.is_identity or attempt == HEAD_ATTEMPTS:
@@ -143,7 +166,8 @@ class Streamed:
 
 
 def _rewrite_file(path: Path, output: Path | None, signature: Signature, tolerance: float | None,
-                  chunk_bytes: int, parallel: bool, arcs: ArcMode, head: Head | None) -> Streamed:
+                  chunk_bytes: int, parallel: bool, arcs: ArcMode, head: Part | None,
+                  options: RewriteOptions | None) -> Streamed:
     marker = _marker_line(signature, scan(path))
     binding = binding_for(signature, Dialect.GCODE)
     lane = Lane(signature, binding, str(path), signature.is_identity)
@@ -154,12 +178,11 @@ def _rewrite_file(path: Path, output: Path | None, signature: Signature, toleran
     stages = Stages(kinematics, Checker(binding, str(path)),
                     parallel and not lane.parse_only and path.stat().st_size > 2 * chunk_bytes)
     with _output(output) as out, stages:
-        texts = chunks(path, chunk_bytes, start=0 if head is None else head.size)
-        pieces = _rewritten(lane, stages, texts)
-        first = True
-        for text in pieces if head is None else itertools.chain([head.text], pieces):
-            out.write((_with_marker(text, marker) if first else text).encode("latin-1"))
-            first = False
+        stream = _Stream(path, lane, stages, out, marker, chunk_bytes)
+        if head is not None:
+            stream.write(head.text)
+        stream.run(_Standing(0 if head is None else head.size, lane.standing(), kinematics.last_corrected,
+                             kinematics.last_units), None if signature.is_identity else options, signature)
         if not lane.changed and output is not None and output.resolve() == path.resolve():
             out.discard()  # in place and unchanged: leave the file alone
         elif not lane.changed:
@@ -170,36 +193,211 @@ def _rewrite_file(path: Path, output: Path | None, signature: Signature, toleran
                                                                                         signature))
 
 
-def _rewritten(lane: Lane, stages: Stages, texts: Iterator[str]) -> Iterator[str]:
-    """Rewritten chunks in order, one chunk ahead: chunk i+1 is read while chunk i's kinematics run."""
-    waiting: tuple[Pending, Future | None] | None = None
-    checks: list[tuple[ReadState, Future]] = []
-    for text in texts:
-        pending = lane.read(text)
-        ahead = (pending, None if pending.rows is None else stages.kinematics(pending.rows))
+@dataclass(frozen=True)
+class _Standing:
+    """Where the stream stands after what it has written: the input bytes it covers, and the lane's state and
+    the kinematics' last target there (to go on from again when a later line is handed over)."""
+
+    offset: int
+    lane: LaneState
+    corrected: np.ndarray
+    units: str | None
+
+
+class _Unhanded(Declined):
+    """A declined line the whole-file pipeline cannot take alone: the whole file is its."""
+
+
+class _Stream:
+    """Chunks through the lane, one ahead (chunk i+1 is read while chunk i's kinematics run), written in order;
+    a line the lane declines is handed to the whole-file pipeline with the lines up to the next plain move."""
+
+    def __init__(self, path: Path, lane: Lane, stages: Stages, out: AtomicFile | _Nowhere, marker: str,
+                 chunk_bytes: int) -> None:
+        self.path, self.lane, self.stages, self.out, self.marker = path, lane, stages, out, marker
+        self.chunk_bytes = self.size = chunk_bytes  # the largest chunk, and the next one's size
+        self.clean = CLEAN_SHARE * chunk_bytes  # bytes the lane has read since the last part (none yet: all)
+        self.marked = False
+        # Each chunk's read-back: where it starts, its future end, whether it follows the one before (not a part).
+        self.checks: list[tuple[ReadState, Future, bool]] = []
+        self.follows = True
+        self.standing: _Standing | None = None
+        self.options: RewriteOptions | None = None  # what parts are rewritten with; None: nothing is handed over
+        self.signature: Signature | None = None
+        self.budget = 0  # parts still to be had before the whole file is the faster
+
+    def write(self, text: str) -> None:
+        if text and not self.marked:
+            text, self.marked = _with_marker(text, self.marker), True
+        self.out.write(text.encode("latin-1"))
+
+    def run(self, standing: _Standing, options: RewriteOptions | None, signature: Signature) -> None:
+        """The program from ``standing`` on; with ``options``, declined lines are handed over (at most one part
+        per :data:`PART_BYTES` of the file: beyond that the whole-file pipeline is the faster)."""
+        self.standing, self.options, self.signature = standing, options, signature
+        self.budget = max(PARTS_MIN, self.path.stat().st_size // PART_BYTES)
+        line = None  # a declined line to hand over
+        while True:
+            try:
+                if line is not None:
+                    self._hand_over(line, signature, options)
+                    line = None
+                self._stream(chunks(self.path, lambda: self.size, start=self.standing.offset))
+                break
+            except _Unhanded as unhanded:
+                raise Declined(unhanded.reason, unhanded.line) from None
+            except Declined as declined:
+                if options is None or self.budget <= 0 or declined.line < self.standing.lane.line:
+                    raise
+                line, self.budget = declined.line, self.budget - 1
+                # The traceback holds the chunks' frames, and a future holds the exception: a cycle the
+                # command line's rare collections would keep (hundreds of MiB on a file with many parts).
+                traceback.clear_frames(declined.__traceback__)
+                declined.__traceback__ = None
+        _settle(self.checks, 0, str(self.path))
+
+    def _stream(self, texts: Iterator[str]) -> None:
+        lane, stages = self.lane, self.stages
+        waiting: tuple[Pending, LaneState, Future | None] | None = None
+        for text in texts:
+            pending = lane.read(text)
+            ahead = (pending, lane.standing(), None if pending.rows is None else stages.kinematics(pending.rows))
+            if waiting is not None:
+                self._finish(*waiting)
+            waiting = ahead
         if waiting is not None:
-            yield _finish(lane, stages, *waiting, checks)
-        waiting = ahead
-    if waiting is not None:
-        yield _finish(lane, stages, *waiting, checks)
-    _settle(checks, 0, stages.checker.path)
+            self._finish(*waiting)
+
+    def _finish(self, pending: Pending, read: LaneState, corrected: Future | None) -> None:
+        lane, standing = self.lane, self.standing
+        start = None if lane.parse_only else lane.check_start(pending)
+        values = None if corrected is None else corrected.result()
+        text, plan = lane.spell(pending, values)
+        if values is not None and len(values.split):
+            text, plan = self._split_parts(pending, values, text, plan)
+        if start is not None:
+            self.checks.append((start, self.stages.check(text, plan, start), self.follows))
+            self.follows = True
+            _settle(self.checks, 3, str(self.path))
+        self.write(text)
+        self.clean += len(pending.text)
+        self.size = min(max(self.clean // CLEAN_SHARE, AFTER_PART_BYTES), self.chunk_bytes)
+        # Where the stream stands: the lane as it read this chunk, commanding what it spelled.
+        after = replace(read, last_commanded=lane.last_commanded.copy(), changed=lane.changed)
+        if values is None or not len(values.values):
+            self.standing = replace(standing, offset=standing.offset + len(pending.text), lane=after)
+        else:
+            self.standing = _Standing(standing.offset + len(pending.text), after, values.values[-1],
+                                      pending.rows.units[-1])
+
+    def _hand_over(self, line: int, signature: Signature, options: RewriteOptions) -> None:
+        """The lines from ``line`` to a plain move through the whole-file pipeline, from where the lane stood
+        after the last piece written (the lane reads the lines before ``line`` again, up to it)."""
+        lane, standing = self.lane, self.standing
+        lane.stand_at(standing.lane)
+        self.stages.stand_at(standing.corrected, standing.units)
+        before = read_lines(self.path, standing.offset, line - standing.lane.line)
+        if before:
+            self._stream(iter([before]))  # a line declined before ``line`` comes out here, to be handed over first
+        standing = self.standing
+        resume = lane.resume(standing.corrected, standing.units)
+        text = read_lines(self.path, standing.offset, PART_LOOKAHEAD + 1)
+        part = None if resume is None else part_for(text, line, str(self.path), signature, options, resume)
+        if part is None:
+            raise _Unhanded("the lines from here are the whole-file pipeline's", line)
+        self.write(part.text)
+        self.follows = False  # the pipeline checked the part: the next chunk's read-back starts after it
+        lane.go_on_from(part)
+        self.stages.go_on_from(part)
+        self.clean, self.size = 0, min(AFTER_PART_BYTES, self.chunk_bytes)
+        self.standing = _Standing(standing.offset + part.size, lane.standing(), np.array(part.end.corrected),
+                                  part.modal.units)
 
 
-def _finish(lane: Lane, stages: Stages, pending: Pending, corrected: Future | None,
-            checks: list[tuple[ReadState, Future]]) -> str:
-    start = None if lane.parse_only else lane.check_start(pending)
-    text, plan = lane.spell(pending, None if corrected is None else corrected.result())
-    if start is not None:
-        checks.append((start, stages.check(text, plan, start)))
-        _settle(checks, 3, stages.checker.path)
-    return text
+    def _split_parts(self, pending: Pending, corrected: Corrected, text: str, plan: Plan) -> tuple[str, Plan]:
+        """The chunk's output with each move that must be split rewritten by the whole-file pipeline, spliced in
+        where the lane wrote it, and the plan with the pieces the part commands. The lane's numbers around a
+        part stay as they are, so a part must end on the command the lane wrote there; where one does not (or
+        cannot be had from the chunk's lines), :class:`Declined` at its move: the lane reads the chunk again up
+        to it and hands it over (:meth:`_hand_over`)."""
+        rows, lane = pending.rows, self.lane
+        reason = "a segment that must be split to stay on its path"
+        if self.options is None:
+            raise Declined(reason, int(rows.lines[corrected.split[0]]))
+        first_line = int(rows.lines[0] - pending.at.lines[0])
+        starts_in, starts_out = _line_starts(pending.text), _line_starts(text)
+        out, blocks, arcs = [], [], plan.arc_rows.copy()
+        row = cut = added = 0  # the next row of the lane's plan and byte of its output to keep
+        for j in corrected.split.tolist():
+            if j < row:
+                continue  # the last part took it
+            line = int(rows.lines[j])
+            i = line - first_line
+            self.budget -= 1
+            part = None if self.budget < 0 else self._split_part(pending, corrected, plan, j, starts_in)
+            m = -1 if part is None else int(np.searchsorted(rows.lines, part.last_line))
+            pieces = None if part is None or rows.lines[min(m, len(rows.lines) - 1)] != part.last_line \
+                else _scaled(part.commanded)
+            if pieces is None or not np.array_equal(pieces[-1], plan.commanded[m]) \
+                    or np.any((arcs >= j) & (arcs <= m)) or not self._reads(part.text, lane.modal_before(pending, i)):
+                raise Declined(reason, line)
+            last = part.last_line - first_line
+            blocks += [plan.commanded[row:j], pieces]
+            out += [text[cut:starts_out[i]], part.text]
+            added += part.text.count("\n") - pending.text.count("\n", starts_in[i], starts_in[last + 1])
+            arcs[arcs > m] += len(pieces) - (m - j + 1)
+            row, cut = m + 1, starts_out[last + 1]
+            lane.changed = lane.changed or part.changed
+        blocks.append(plan.commanded[row:])
+        out.append(text[cut:])
+        return "".join(out), Plan(np.vstack(blocks), arcs, plan.sweeps, plan.added + added)
+
+    def _split_part(self, pending: Pending, corrected: Corrected, plan: Plan, j: int,
+                    starts: np.ndarray) -> Part | None:
+        """The part from row ``j``'s line, read from where the lane stands before it (None: see part_for)."""
+        rows, lane = pending.rows, self.lane
+        i = int(pending.at.lines[j])
+        if j > 0:
+            commanded, values, units = plan.commanded[j - 1], corrected.values[j - 1], rows.units[j - 1]
+        else:
+            standing = self.standing
+            commanded, values, units = standing.lane.last_commanded, standing.corrected, standing.units
+        resume = lane.resume_at(lane.modal_before(pending, i), rows.starts[j], commanded, values, units)
+        if resume is None:
+            return None
+        end = starts[min(i + PART_LOOKAHEAD + 1, len(starts) - 1)]
+        return part_for(pending.text[starts[i]:end], int(rows.lines[j]), str(self.path), self.signature,
+                        self.options, resume)
+
+    def _reads(self, text: str, modal: ModalState) -> bool:
+        """Whether the lane's reader takes a part's lines (the chunk's read-back reads them)."""
+        try:
+            self.lane.reader.read(text, self.lane.book.modal_id(modal), 1)
+        except Declined:
+            return False
+        return True
 
 
-def _settle(checks: list[tuple[ReadState, Future]], keep: int, path: str) -> None:
-    """Wait for the oldest checks (all but ``keep``); each must end where the next one began."""
+def _line_starts(text: str) -> np.ndarray:
+    """Where each line of ``text`` starts, and its end."""
+    breaks = np.flatnonzero(np.frombuffer(text.encode("latin-1"), dtype=np.uint8) == 10) + 1
+    return np.concatenate([[0], breaks, [] if text.endswith("\n") or not text else [len(text)]]).astype(np.int64)
+
+
+def _scaled(commanded: tuple[tuple[Decimal, ...], ...]) -> np.ndarray | None:
+    """Commanded positions in the lane's scaled integers (None: one has more decimals than it spells)."""
+    scaled = [value.scaleb(SCALE_DECIMALS) for piece in commanded for value in piece]
+    if not commanded or any(value != value.to_integral_value() for value in scaled):
+        return None
+    return np.array([int(value) for value in scaled], dtype=np.int64).reshape(len(commanded), -1)
+
+
+def _settle(checks: list[tuple[ReadState, Future, bool]], keep: int, path: str) -> None:
+    """Wait for the oldest checks (all but ``keep``); each must end where the next one began, unless a part
+    the whole-file pipeline checked lies between them."""
     while len(checks) > max(keep, 1):
-        (_, first), (start, _) = checks[0], checks[1]
-        if not chained(first.result(), start):
+        (_, first, _), (start, _, follows) = checks[0], checks[1]
+        if not chained(first.result(), start) and follows:
             raise VerificationError(path, f"the read-back of the chunk ending at line {start.line - 1} "
                                           "does not end where the next chunk's begins")
         checks.pop(0)
@@ -224,6 +422,15 @@ class Stages:
         if self.pool is not None:
             return self.pool.submit(_worker_kinematics, rows)
         return _done(self.kinematics_stage.run, rows)
+
+    def stand_at(self, corrected: np.ndarray, units: str | None) -> None:
+        """The kinematics go on from this last target (after the tasks already given, in the worker)."""
+        self.kinematics_stage.stand_at(corrected, units)
+        if self.pool is not None:
+            self.pool.submit(_worker_stand_at, corrected, units)
+
+    def go_on_from(self, part: Part) -> None:
+        self.stand_at(np.array(part.end.corrected), part.modal.units)
 
     def check(self, text: str, plan: Plan, start: ReadState) -> Future:
         """A chunk's read-back, in the worker when there is one: there it overlaps the reading and
@@ -277,6 +484,10 @@ def _watch_parent(parent: int) -> None:
 
 def _worker_kinematics(rows: Rows) -> Corrected:
     return _WORKER["kinematics"].run(rows)  # type: ignore[attr-defined]
+
+
+def _worker_stand_at(corrected: np.ndarray, units: str | None) -> None:
+    _WORKER["kinematics"].stand_at(corrected, units)  # type: ignore[attr-defined]
 
 
 def _worker_check(text: str, plan: Plan, start: ReadState) -> ReadState:
