@@ -16,7 +16,9 @@ and axis-only lines that continue the modal G1, some ``G0``, a few percent
 ``( )`` and ``;`` comments, a few percent arcs (``G2``/``G3`` with I J, helical
 with Z, and with R). With ``arcs=False`` each arc becomes a ``G1`` to the same
 end point, so the "no arcs" variant of a seed has the same length and nearly the
-same bytes.
+same bytes. ``long_every`` puts a long rotating ``G1`` across the PreXYT box every so
+many lines (one that bows off its path and must be split, issue 11's G-throughput
+class); ``relative`` writes the same moves in ``G91`` after the first one.
 
 The Galil program is joint space (encoder counts, 8000 counts/rev on a 5.080 mm
 lead, the shipped PreXYT signature): ``DP 0,0,0`` first, then ``PA a,b,c;BG ABC;AM ABC``
@@ -31,6 +33,7 @@ over the leg spacing s, Bonev et al. 2011, section 3).
 Run as a script to write one file::
 
     .venv/bin/python benchmarks/generate.py gcode OUT.ngc --lines 1000000 --seed 1 --profile prexyt [--no-arcs]
+        [--long-every 7000] [--relative]
     .venv/bin/python benchmarks/generate.py galil OUT.dmc --lines 4000 --seed 1
 """
 
@@ -38,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -97,19 +101,24 @@ def _fmt(value: float, decimals: int) -> str:
     return f"{value:.{decimals}f}"
 
 
-def gcode_lines(n: int, seed: int, profile: str = "prexyt", arcs: bool = True) -> Iterator[str]:
+def gcode_lines(n: int, seed: int, profile: str = "prexyt", arcs: bool = True, long_every: int = 0,
+                relative: bool = False) -> Iterator[str]:
     """Yield ``n`` lines (each ending in ``\\n``) of a seeded CAM-style G-code program.
 
     Parameters
     ----------
     n : int
-        Number of lines, header and ``M2`` included (at least 5).
+        Number of lines, header and ``M2`` included (at least 5; each long move adds one).
     seed : int
         Seed of the ``numpy.random.default_rng`` stream.
     profile : str
         ``"prexyt"`` or ``"gantry"`` (see the module docstring for the boxes, mm / degrees).
     arcs : bool
         False: every arc is written as a ``G1`` to the same end point.
+    long_every : int
+        A long rotating ``G1`` across the box every this many lines (0: none; the profile needs a rotary axis).
+    relative : bool
+        Every move after the first written as ``G91`` steps (arc centres stay relative, as G91.1 has them).
     """
     if n < 5:
         raise ValueError("a program needs at least 5 lines")
@@ -117,14 +126,22 @@ def gcode_lines(n: int, seed: int, profile: str = "prexyt", arcs: bool = True) -
     rng = np.random.default_rng(seed)
     walk = _Walk(prof, rng)
     names = list(prof.box)
-    yield f"(synthetic CAM program: profile {profile}, seed {seed}, {n} lines, arcs {arcs})\n"
+    if long_every and prof.rotary is None:
+        raise ValueError("long rotating moves need a profile with a rotary axis")
+    extra = f", long moves every {long_every}" if long_every else ""
+    yield f"(synthetic CAM program: profile {profile}, seed {seed}, {n} lines, arcs {arcs}{extra})\n"
     yield "G21 G90 G17\n"
     yield "G0 " + " ".join(f"{a}{_fmt(v, 3)}" for a, v in zip(names, walk.pos)) + "\n"
-    yield from _body(n - 4, prof, walk, rng, arcs)
+    body = _body(n - 4, prof, walk, rng, arcs, long_every)  # the same moves either way (one more line in G91)
+    if relative:
+        yield "G91\n"
+        body = _relative(body, {a: v for a, v in zip(names, walk.pos.round(3))})
+    yield from body
     yield "M2\n"
 
 
-def _body(n: int, prof: Profile, walk: _Walk, rng: np.random.Generator, arcs: bool) -> Iterator[str]:
+def _body(n: int, prof: Profile, walk: _Walk, rng: np.random.Generator, arcs: bool,
+          long_every: int = 0) -> Iterator[str]:
     names = list(prof.box)
     span = walk.hi - walk.lo
     small = span * 0.004  # a CAM step: a few tenths of a mm on these boxes
@@ -134,6 +151,13 @@ def _body(n: int, prof: Profile, walk: _Walk, rng: np.random.Generator, arcs: bo
         draws = rng.random((min(_BATCH, n - count), 3))
         for kind, sub, feed in draws:
             count += 1
+            if long_every and count % long_every == long_every // 2:
+                # to a corner, then across to the opposite one: at least the second bows off its path
+                yield f"G1 {_words(names, _far(walk, prof), prof, every=True)} F{int(300 + 2700 * feed)}\n"
+                yield f"{_words(names, _far(walk, prof), prof, every=True)}\n"
+                count += 1
+                modal_g1 = True
+                continue
             if kind < P_COMMENT:
                 yield _COMMENTS[int(sub * len(_COMMENTS))].format(n=count, z=walk.pos[names.index("Z")]) + "\n"
                 continue
@@ -156,6 +180,38 @@ def _body(n: int, prof: Profile, walk: _Walk, rng: np.random.Generator, arcs: bo
             else:
                 yield f"G1 {words} F{int(300 + 2700 * feed)}\n"
                 modal_g1 = True
+
+
+def _far(walk: _Walk, prof: Profile) -> np.ndarray:
+    """Jump to the box's corner on the far side, the table turned most of its range the other way."""
+    middle = (walk.lo + walk.hi) / 2
+    far = np.where(walk.pos < middle, walk.hi, walk.lo)
+    rotary = list(prof.box).index(prof.rotary)
+    far[rotary] = walk.hi[rotary] * (-0.95 if walk.pos[rotary] > middle[rotary] else 0.95)
+    walk.pos = far
+    return far
+
+
+_AXIS_WORD = re.compile(r"([XYZC])(-?\d+)\.(\d+)")
+
+
+def _relative(lines: Iterator[str], start: dict[str, float]) -> Iterator[str]:
+    """The same lines with every axis word a step from the last written value (exact: in the words' decimals).
+    Comments and arc centres are left alone (I J K are relative to the arc's start in G91.1)."""
+    last = {axis: round(value * 1000) * 10 for axis, value in start.items()}  # in 1e-4
+
+    def step(match: re.Match) -> str:
+        axis, whole, fraction = match.groups()
+        places = len(fraction)
+        value = int(whole + fraction) * 10 ** (4 - places)  # "-0.5000" is int("-05000"): the sign carries
+        delta, last[axis] = value - last[axis], value
+        sign = "-" if delta < 0 else ""
+        digits = f"{abs(delta) // 10 ** (4 - places):0{places + 1}d}"
+        return f"{axis}{sign}{digits[:-places]}.{digits[-places:]}"
+
+    for line in lines:
+        code, cut, comment = line.partition("(") if "(" in line else line.partition(";")
+        yield _AXIS_WORD.sub(step, code) + cut + comment
 
 
 def _words(names: list[str], pos: np.ndarray, prof: Profile, every: bool) -> str:
@@ -201,12 +257,13 @@ def _arc(walk: _Walk, names: list[str], sub: float, arcs: bool) -> str:
     return f"{code} {target} R{radius:.4f}"
 
 
-def write_gcode(path: Path, n: int, seed: int, profile: str = "prexyt", arcs: bool = True) -> Path:
+def write_gcode(path: Path, n: int, seed: int, profile: str = "prexyt", arcs: bool = True, long_every: int = 0,
+                relative: bool = False) -> Path:
     """Write :func:`gcode_lines` to ``path`` (latin-1 bytes, LF) and return ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", encoding="latin-1", newline="") as out:
         buffer: list[str] = []
-        for line in gcode_lines(n, seed, profile, arcs):
+        for line in gcode_lines(n, seed, profile, arcs, long_every, relative):
             buffer.append(line)
             if len(buffer) >= _BATCH:
                 out.write("".join(buffer))
@@ -310,9 +367,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--profile", choices=sorted(PROFILES), default="prexyt")
     parser.add_argument("--no-arcs", action="store_true")
+    parser.add_argument("--long-every", type=int, default=0, help="a long rotating G1 every N lines")
+    parser.add_argument("--relative", action="store_true", help="the moves after the first in G91")
     args = parser.parse_args(argv)
     if args.kind == "gcode":
-        write_gcode(args.out, args.lines, args.seed, args.profile, arcs=not args.no_arcs)
+        write_gcode(args.out, args.lines, args.seed, args.profile, arcs=not args.no_arcs,
+                    long_every=args.long_every, relative=args.relative)
     else:
         write_galil(args.out, args.lines, args.seed)
     return 0

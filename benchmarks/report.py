@@ -291,6 +291,26 @@ def _real_cam_section(data: dict[str, Any]) -> list[str]:
     return out + [""]
 
 
+def _splits_section(data: dict[str, Any]) -> list[str]:
+    blocks = data.get("splits")
+    if not blocks:
+        return []
+    out = ["## 3c. Moves that must be split, absolute and in G91 (start-up included)", "",
+           ("PreXYT CAM programs with a long rotating move (to a corner and across) every "
+            f"{blocks[0]['every']:,} lines, which bows off its path and is split: the lane hands each "
+            "to the whole-file pipeline and streams the rest. The second file is the same moves in G91. Best of "
+            f"{data['sizes']['repeats']}."), "",
+           "| file | tool | status | time [s] | lines/s | peak RSS [MiB] | lines added | x floor |",
+           "|---|---|---|---:|---:|---:|---:|---:|"]
+    for block in blocks:
+        floor = block["rows"][-1]["seconds"]
+        for r in block["rows"]:
+            added = block["added"] if r["tool"].startswith("rewriter") and block["added"] is not None else ""
+            out.append(f"| {block['file']} | {r['tool']} | {r['status']} | {r['seconds']:.2f} | "
+                       f"{_num(r['lines_per_s'])} | {r['maxrss_mib']:.0f} | {added} | {r['seconds'] / floor:.2f} |")
+    return out + [""]
+
+
 def _batch_section(data: dict[str, Any]) -> list[str]:
     b = data["batch"]
     rows = b["batch"]
@@ -374,6 +394,12 @@ def _summary(data: dict[str, Any]) -> list[str]:
     for e in data.get("equivalence", []):
         out.append(f"- Same output as the whole-file pipeline: `{e['tool']}` on {e['file']} "
                    f"({e['cli_path']}): **{e['status']}**" + (f" ({e['message']})" if e.get("message") else "") + ".")
+    for block in data.get("splits", []):
+        run, floor = block["rows"]
+        ratio = run["seconds"] / floor["seconds"]
+        out.append(f"- Split moves, {block['file']} ({block['lines']:,} lines, {block['added']} added): "
+                   f"{ratio:.2f}x the floor's time (issue 11's target ≤ {TARGET_RATIO:.0f}x: "
+                   f"{'met' if run['status'] == 'ok' and ratio <= TARGET_RATIO else '**not met**'}).")
     g = data["galil"][0]
     out.append(f"- Galil, {g['lines']:,} lines, start-up included: {g['seconds']:.2f} s ({g['status']}) "
                f"(target: well under a second: {'met' if g['seconds'] < 1.0 else '**not met**'}).")
@@ -475,7 +501,7 @@ def render(data: dict[str, Any]) -> str:
         out += [f"- {data['peer_error']}", ""]
     out += ["Single measurements on a shared machine: expect a few percent of noise; ratios are from the same run.", ""]
     out += _summary(data) + _throughput_section(data) + _memory_section(data) + _galil_section(data)
-    out += _real_cam_section(data)
+    out += _real_cam_section(data) + _splits_section(data)
     out += _batch_section(data) + _corpus_section(data) + _equivalence_section(data)
     return "\n".join(out) + "\n"
 

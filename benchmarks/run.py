@@ -56,6 +56,7 @@ class Sizes:
     huge_timeout: float
     rewrite_timeout: float  # cap on one compensating rewrite of a big file
     repeats: int  # best of, for the cheap measurements
+    split: int = 300_000  # lines of the programs whose long moves must be split (absolute and G91)
 
 
 # huge_timeout: 10M lines at 25-50k lines/s (the columnar lane) is 200-400 s; 900 s leaves room for a
@@ -63,7 +64,9 @@ class Sizes:
 FULL = Sizes(big=1_000_000, mid=100_000, huge_factor=10, galil=4000, batch_programs=200,
              batch_lines=2500, huge_timeout=900.0, rewrite_timeout=180.0, repeats=2)
 QUICK = Sizes(big=20_000, mid=5_000, huge_factor=10, galil=2000, batch_programs=40,
-              batch_lines=100, huge_timeout=120.0, rewrite_timeout=60.0, repeats=2)
+              batch_lines=100, huge_timeout=120.0, rewrite_timeout=60.0, repeats=2, split=20_000)
+#: A long rotating move (to a corner and across) every this many lines: issue 11's G-throughput class.
+LONG_EVERY = 7000
 
 
 @dataclass
@@ -158,6 +161,12 @@ def make_inputs(sizes: Sizes) -> dict[str, Path]:
         if not path.exists():
             log(f"generating {path.name}")
             generate.write_gcode(path, kw["n"], kw["seed"], kw["profile"], kw["arcs"])  # type: ignore[arg-type]
+        out[name] = path
+    for name, relative in (("split", False), ("split_g91", True)):
+        path = inputs / f"cam_prexyt_{name}_{sizes.split}.ngc"
+        if not path.exists():
+            log(f"generating {path.name}")
+            generate.write_gcode(path, sizes.split, 4, "prexyt", arcs=False, long_every=LONG_EVERY, relative=relative)
         out[name] = path
     out["huge"] = _repeat_body(out["cam_prexyt_noarcs"], sizes.huge_factor,
                                inputs / f"cam_prexyt_noarcs_{n}x{sizes.huge_factor}.ngc")
@@ -411,6 +420,23 @@ def real_cam(sizes: Sizes) -> dict[str, object]:
              best([PY, str(HERE / "floor.py"), str(path), str(out / "real.floor")], sizes.repeats), lines)]}
 
 
+def splits(files: dict[str, Path], sizes: Sizes) -> list[dict[str, object]]:
+    """Programs whose long moves must be split, absolute and in G91, end to end against the floor on each."""
+    out, blocks = WORK / "out", []
+    for name in ("split", "split_g91"):
+        path = files[name]
+        lines = line_count(path)
+        log(f"split moves: {path.name}")
+        run = best([*REWRITER, "rewrite", str(path), "-s", str(SIGNATURES / "prexyt-ets.toml"), "-o",
+                    str(out / f"{name}.ngc"), "-q"], sizes.repeats, timeout=sizes.rewrite_timeout, as_limit=AS_LIMIT)
+        added = line_count(out / f"{name}.ngc") - lines - 1 if run.ok else None  # less the marker line
+        floor = best([PY, str(HERE / "floor.py"), str(path), str(out / f"{name}.floor")], sizes.repeats)
+        blocks.append({"file": path.name, "lines": lines, "added": added, "every": LONG_EVERY,
+                       "rows": [_row("rewriter rewrite -s prexyt-ets", run, lines),
+                                _row("regex floor (tokenize + re-emit)", floor, lines)]})
+    return blocks
+
+
 def batch_and_startup(files: dict[str, Path], sizes: Sizes) -> dict[str, object]:
     """``--jobs 1`` vs ``--jobs 2`` over the small programs; start-up of three tiny commands."""
     folder = files["batch"]
@@ -548,6 +574,7 @@ def main(argv: list[str] | None = None) -> int:
     data["memory"] = memory(files, sizes)
     data["galil"] = galil(files, sizes)
     data["real_cam"] = real_cam(sizes)
+    data["splits"] = splits(files, sizes)
     data["batch"] = batch_and_startup(files, sizes)
     data["batch"]["capacity"] = parallel_capacity()  # type: ignore[index]
     log("corpus")
