@@ -201,7 +201,6 @@ def test_a_g91_step_after_a_finer_position_is_left_to_the_whole_file_path(tmp_pa
 @pytest.mark.parametrize("line, why", [
     ("G2 I5 J0", "full circle"),
     ("G2 X30 Y20 I5 J0 P2", "turns"),
-    ("G91 G2 X1 Y1 I1 J0", "relative"),
     ("G92 X0 Y0", "define position"),
     ("G55 G1 X30 Y20", "coordinate system"),
     ("G1 X[10+2] Y20", "computed"),
@@ -372,9 +371,10 @@ def test_a_slicer_program_with_extruder_resets_agrees(tmp_path):
 
 @pytest.mark.parametrize("profile, signature", [("prexyt", PREXYT), ("gantry", GANTRY)])
 @pytest.mark.parametrize("chunk", [300, 1 << 20])
-def test_programs_with_arcs_agree_byte_for_byte(tmp_path, profile, signature, chunk):
-    """The generator's arcs: I/J, helical (with Z), and R form, kept as arcs by both paths."""
-    path = generate.write_gcode(tmp_path / f"{profile}.ngc", 3000, 12, profile, arcs=True)
+@pytest.mark.parametrize("relative", [False, True], ids=["G90", "G91"])
+def test_programs_with_arcs_agree_byte_for_byte(tmp_path, profile, signature, chunk, relative):
+    """The generator's arcs: I/J, helical (with Z), and R form, kept as arcs by both paths (in G91 too)."""
+    path = generate.write_gcode(tmp_path / f"{profile}.ngc", 3000, 12, profile, arcs=True, relative=relative)
     assert sum(line.startswith(("G2", "G3")) for line in path.read_text().splitlines()) > 30
     agree(path, tmp_path, signature, chunk=chunk)
 
@@ -421,7 +421,23 @@ G1 X120 Y100
 """
 
 
-@pytest.mark.parametrize("text", [ARCS, ARCS_INCH, ARCS_PLANES], ids=["mm", "inch", "planes"])
+ARCS_G91 = """\
+G21 G90 G17
+G0 X100 Y100 Z10
+G91 G1 X10 F500
+G2 X10 Y10 I0 J10 (IJ from the start, as in G90)
+G3 X-10 Y10 R10
+X-10 Y-10 R-10 Z2 (modal G3, the long way round, helical)
+G90.1
+G2 X10 Y-10 I100 J100 (G90.1: an absolute centre, G91 end words)
+G91.1
+G1 X5 Y5
+G90
+G1 X120 Y100
+"""
+
+
+@pytest.mark.parametrize("text", [ARCS, ARCS_INCH, ARCS_PLANES, ARCS_G91], ids=["mm", "inch", "planes", "g91"])
 def test_arc_forms_agree(tmp_path, text):
     path = tmp_path / "arcs.ngc"
     path.write_text(text)

@@ -260,7 +260,7 @@ class ShapeBook:
                         or target.command not in ("G0", "G1")):
             return self._new(after, f"a {target.command} ({target.kind.value}) target")
         relative = target.reference is Reference.RELATIVE
-        if target.reference is not Reference.ABSOLUTE and (arc or not relative):
+        if target.reference is not Reference.ABSOLUTE and not relative:
             return self._new(after, f"a {target.reference.value} target")
         starts = [m.start() for m in TOKEN.finditer(line)]
         where = {start: i for i, start in enumerate(starts)}
