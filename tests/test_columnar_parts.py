@@ -192,6 +192,23 @@ def test_moves_that_must_be_split_are_handed_over_and_the_rest_streams(tmp_path,
     assert out.read_bytes() == expected and streamed.changed and streamed.warnings == ()
 
 
+@pytest.mark.parametrize("relative", [False, True], ids=["G90", "G91"])
+@pytest.mark.parametrize("chunk", [1 << 20, 8192, 1000])
+def test_split_moves_among_kept_arcs(tmp_path, relative, chunk):
+    """The benchmark generator's CAM program with arcs and long rotating moves: a split spliced into a chunk
+    moves the arcs after it down in the plan its read-back checks."""
+    from test_columnar import generate  # the benchmark's generator, loaded once
+
+    path = generate.write_gcode(tmp_path / "p.ngc", 6000, 9, "prexyt", arcs=True, long_every=400,
+                                relative=relative)
+    expected = _pipeline(path)
+    assert expected.count(b"\n") > path.read_bytes().count(b"\n") + 8
+    assert sum(line.startswith((b"G2", b"G3")) for line in expected.splitlines()) > 100
+    out = tmp_path / "out.ngc"
+    rewrite_file(path, out, PREXYT, RewriteOptions().max_deviation, chunk_bytes=chunk, head_options=RewriteOptions())
+    assert out.read_bytes() == expected
+
+
 def test_split_moves_land_on_their_targets_by_the_independent_model(tmp_path):
     """From the outside: every target of the input is reached, in the output file, by the identified PreXYT
     of the paper's equations (the split pieces between them are extra statements)."""

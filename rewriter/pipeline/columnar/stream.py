@@ -326,7 +326,7 @@ class _Stream:
             raise Declined(reason, int(rows.lines[corrected.split[0]]))
         first_line = int(rows.lines[0] - pending.at.lines[0])
         starts_in, starts_out = _line_starts(pending.text), _line_starts(text)
-        out, blocks, arcs = [], [], plan.arc_rows.copy()
+        out, blocks, arcs, shift = [], [], plan.arc_rows, np.zeros_like(plan.arc_rows)
         row = cut = added = 0  # the next row of the lane's plan and byte of its output to keep
         for j in corrected.split.tolist():
             if j < row:
@@ -345,12 +345,12 @@ class _Stream:
             blocks += [plan.commanded[row:j], pieces]
             out += [text[cut:starts_out[i]], part.text]
             added += part.text.count("\n") - pending.text.count("\n", starts_in[i], starts_in[last + 1])
-            arcs[arcs > m] += len(pieces) - (m - j + 1)
+            shift[arcs > m] += len(pieces) - (m - j + 1)  # the arcs after the part move down by its pieces
             row, cut = m + 1, starts_out[last + 1]
             lane.changed = lane.changed or part.changed
         blocks.append(plan.commanded[row:])
         out.append(text[cut:])
-        return "".join(out), Plan(np.vstack(blocks), arcs, plan.sweeps, plan.added + added)
+        return "".join(out), Plan(np.vstack(blocks), arcs + shift, plan.sweeps, plan.added + added)
 
     def _split_part(self, pending: Pending, corrected: Corrected, plan: Plan, j: int,
                     starts: np.ndarray) -> Part | None:
