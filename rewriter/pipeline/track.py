@@ -421,7 +421,7 @@ class Tracker:
             robot_slots = self._polar_placeholders(target, robot_slots)
             if robot_slots is None:
                 return
-        if not robot_slots and not self._moves_robot_implicitly(target):
+        if not robot_slots and not moves_robot_implicitly(target, self.binding):
             return
         if target.kind is MotionKind.HOME_VIA and self.program.dialect is Dialect.GCODE:
             self._home_via(target, robot_slots)
@@ -883,14 +883,6 @@ class Tracker:
                 slots[-1 - len(slots)] = slot  # could be any axis, the robot's included
         return slots
 
-    def _moves_robot_implicitly(self, target: Target) -> bool:
-        """Arcs, lathe cycles and Galil CR move their plane's axes even without end-point words."""
-        if target.kind is MotionKind.CIRCLE:
-            return any(self.binding.index(a) is not None for a in target.modal.motion_axes)
-        if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.LATHE_CYCLE):
-            return any(self.binding.index(a) is not None for a in PLANE_AXES.get(target.modal.plane, ()))
-        return target.kind is MotionKind.HOME_VIA
-
     def _why_unresolved(self, target: Target, slots: dict[int, Slot], assume: frozenset[int] = frozenset()) -> str:
         """Why a compensable target's absolute position is unknown, or ''.
 
@@ -1327,6 +1319,16 @@ def _has_word(program: Program, target: Target, letter: str) -> bool:
     """Whether the block has a ``letter`` word, outside comments, whatever its value."""
     text = re.sub(r"\([^)]*\)|;.*", "", program.source.text[target.span.start:target.span.end])
     return re.search(rf"(?<![A-Za-z]){letter}", text, re.IGNORECASE) is not None
+
+
+def moves_robot_implicitly(target: Target, binding: Binding) -> bool:
+    """Arcs, lathe cycles, G28/G30 through a point and Galil CR move robot axes their words may not name: the
+    plane's axes, or all of them (the streaming lane declines such lines where it does not follow them)."""
+    if target.kind is MotionKind.CIRCLE:
+        return any(binding.index(a) is not None for a in target.modal.motion_axes)
+    if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.LATHE_CYCLE):
+        return any(binding.index(a) is not None for a in PLANE_AXES.get(target.modal.plane, ()))
+    return target.kind is MotionKind.HOME_VIA
 
 
 def track_program(program: Program, binding: Binding, options: TrackOptions | None = None) -> Track:

@@ -39,7 +39,7 @@ from rewriter.dialects.gcode.modal import TOOL_LENGTH_CODES, ends_program
 from rewriter.dialects.gcode.read import _Extractor
 from rewriter.text.limits import MAX_LINE_LENGTH
 from rewriter.text.source import Span
-from rewriter.pipeline.track import CENTRE_AXIS, PLANE_AXES
+from rewriter.pipeline.track import CENTRE_AXIS, PLANE_AXES, moves_robot_implicitly
 
 #: A number after a word letter other than G or M, a ( ) comment, or a ; comment.
 #: Everything else of a line stays in its skeleton, so G and M codes are part of the shape.
@@ -51,9 +51,6 @@ PLACEHOLDER = "\x00"
 _NUMBER_GOES_ON = re.compile(r"(?<=[A-FH-LN-Za-fh-ln-z])(?>[-+]?(?:\d+\.?\d*|\.\d+))[ \t]*[\d.]")
 #: Events after which the program may arrive from anywhere (as in rewriter.pipeline.track).
 _BARRIERS = {EventKind.LABEL, EventKind.JUMP, EventKind.BRANCH, EventKind.RETURN, EventKind.HOME}
-#: Targets that move robot axes their words do not name (rewriter.pipeline.track: _moves_robot_implicitly).
-_MOVES_WITHOUT_WORDS = {MotionKind.ARC_CW, MotionKind.ARC_CCW, MotionKind.CIRCLE, MotionKind.HOME_VIA,
-                        MotionKind.LATHE_CYCLE}
 _MAX_SHAPES = 200_000  # past this the lane's cache would grow with the file: decline
 #: Slot roles the lane reads: positions, and an arc's centre and radius.
 _TAKEN_ROLES = {Role.POSITION, Role.CENTRE, Role.RADIUS, Role.TURNS}  # TURNS: refused in _arc_shape
@@ -248,7 +245,7 @@ class ShapeBook:
         if any(not isinstance(s.value, NumberLiteral) or s.axis in ("@", "^") for s in target.slots):
             return self._new(after, f"a {target.command} with a computed or polar word")
         arc = target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW) and target.command in ("G2", "G3")
-        if target.kind in _MOVES_WITHOUT_WORDS and not arc:
+        if moves_robot_implicitly(target, binding) and not arc:  # the tracker's rule: the whole-file path's
             return self._new(after, f"a {target.command} ({target.kind.value}) target")
         robot_slots = {binding.index(s.axis): s for s in target.positions()}
         robot_slots.pop(None, None)
