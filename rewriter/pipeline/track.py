@@ -186,6 +186,7 @@ class Resume:
 
     modal: ModalState
     end: Continuation
+    system: str | None = None  # the work coordinate system of the program's first target: the robot's frame
 
 
 @dataclass(frozen=True, slots=True)
@@ -373,8 +374,9 @@ class Tracker:
         self.points.append(Point(np.array(end.nominal, dtype=float), tuple(self.source),
                                  defines=frozenset(range(len(end.nominal))), commanded=end.commanded))
         self._set(range(len(end.nominal)), list(end.nominal), len(self.points) - 1)
-        self.offsets.current = resume.modal.coordinate_system or "G54"
+        self.offsets.current = resume.system or "G54"
         self.offsets.fix_reference()
+        self.offsets.current = resume.modal.coordinate_system or "G54"  # a line before may have changed it
 
     def run(self) -> Track:
         unparsed_motion = unparsed_motions(self.program)

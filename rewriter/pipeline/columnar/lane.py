@@ -779,7 +779,8 @@ class Lane:
         if self.tool.line is not None or modal.cutter is not None:
             return None
         spelled = tuple(Decimal(int(v)).scaleb(-SCALE_DECIMALS) for v in commanded)
-        return Resume(modal, Continuation(tuple(nominal.tolist()), tuple(corrected.tolist()), spelled, units))
+        end = Continuation(tuple(nominal.tolist()), tuple(corrected.tolist()), spelled, units)
+        return Resume(modal, end, self.tracker.system)
 
     def modal_before(self, pending: Pending, index: int) -> ModalState:
         """The modal state in force before the chunk's line ``index`` (0-based)."""
