@@ -356,7 +356,8 @@ class Kinematics:
         self.last_corrected, self.last_units = corrected.copy(), units
 
     def run(self, rows: Rows) -> Corrected:
-        """Corrected values in program units, and kept arcs; :class:`Declined` for what the lane does not do."""
+        """Corrected values in program units, kept arcs and the rows of moves to split; :class:`Declined` for
+        what the lane does not do."""
         correction = self._correct(rows.nominal, rows.units)
         self._check_limits(correction, rows)
         arcs = self._keep_arcs(rows)
