@@ -297,3 +297,24 @@ def test_a_program_of_many_parts_is_the_whole_file_pipelines(tmp_path):
     out = tmp_path / "out.ngc"
     assert main(["rewrite", str(path), "-s", str(ROOT / "signatures" / "prexyt-ets.toml"), "-o", str(out)]) == 0
     assert out.read_bytes() == _pipeline(path)
+
+
+def test_a_word_with_more_decimals_than_the_lane_spells_is_handed_over_at_its_own_line(tmp_path, monkeypatch):
+    """The lane declines such a number where it is (not at its chunk's first line, which would hand over line
+    after line), and the part ends on the next plain move, whose command the lane can go on from."""
+    from rewriter.pipeline.columnar import stream
+
+    moves = _moves(2000)
+    path = tmp_path / "p.ngc"
+    path.write_text("\n".join(["G21 G90 G17", "G0 X10 Y10 Z5", *moves[:1000], "G1 X12.123456789012 Y20.5",
+                               *moves[1000:], "M30"]) + "\n")
+    handed, original = [], stream._Stream._hand_over
+
+    def hand_over(self, line, *args):
+        handed.append(line)
+        return original(self, line, *args)
+
+    monkeypatch.setattr(stream._Stream, "_hand_over", hand_over)
+    out = tmp_path / "out.ngc"
+    rewrite_file(path, out, WIDE, RewriteOptions().max_deviation, head_options=RewriteOptions())
+    assert handed == [1003] and out.read_bytes() == _pipeline(path, WIDE)

@@ -566,6 +566,17 @@ def _stepped(held: np.ndarray, steps: np.ndarray, sets: np.ndarray) -> np.ndarra
     return out
 
 
+def _unspellable_line(at: Positions, rows: Rows, corrected: np.ndarray, tokens: np.ndarray) -> int:
+    """The line of the first target whose numbers :func:`~.spelling.quantize_scaled` refuses (not finite, too
+    large, a word with more decimals than the lane compares): a part handed over starts there, not before."""
+    bad = ~np.all(np.isfinite(corrected) & (np.abs(corrected) < 1e8), axis=1)
+    given = at.token >= 0
+    decimals = np.zeros(at.token.shape, dtype=np.int64)
+    decimals[given] = decimals_of(tokens[at.token[given]].tolist())[0]
+    rows_bad = np.flatnonzero(bad | np.any(decimals > SCALE_DECIMALS, axis=1))
+    return int(rows.lines[rows_bad[0] if len(rows_bad) else 0])
+
+
 def modal_after(signature: Signature, text: str, start: ModalState | None = None) -> ModalState:
     """The modal state in force after ``text``, lines of a program read from ``start`` (None: its first
     lines), as the lane reads it."""
@@ -913,7 +924,7 @@ class Lane:
                 if len(missing):
                     appended.append(self._missing(j, missing, corrected[missing, j], minimum[missing], commanded))
         except NotSpellable as error:
-            raise Declined(str(error), int(rows.lines[0])) from None
+            raise Declined(str(error), _unspellable_line(at, rows, corrected, tokens)) from None
         return commanded, appended
 
     def _spell_steps(self, j: int, at: Positions, rows: Rows, corrected: np.ndarray, tokens: np.ndarray,

@@ -305,14 +305,16 @@ class _Stream:
         part = None if resume is None else part_for(text, line, str(self.path), signature, options, resume)
         if part is None:
             raise _Unhanded("the lines from here are the whole-file pipeline's", line)
+        try:
+            lane.go_on_from(part)  # first: nothing of the part is written when the lane cannot go on after it
+        except Declined as declined:
+            raise _Unhanded(declined.reason, declined.line) from None
+        self.stages.go_on_from(part)
         self.write(part.text)
         self.follows = False  # the pipeline checked the part: the next chunk's read-back starts after it
-        lane.go_on_from(part)
-        self.stages.go_on_from(part)
         self.clean, self.size = 0, min(AFTER_PART_BYTES, self.chunk_bytes)
         self.standing = _Standing(standing.offset + part.size, lane.standing(), np.array(part.end.corrected),
                                   part.modal.units)
-
 
     def _split_parts(self, pending: Pending, corrected: Corrected, text: str, plan: Plan) -> tuple[str, Plan]:
         """The chunk's output with each move that must be split rewritten by the whole-file pipeline, spliced in
