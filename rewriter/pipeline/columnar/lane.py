@@ -862,7 +862,8 @@ class Lane:
         try:
             centre = quantize_scaled(arcs.centres.ravel(), places.ravel()).reshape(-1, 2)
         except NotSpellable as error:
-            raise Declined(str(error), int(rows.lines[r[0]])) from None
+            bad = np.flatnonzero(~np.all(np.isfinite(arcs.centres) & (np.abs(arcs.centres) < 1e8), axis=1))
+            raise Declined(str(error), int(rows.lines[r[bad[0] if len(bad) else 0]])) from None
         centre *= 10 ** (SCALE_DECIMALS - places)
         before = np.where((r > 0)[:, None], commanded[np.maximum(r - 1, 0)], self.last_commanded)
         relative = centre - np.take_along_axis(before, planes, axis=1)
@@ -891,7 +892,12 @@ class Lane:
         try:
             changed, spelled, _ = spell(np.concatenate(values), tokens[where_all].tolist(), np.concatenate(minimum))
         except NotSpellable as error:
-            raise Declined(str(error), int(rows.lines[r[0]])) from None
+            # the arc whose radius or centre word the lane cannot spell: a part handed over starts there
+            owners = np.concatenate([r[by_radius], np.broadcast_to(r[by_centre, None], given.shape)[given]])
+            refused = [decimals_of([t])[0][0] > SCALE_DECIMALS for t in tokens[where_all].tolist()]
+            bad = np.flatnonzero(~np.isfinite(np.concatenate(values)) | (np.abs(np.concatenate(values)) >= 1e8)
+                                 | np.array(refused, dtype=bool))
+            raise Declined(str(error), int(rows.lines[owners[bad[0]] if len(bad) else r[0]])) from None
         tokens[where_all[changed]] = spelled
         self.changed = self.changed or bool(len(changed))
 

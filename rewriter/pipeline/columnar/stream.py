@@ -73,8 +73,9 @@ CHUNK_BYTES = 1 << 19
 #: of it), not a large one.
 AFTER_PART_BYTES = 1 << 15
 CLEAN_SHARE = 16
-#: Later parts handed to the whole-file pipeline: at least this many, and one per this many bytes of the file
-#: (a part costs a few milliseconds, the whole-file pipeline about 0.2 ms a line).
+#: Later parts handed to the whole-file pipeline: this many, and then one per this many bytes of the file read
+#: so far (a part costs a few milliseconds, the whole-file pipeline about 0.2 ms a line): where they come
+#: denser (every arc under --arcs linearize), the whole file is soon the whole-file pipeline's.
 PARTS_MIN = 64
 PART_BYTES = 4096
 
@@ -224,7 +225,7 @@ class _Stream:
         self.standing: _Standing | None = None
         self.options: RewriteOptions | None = None  # what parts are rewritten with; None: nothing is handed over
         self.signature: Signature | None = None
-        self.budget = 0  # parts still to be had before the whole file is the faster
+        self.parts = 0  # parts taken so far
 
     def write(self, text: str) -> None:
         if text and not self.marked:
@@ -232,10 +233,9 @@ class _Stream:
         self.out.write(text.encode("latin-1"))
 
     def run(self, standing: _Standing, options: RewriteOptions | None, signature: Signature) -> None:
-        """The program from ``standing`` on; with ``options``, declined lines are handed over (at most one part
-        per :data:`PART_BYTES` of the file: beyond that the whole-file pipeline is the faster)."""
+        """The program from ``standing`` on; with ``options``, declined lines are handed over (while parts
+        are worth it: :meth:`_another_part`)."""
         self.standing, self.options, self.signature = standing, options, signature
-        self.budget = max(PARTS_MIN, self.path.stat().st_size // PART_BYTES)
         line = None  # a declined line to hand over
         while True:
             try:
@@ -247,9 +247,11 @@ class _Stream:
             except _Unhanded as unhanded:
                 raise Declined(unhanded.reason, unhanded.line) from None
             except Declined as declined:
-                if options is None or self.budget <= 0 or declined.line < self.standing.lane.line:
+                if options is None or declined.line < self.standing.lane.line:
                     raise
-                line, self.budget = declined.line, self.budget - 1
+                if not self._another_part(self.standing.offset):  # no line: no head would help either
+                    raise Declined(f"parts come denser than one per {PART_BYTES} bytes") from None
+                line = declined.line
                 # The traceback holds the chunks' frames, and a future holds the exception: a cycle the
                 # command line's rare collections would keep (hundreds of MiB on a file with many parts).
                 traceback.clear_frames(declined.__traceback__)
@@ -335,8 +337,8 @@ class _Stream:
                 continue  # the last part took it
             line = int(rows.lines[j])
             i = line - first_line
-            self.budget -= 1
-            part = None if self.budget < 0 else self._split_part(pending, corrected, plan, j, starts_in)
+            part = self._split_part(pending, corrected, plan, j, starts_in) \
+                if self._another_part(self.standing.offset + int(starts_in[i])) else None
             m = -1 if part is None else int(np.searchsorted(rows.lines, part.last_line))
             pieces = None if part is None or rows.lines[min(m, len(rows.lines) - 1)] != part.last_line \
                 else _scaled(part.commanded)
@@ -353,6 +355,12 @@ class _Stream:
         blocks.append(plan.commanded[row:])
         out.append(text[cut:])
         return "".join(out), Plan(np.vstack(blocks), arcs + shift, plan.sweeps, plan.added + added)
+
+    def _another_part(self, offset: int) -> bool:
+        """Whether one more part is worth it, ``offset`` bytes into the file: :data:`PARTS_MIN`, and then one
+        per :data:`PART_BYTES` read."""
+        self.parts += 1
+        return self.parts <= PARTS_MIN or self.parts * PART_BYTES <= offset
 
     def _split_part(self, pending: Pending, corrected: Corrected, plan: Plan, j: int,
                     starts: np.ndarray) -> Part | None:
