@@ -33,6 +33,7 @@ from independent import (
     sample,
 )
 from rewriter.cli import main
+from rewriter.errors import EXIT_FAILED
 
 PREXYT = str(SIGNATURES / "prexyt-ets.toml")
 GANTRY = str(SIGNATURES / "cartesian-example.toml")
@@ -108,6 +109,17 @@ def test_relative_moves_are_split_in_relative_terms(tmp_path):
 
 
 # --- arcs on the gantry -------------------------------------------------------------------------
+
+def test_a_move_to_split_on_the_line_that_ends_the_program_is_refused_with_what_to_do(tmp_path, capsys):
+    """The pieces would be new lines after the M2 (found by the fuzz campaign: an internal verification error)."""
+    source, out = tmp_path / "in.ngc", tmp_path / "out.ngc"
+    source.write_bytes(LONG.replace(b"F600", b"F600 M2"))
+    assert main(["rewrite", str(source), "-s", PREXYT, "-o", str(out)]) == EXIT_FAILED
+    err = capsys.readouterr().err
+    assert "in.ngc:3:1: compensation error: G1: this move must be split" in err and "its line ends the program" in err
+    assert "put the M2 or M30 on a line of its own" in err and not out.exists()
+    assert main(["rewrite", str(source), "-s", PREXYT, "-o", str(out), "--max-deviation", "none"]) == 0
+
 
 START = b"G21 G90 G17\nG0 X100 Y100 Z50\n"
 ARCS = {

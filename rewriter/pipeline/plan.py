@@ -25,6 +25,7 @@ import numpy as np
 
 from rewriter.pipeline.binding import PROGRAM_LENGTH_SCALE, Binding, Space
 from rewriter.text.edits import Edit, merged_insertions
+from rewriter.dialects.gcode.read import ends_program_at
 from rewriter.errors import CompensationError, LocatedError
 from rewriter.pipeline.interior import Interior, arc_of, turns_for
 from rewriter.pipeline.linearized import galil_tag
@@ -210,6 +211,7 @@ class Planner:
             edits.append(Edit(Span(at, at), "", linearized_tag(len(pieces), self.source.line_text(point.target.line))))
         if len(pieces) > 1:
             edits.append(self._insert_pieces(point, pieces))
+            self._check_pieces_run(point)
         centre = None
         if gcode_arc:
             centre, arc_edits = self._arc_words(point, start, pieces[-1], interior) if keep else (None, [])
@@ -222,6 +224,16 @@ class Planner:
             edits += self._motion_mode(point, keep=True)
         edits = _merge_insertions(edits)
         return PlannedTarget(point, tuple(pieces), tuple(edits), start, centre, interior)
+
+    def _check_pieces_run(self, point: Point) -> None:
+        """The pieces of a split move are new lines after its own: on a line that ends the program, they
+        would never run."""
+        if self.program.dialect is Dialect.GCODE and ends_program_at(self.source, point.target.line):
+            self.errors.append(CompensationError(
+                self.source.location(point.target.span.start),
+                f"{point.target.command}: this move must be split to stay on its path, but its line ends the "
+                "program (M2 or M30), so the pieces written after it would not run",
+                "put the M2 or M30 on a line of its own, or pass --max-deviation none"))
 
     def _expression(self, point: Point, line) -> PlannedTarget:
         """A run of a line whose words are one affine expression for every run: it commands what they compute."""

@@ -141,6 +141,14 @@ def runs_in_file_order(source: SourceText) -> bool:
     return True
 
 
+def ends_program_at(source: SourceText, line: int) -> bool:
+    """Whether the line's own M2 or M30 ends the program (as :func:`~.modal.ends_program` reads it)."""
+    try:
+        return gm.ends_program(_READER.read(source.text, source.line_span(line)))
+    except LineSyntaxError:
+        return False
+
+
 def _needs_evaluator(block: Block) -> bool:
     """Parameters, expressions or O-words: the program must be run to know its values."""
     return (
