@@ -222,8 +222,9 @@ def test_a_move_right_after_a_change_of_units_is_declined(tmp_path):
         rewrite_file(path, tmp_path / "out.ngc", GANTRY, 5e-6)
 
 
-def test_a_split_segment_is_left_to_the_whole_file_path(tmp_path):
-    """A long rotating PreXYT line bows more than 2 µm: it must be split, which the lane does not do."""
+def test_without_options_a_split_segment_is_left_to_the_whole_file_path(tmp_path):
+    """A long rotating PreXYT line bows more than 2 µm: it must be split, which the lane itself does not do;
+    without options to rewrite a part with, it declines (with them, see test_columnar_parts.py)."""
     path = tmp_path / "long.ngc"
     path.write_text("G21 G90\nG0 X160 Y100 C-8\nG1 X240 Y180 C8 F500\n")
     assert whole_file(path, PREXYT, 2e-6).count(b"\n") > path.read_bytes().count(b"\n") + 1
