@@ -28,7 +28,6 @@ import copy
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
-from decimal import Decimal
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -46,8 +45,11 @@ from rewriter.pipeline.columnar.spelling import (
     SCALE_DECIMALS,
     NotSpellable,
     decimals_of,
+    from_scaled,
     quantize_scaled,
+    scaled_integers,
     spell,
+    unspellable,
 )
 from rewriter.pipeline.correction import Correction, correct
 from rewriter.errors import VerificationError
@@ -569,11 +571,10 @@ def _stepped(held: np.ndarray, steps: np.ndarray, sets: np.ndarray) -> np.ndarra
 def _unspellable_line(at: Positions, rows: Rows, corrected: np.ndarray, tokens: np.ndarray) -> int:
     """The line of the first target whose numbers :func:`~.spelling.quantize_scaled` refuses (not finite, too
     large, a word with more decimals than the lane compares): a part handed over starts there, not before."""
-    bad = ~np.all(np.isfinite(corrected) & (np.abs(corrected) < 1e8), axis=1)
     given = at.token >= 0
     decimals = np.zeros(at.token.shape, dtype=np.int64)
     decimals[given] = decimals_of(tokens[at.token[given]].tolist())[0]
-    rows_bad = np.flatnonzero(bad | np.any(decimals > SCALE_DECIMALS, axis=1))
+    rows_bad = np.flatnonzero(np.any(unspellable(corrected, decimals), axis=1))
     return int(rows.lines[rows_bad[0] if len(rows_bad) else 0])
 
 
@@ -758,10 +759,10 @@ class Lane:
         if not tracker.system_set:  # a head: the robot's frame is its first target's
             tracker.system_set, tracker.system = True, part.modal.coordinate_system
         tracker.inch = part.modal.units == "in"
-        scaled = [value.scaleb(SCALE_DECIMALS) for value in end.commanded]
-        if any(value != value.to_integral_value() for value in scaled):
+        scaled = scaled_integers(end.commanded)
+        if scaled is None:
             raise Declined("a part that ends on a number with more decimals than the lane spells", part.last_line)
-        self.last_commanded = np.array([int(value) for value in scaled], dtype=np.int64)
+        self.last_commanded = scaled
         self.changed = self.changed or part.changed
         self.tool.after_part(part.tool_length_noted)
 
@@ -790,8 +791,7 @@ class Lane:
         read along the whole program)."""
         if self.tool.line is not None or modal.cutter is not None:
             return None
-        spelled = tuple(Decimal(int(v)).scaleb(-SCALE_DECIMALS) for v in commanded)
-        end = Continuation(tuple(nominal.tolist()), tuple(corrected.tolist()), spelled, units)
+        end = Continuation(tuple(nominal.tolist()), tuple(corrected.tolist()), from_scaled(commanded), units)
         return Resume(modal, end, self.tracker.system)
 
     def modal_before(self, pending: Pending, index: int) -> ModalState:
@@ -862,7 +862,7 @@ class Lane:
         try:
             centre = quantize_scaled(arcs.centres.ravel(), places.ravel()).reshape(-1, 2)
         except NotSpellable as error:
-            bad = np.flatnonzero(~np.all(np.isfinite(arcs.centres) & (np.abs(arcs.centres) < 1e8), axis=1))
+            bad = np.flatnonzero(np.any(unspellable(arcs.centres, places), axis=1))
             raise Declined(str(error), int(rows.lines[r[bad[0] if len(bad) else 0]])) from None
         centre *= 10 ** (SCALE_DECIMALS - places)
         before = np.where((r > 0)[:, None], commanded[np.maximum(r - 1, 0)], self.last_commanded)
@@ -894,9 +894,7 @@ class Lane:
         except NotSpellable as error:
             # the arc whose radius or centre word the lane cannot spell: a part handed over starts there
             owners = np.concatenate([r[by_radius], np.broadcast_to(r[by_centre, None], given.shape)[given]])
-            refused = [decimals_of([t])[0][0] > SCALE_DECIMALS for t in tokens[where_all].tolist()]
-            bad = np.flatnonzero(~np.isfinite(np.concatenate(values)) | (np.abs(np.concatenate(values)) >= 1e8)
-                                 | np.array(refused, dtype=bool))
+            bad = np.flatnonzero(unspellable(np.concatenate(values), decimals_of(tokens[where_all].tolist())[0]))
             raise Declined(str(error), int(rows.lines[owners[bad[0]] if len(bad) else r[0]])) from None
         tokens[where_all[changed]] = spelled
         self.changed = self.changed or bool(len(changed))

@@ -33,7 +33,7 @@ from rewriter.ir import Dialect, ModalState
 from rewriter.pipeline.binding import binding_for
 from rewriter.pipeline.columnar.lane import modal_after
 from rewriter.pipeline.columnar.shapes import Declined
-from rewriter.pipeline.columnar.spelling import SCALE_DECIMALS
+from rewriter.pipeline.columnar.spelling import scaled_integers
 from rewriter.pipeline.options import RewriteOptions
 from rewriter.pipeline.rewrite import plain_move, rewrite_text, track_options
 from rewriter.pipeline.track import Continuation, Resume, track_program
@@ -132,8 +132,7 @@ def _part(source: SourceText, last: int, signature: Signature, options: RewriteO
         return None
     if result.continuation is None or (resume is not None and result.warnings):
         return None
-    scaled = [value.scaleb(SCALE_DECIMALS) for value in result.continuation.commanded]
-    if any(value != value.to_integral_value() for value in scaled):
+    if scaled_integers(result.continuation.commanded) is None:
         return None  # the lane could not go on from a command with more decimals than it spells
     try:
         modal = modal_after(signature, text, None if resume is None else resume.modal)

@@ -10,6 +10,8 @@ itself: they are rare, and that keeps a single definition of the style rules.
 
 from __future__ import annotations
 
+from decimal import Decimal
+
 import numpy as np
 
 from rewriter.text.numbers import format_like, quantize
@@ -22,6 +24,20 @@ _IPOW10 = 10 ** np.arange(SCALE_DECIMALS + 1, dtype=np.int64)
 
 class NotSpellable(ValueError):
     """A value the lane does not spell (not finite, or more decimals than it compares)."""
+
+
+def scaled_integers(values: tuple[Decimal, ...]) -> np.ndarray | None:
+    """Exact decimals as the lane's scaled integers (units of 10**-SCALE_DECIMALS); None when one has more
+    decimals than that (the lane cannot go on from it)."""
+    scaled = [value.scaleb(SCALE_DECIMALS) for value in values]
+    if any(value != value.to_integral_value() for value in scaled):
+        return None
+    return np.array([int(value) for value in scaled], dtype=np.int64)
+
+
+def from_scaled(values: np.ndarray) -> tuple[Decimal, ...]:
+    """The lane's scaled integers as exact decimals (the inverse of :func:`scaled_integers`)."""
+    return tuple(Decimal(int(v)).scaleb(-SCALE_DECIMALS) for v in values)
 
 
 def decimals_of(texts: list[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -45,12 +61,17 @@ def decimals_of(texts: list[str]) -> tuple[np.ndarray, np.ndarray]:
     return decimals, unusual
 
 
+def unspellable(values: np.ndarray, places: np.ndarray) -> np.ndarray:
+    """Which values :func:`quantize_scaled` refuses at these places: not finite, too large, or more decimals
+    than the lane compares exactly (a mask of the broadcast shape)."""
+    return ~np.isfinite(values) | (np.abs(values) >= 1e8) | (places > SCALE_DECIMALS)
+
+
 def quantize_scaled(values: np.ndarray, places: np.ndarray) -> np.ndarray:
     """``round(value * 10**places)`` half-even on the value's shortest decimal form, as int64."""
-    if not np.all(np.isfinite(values)):
-        raise NotSpellable("a value that is not finite")
-    if np.any(places > SCALE_DECIMALS) or np.any(np.abs(values) >= 1e8):
-        raise NotSpellable("a value with more digits than the lane compares exactly")
+    if np.any(unspellable(values, places)):
+        raise NotSpellable("a value that is not finite" if not np.all(np.isfinite(values)) else
+                           "a value with more digits than the lane compares exactly")
     scaled = values * _POW10[places]
     rounded = np.rint(scaled)
     fraction = scaled - np.floor(scaled)

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from rewriter.pipeline.columnar.parts import PART_LOOKAHEAD, Part, head_for, part_for, read_lines
-from rewriter.pipeline.columnar.spelling import SCALE_DECIMALS
+from rewriter.pipeline.columnar.spelling import scaled_integers
 from rewriter.pipeline.options import ArcMode, RewriteOptions
 from rewriter.pipeline.binding import binding_for
 from rewriter.pipeline.columnar.lane import (
@@ -68,9 +68,9 @@ from rewriter.text.source import SourceText
 HEAD_ATTEMPTS = 3
 #: Bytes read per chunk: large enough for numpy to pay off, small enough to keep memory flat.
 CHUNK_BYTES = 1 << 19
-#: Chunk size after a part: the lane reads on in small chunks, growing to an eighth of what it has read since
-#: (up to CHUNK_BYTES), so a line declined soon after costs a small chunk read again (and the one read ahead
-#: of it), not a large one.
+#: Chunk size after a part: the lane reads on in chunks of AFTER_PART_BYTES, growing to 1/CLEAN_SHARE of
+#: what it has read since (up to CHUNK_BYTES), so a line declined soon after costs a small chunk read again
+#: (and the one read ahead of it), not a large one.
 AFTER_PART_BYTES = 1 << 15
 CLEAN_SHARE = 16
 #: Later parts handed to the whole-file pipeline: this many, and then one per this many bytes of the file read
@@ -240,7 +240,7 @@ class _Stream:
         while True:
             try:
                 if line is not None:
-                    self._hand_over(line, signature, options)
+                    self._hand_over(line)
                     line = None
                 self._stream(chunks(self.path, lambda: self.size, start=self.standing.offset))
                 break
@@ -292,7 +292,7 @@ class _Stream:
             self.standing = _Standing(standing.offset + len(pending.text), after, values.values[-1],
                                       pending.rows.units[-1])
 
-    def _hand_over(self, line: int, signature: Signature, options: RewriteOptions) -> None:
+    def _hand_over(self, line: int) -> None:
         """The lines from ``line`` to a plain move through the whole-file pipeline, from where the lane stood
         after the last piece written (the lane reads the lines before ``line`` again, up to it)."""
         lane, standing = self.lane, self.standing
@@ -304,7 +304,8 @@ class _Stream:
         standing = self.standing
         resume = lane.resume(standing.corrected, standing.units)
         text = read_lines(self.path, standing.offset, PART_LOOKAHEAD + 1)
-        part = None if resume is None else part_for(text, line, str(self.path), signature, options, resume)
+        part = None if resume is None else part_for(text, line, str(self.path), self.signature, self.options,
+                                                    resume)
         if part is None:
             raise _Unhanded("the lines from here are the whole-file pipeline's", line)
         try:
@@ -395,11 +396,9 @@ def _line_starts(text: str) -> np.ndarray:
 
 
 def _scaled(commanded: tuple[tuple[Decimal, ...], ...]) -> np.ndarray | None:
-    """Commanded positions in the lane's scaled integers (None: one has more decimals than it spells)."""
-    scaled = [value.scaleb(SCALE_DECIMALS) for piece in commanded for value in piece]
-    if not commanded or any(value != value.to_integral_value() for value in scaled):
-        return None
-    return np.array([int(value) for value in scaled], dtype=np.int64).reshape(len(commanded), -1)
+    """Each statement's command in the lane's scaled integers, a row each (None: one it cannot spell)."""
+    rows = [scaled_integers(piece) for piece in commanded]
+    return None if not rows or any(r is None for r in rows) else np.vstack(rows)
 
 
 def _settle(checks: list[tuple[ReadState, Future, bool]], keep: int, path: str) -> None:
