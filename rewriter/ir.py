@@ -188,6 +188,7 @@ class ModalState:
     motion_axes: tuple[str, ...] = ()  # Galil LM/VM/CM axes in order
     retract: str | None = None  # G-code canned cycles: "G98" (back to the level before) or "G99" (to R)
     cutter: str | None = None  # G-code cutter compensation in force: "G41", "G42", "G41.1", "G42.1"; None: G40
+    diameter: bool = False  # G-code lathe diameter mode (G7: X words are diameters); G8, the default, ends it
     frame: str | None = None  # MAVLink MAV_FRAME
 
 

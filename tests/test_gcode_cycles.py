@@ -173,7 +173,7 @@ def test_a_lathe_cycle_is_refused_with_the_reason_not_read_as_a_line_without_mot
     # LinuxCNC's G71 roughs along the contour of subroutine Q100: no offline rewrite of its numbers can
     # compensate the passes the controller derives from it.
     source = tmp_path / "lathe.ngc"
-    source.write_text("G18 G90 G21 G7\nO100 SUB\nG1 X10 Z0\nG1 X12 Z-20\nO100 ENDSUB\n"
+    source.write_text("G18 G90 G21 G8\nO100 SUB\nG1 X10 Z0\nG1 X12 Z-20\nO100 ENDSUB\n"
                       "G0 X15 Z3\nG71 Q100 X15 Z3 D1 I0.5 R0.3\nM2\n")
     assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(tmp_path / "out.ngc")]) == EXIT_FAILED
     assert "lathe.ngc:7:1: unsupported: G71: a lathe cycle cuts a path" in capsys.readouterr().err

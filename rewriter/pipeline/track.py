@@ -428,6 +428,9 @@ class Tracker:
         if target.kind is MotionKind.HOME_VIA and self.program.dialect is Dialect.GCODE:
             self._home_via(target, robot_slots)
             return
+        if target.modal.diameter and self.binding.index("X") is not None:
+            self._in_diameter_mode(target, robot_slots)
+            return
         if target.kind is not MotionKind.CANNED:
             self.cycle = {}  # Z and R are sticky only from one cycle block to the next
         previous_pq, self.spline_pq = self.spline_pq, None  # only a G5 right after a G5 may omit I J
@@ -788,6 +791,15 @@ class Tracker:
             self.points.append(Point(held, tuple(self.source), rescale=scale))
             for i in lengths:
                 self.source[i] = len(self.points) - 1
+
+    def _in_diameter_mode(self, target: Target, slots: dict[int, Slot]) -> None:
+        """A robot target under G7: its X words are diameters (LinuxCNC halves them as it reads them), and a
+        correction may have to add an X word to a move that names none, so nothing under G7 is compensated."""
+        self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
+                    "lathe diameter mode (G7) is in force, in which X words are diameters: the rewriter does not "
+                    "follow it yet, so the targets under it are not compensated; program the lathe in radius mode "
+                    "(G8)")
+        self._forget(f"the {target.command} at {target.line}:{target.column} in diameter mode (G7)", slots or None)
 
     def _refusal(self, target: Target) -> str:
         """Why the rewriter will not compensate this kind of motion, or ''."""

@@ -446,6 +446,8 @@ class _Extractor:
                 changes["retract"] = name
             elif name in ("G40", "G41", "G42", "G41.1", "G42.1"):
                 changes["cutter"] = None if name == "G40" else name
+            elif name in ("G7", "G8"):
+                changes["diameter"] = name == "G7"
         if line.motions:
             name = line.motions[-1][0]
             changes["motion_mode"] = None if name == "G5.3" else name

@@ -241,6 +241,8 @@ class ShapeBook:
         binding = self.binding
         if target.modal.cutter is not None:  # the whole-file pipeline says what correcting the contour implies
             return self._new(after, f"cutter compensation ({target.modal.cutter})")
+        if target.modal.diameter:  # the tracker's rule for G7 (what its X words mean)
+            return self._new(after, "lathe diameter mode (G7)")
         # Polar words (@ ^) are declined: their X Y depend on the point before (rewriter.pipeline.polar).
         if any(not isinstance(s.value, NumberLiteral) or s.axis in ("@", "^") for s in target.slots):
             return self._new(after, f"a {target.command} with a computed or polar word")
