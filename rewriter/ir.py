@@ -234,6 +234,7 @@ class EventKind(str, Enum):
     MODE = "mode"  # LM/VM/CM/LE/VE/BG S: coordinated-motion bookkeeping
     UNPARSED = "unparsed"  # a line kept as opaque text (a warning was raised)
     MARKER = "marker"  # a comment that is a rewriter provenance marker
+    PROFILE = "profile"  # G-code lathe cycle: the contour lines it reads start ("start") or have ended ("end")
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,6 +11,7 @@ RS-274/NGC and DMC rules written again here. The signatures are read with
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -365,3 +366,17 @@ def galil_constant(text: str) -> float:
 
     python, _ = group(0)
     return float(eval(python, {"Fraction": Fraction}))  # noqa: S307 - built above from digits and operators
+
+
+def lathe_contour(text: str, sub: str, start: tuple[float, float]) -> list[tuple[float, float]]:
+    """X Z after each line of subroutine ``o<sub>`` that states X or Z, walked from ``start``: the contour a
+    LinuxCNC lathe cycle reads (absolute words; interp_g7x.cc), by the tests' own reading of the text."""
+    body = re.search(rf"(?ims)^\s*o{sub}\s+sub\s*$(.*?)^\s*o{sub}\s+endsub", text).group(1)
+    x, z = start
+    points = []
+    for line in body.splitlines():
+        words = dict(re.findall(r"([XZ])([-+]?\d*\.?\d+)", re.sub(r"\(.*?\)|;.*", "", line).upper()))
+        if words:
+            x, z = float(words.get("X", x)), float(words.get("Z", z))
+            points.append((x, z))
+    return points

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from independent import gantry_data, gantry_landing, gcode_moves, sample
+from independent import gantry_data, gantry_landing, gcode_moves, lathe_contour, sample
 
 from rewriter.cli import main
 
@@ -37,8 +37,6 @@ REFUSED = {
     "rgh.ngc": "the origin of G54, which the program does not set",
     # Y is never stated before the first call; `--start Y=0` rewrites it.
     "cone.ngc": "give it with --start",
-    # Refused by name.
-    "lathe_g70_71_demo.ngc": "a lathe cycle cuts a path the controller works out",
 }
 
 
@@ -70,7 +68,7 @@ def test_each_program_is_rewritten_or_refused_for_its_known_reason(program, wide
 def test_at_least_four_in_five_programs_are_rewritten():
     rewritten = [p for p in PROGRAMS if p.name not in REFUSED]
     assert set(REFUSED) <= {p.name for p in PROGRAMS}  # every pinned refusal is still in the corpus
-    assert len(rewritten) >= 0.79 * len(PROGRAMS)  # 27 of 34 today; issue 13's bar is 80%
+    assert len(rewritten) >= 0.8 * len(PROGRAMS)  # 28 of 34 today: issue 13's bar
 
 
 def test_useful_subroutines_lands_on_every_run_and_its_half_circles_stay_half_circles(wide_gantry, tmp_path):
@@ -112,3 +110,28 @@ def test_cam_whose_loops_become_expressions_lands_on_every_run(wide_gantry, tmp_
     assert len(arcs) > 100 and all(b.kind == "arc" for _, b in arcs)
     for a, b in arcs:
         assert np.linalg.norm(gantry_landing(data, sample(b, 200)) - sample(a, 200), axis=1).max() < 5e-3
+
+
+def test_the_lathe_demo_lands_its_contour_on_a_lathe_once_y_is_given(wide_gantry, tmp_path, capsys):
+    # Its three cycles read subroutine o100 as their contour. It never states Y, so by default every target is
+    # left as written and said; on a signature without errors that couple Y with X and Z (a lathe's), and
+    # with --start Y=0, the contour and the cycles' start points land where the program says.
+    program, out = CORPUS / "lathe_g70_71_demo.ngc", tmp_path / "demo.ngc"
+    assert main(["rewrite", str(program), "-s", str(wide_gantry), "-o", str(out)]) == 0
+    assert "give --start Y=... (on 3 runs of the line)" in capsys.readouterr().err
+    text, count = re.subn(r"(?ms)^(\[identified\]\n)xy = [^\n]*\n(xz = [^\n]*\n)yz = [^\n]*\norigin = [^\n]*\n",
+                          r"\1xy = 0.0\n\2yz = 0.0\norigin = [0.050, 0.0, 0.0]\n", wide_gantry.read_text())
+    assert count == 1
+    lathe = tmp_path / "lathe.toml"
+    lathe.write_text(text)
+    assert main(["rewrite", str(program), "-s", str(lathe), "-o", str(out), "--start", "Y=0"]) == 0
+    original, written = program.read_text(), out.read_text()
+    starts = [[(float(x), float(z)) for x, z in re.findall(r"G7[01][.\d]* Q100 X(\S+) Z(\S+)", t)]
+              for t in (original, written)]
+    assert len(starts[0]) == 3
+    wanted, got = lathe_contour(original, "100", starts[0][0]), lathe_contour(written, "100", starts[1][0])
+    assert len(got) == len(wanted) == 19
+    data = gantry_data(lathe)
+    landed = gantry_landing(data, np.array([[x, 0.0, z] for x, z in got + starts[1]]))[:, [0, 2]]
+    assert np.abs(landed - np.array(wanted + starts[0])).max() < 1.5e-4
+    assert np.abs(np.array(got) - np.array(wanted)).max() > 0.04  # corrected: the origin is 50 µm off in X

@@ -480,6 +480,17 @@ class Planner:
                 "write the robot's axes together in one statement (PA a,b,c), started by one BG",
             ))
             return []
+        others = [i for i, _ in missing if self.binding.letters[i] not in ("X", "Z")]
+        if point.contour and others:
+            letters = ", ".join(self.binding.letters[i] for i in others)
+            self.errors.append(CompensationError(
+                self.source.location(target.span.start),
+                f"{target.command}: on the identified robot this line, part of {point.contour}, must move "
+                f"{letters} as well, which a lathe cycle does not (it reads only X and Z)",
+                "on a machine without that axis, give the signature no error that couples it with X and Z; "
+                "or write the passes out as G0/G1/G2/G3 moves",
+            ))
+            return []
         return [self._append_words(target, [
             (self.binding.letters[index],
              format_like(float(value), "0", min_decimals=decimals_for(self.binding, index, point.units)))

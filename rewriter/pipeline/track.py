@@ -36,6 +36,7 @@ import numpy as np
 
 from rewriter.pipeline.polar import AT_ORIGIN_G90, AT_ORIGIN_G91, RADIUS, ANGLE, PolarWords, polar_end, polar_words
 from rewriter.pipeline.binding import GALIL_ALIASES, PROGRAM_LENGTH_SCALE, Binding, Space
+from rewriter.pipeline.lathe import Cycle, contour_refusal, cycle_refusal
 from rewriter.dialects.gcode.modal import (
     FOREIGN_FRAME_CODES,
     FOREIGN_FRAME_ENDS,
@@ -86,9 +87,10 @@ CENTRE_AXIS = {"I": "X", "J": "Y", "K": "Z"}
 _UNSUPPORTED = {
     MotionKind.CONTOUR: "contour mode (CD) increments are not compensated yet",
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
-    MotionKind.LATHE_CYCLE: "a lathe cycle cuts a path the controller works out from its contour (a subroutine, "
-    "or the lines P to Q) and its stock allowances, which is not compensated; write the passes out as G0/G1/G2/G3 "
-    "moves",
+    MotionKind.LATHE_CYCLE: "a lathe cycle cuts a path the controller works out from its contour; the rewriter "
+    "compensates the contour where Q names a subroutine defined before the cycle whose lines are motions only, "
+    "which this one's is not (lines P to Q, a subroutine defined after the cycle or not at all, or one with O-words "
+    "or parameter settings); write the passes out as G0/G1/G2/G3 moves",
     MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
     "machine position; move to the point with G0 first",
 }
@@ -315,6 +317,8 @@ class Point:
     #: A defined point whose commanded value is given, not its nominal one: where the text before a part of a
     #: program (:class:`Resume`) leaves the machine.
     commanded: tuple[Decimal, ...] | None = None
+    #: The lathe cycle whose line or contour line this is ("the G71 at 28:1"): it moves X and Z alone.
+    contour: str = ""
 
 
 @dataclass
@@ -360,6 +364,7 @@ class Tracker:
         self.issues: list[Issue] = []
         self.tool_changes: list[tuple[int, int, str, int]] = []  # G43/G49 after the first robot target
         self.foreign: tuple[str, int, int] | None = None  # another controller's frame code in force, and where
+        self.contour: Cycle | None = None  # the lathe cycle whose contour lines are being read (rewriter.pipeline.lathe)
         # A defined point at index 0 holds the held-at-zero coordinates.
         self._add_defined({i for i, letter in enumerate(binding.letters) if letter is None})
         if self.options.resume is not None:
@@ -431,6 +436,10 @@ class Tracker:
         if target.modal.diameter and self.binding.index("X") is not None:
             self._in_diameter_mode(target, robot_slots)
             return
+        if self.contour is not None:
+            target = self._in_contour(target, robot_slots)
+            if target is None:
+                return
         if target.kind is not MotionKind.CANNED:
             self.cycle = {}  # Z and R are sticky only from one cycle block to the next
         previous_pq, self.spline_pq = self.spline_pq, None  # only a G5 right after a G5 may omit I J
@@ -792,6 +801,39 @@ class Tracker:
             for i in lengths:
                 self.source[i] = len(self.points) - 1
 
+    def _in_contour(self, target: Target, slots: dict[int, Slot]) -> Target | None:
+        """A lathe cycle's line (a rapid to its start point) or a line of its contour (a straight or circular
+        segment the tool finishes on), as the target to compensate; None when refused (rewriter.pipeline.lathe)."""
+        contour = self.contour
+        assert contour is not None
+        if target.kind is MotionKind.LATHE_CYCLE:
+            contour.refused = cycle_refusal(target, self.binding)
+            if contour.refused:
+                self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, contour.refused)
+                self._forget(f"{contour.where}", self._lathe_axes())
+                return None
+            return replace(target, kind=MotionKind.RAPID) if slots else None
+        why = contour_refusal(target, self.binding, contour)
+        if why:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, why)
+            self._forget(f"the {target.command} at {target.line}:{target.column}", slots or self._lathe_axes())
+            return None
+        # The cycle cuts a G0 of its contour as it cuts a G1: a segment whose path counts.
+        return replace(target, kind=MotionKind.LINEAR) if target.kind is MotionKind.RAPID else target
+
+    def _lathe_axes(self) -> dict[int, None]:
+        return {i: None for i in (self.binding.index("X"), self.binding.index("Z")) if i is not None}
+
+    def _on_profile(self, event: Event) -> None:
+        """A lathe cycle's contour starts, or has been read: the cycle ends where its passes do."""
+        if event.text == "start":
+            self.contour = Cycle(event.command, event.line, event.column)
+            return
+        contour, self.contour = self.contour, None
+        assert contour is not None
+        self._forget(f"{contour.where}, whose passes end where the controller's geometry puts them",
+                     self._lathe_axes())
+
     def _in_diameter_mode(self, target: Target, slots: dict[int, Slot]) -> None:
         """A robot target under G7: its X words are diameters (LinuxCNC halves them as it reads them), and a
         correction may have to add an X word to a move that names none, so nothing under G7 is compensated."""
@@ -990,7 +1032,8 @@ class Tracker:
                                  origin=origin, before=tuple(self.source), free=free,
                                  free_why=self.unknown_why[min(free)] if free else "",
                                  frame=frame if np.any(frame) else None, spline=spline,
-                                 polar=self._polar_words(target), carried=self._carried(target)))
+                                 polar=self._polar_words(target), carried=self._carried(target),
+                                 contour=self.contour.where if self.contour is not None else ""))
         # A free coordinate stays unstated, and where it was set (if ever) stays its base.
         self._set([i for i in range(len(nominal)) if i not in free], nominal, len(self.points) - 1)
 
@@ -1209,7 +1252,9 @@ class Tracker:
 
     def on_event(self, event: Event) -> None:
         command = event.command.upper()
-        if event.kind is EventKind.UNPARSED:
+        if event.kind is EventKind.PROFILE:
+            self._on_profile(event)
+        elif event.kind is EventKind.UNPARSED:
             self._forget(f"the line at {event.line}:{event.column}, which the rewriter could not read")
         elif event.kind in _BARRIERS:
             self._forget(f"{event.kind.value} {event.command} at {event.line}:{event.column}")

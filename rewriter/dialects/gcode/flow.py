@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from lark import Token, Tree
 
 from rewriter.errors import Location
-from rewriter.ir import Computed
+from rewriter.ir import Computed, MotionKind
 from rewriter.dialects.gcode import modal as gm
 from rewriter.dialects.gcode.block import Block, BlockKind, LineSyntaxError, Word
 from rewriter.dialects.gcode.evaluate import (
@@ -96,12 +96,14 @@ class Runner:
 
     def __init__(self, text: str, lines: list[Line], locate: Callable[[int], Location],
                  interpret: Callable[[int, Block], None],
-                 unparsed: Callable[[int, Span, LineSyntaxError], None]) -> None:
+                 unparsed: Callable[[int, Span, LineSyntaxError], None],
+                 profile: Callable[[int, Block, str], None] | None = None) -> None:
         self.text = text
         self.lines = lines
         self.locate = locate
         self.interpret = interpret
         self.unparsed = unparsed
+        self.profile = profile  # told (line, block, "start" / "end") around the contour a lathe cycle reads
         self.params = Parameters()
         self.unread_owords()
         self.structure = self.scan()
@@ -110,6 +112,7 @@ class Runner:
         self.budget = len(lines) + MAX_EXTRA_LINES  # lines left to run
         self.subs: dict[str, int] = {}  # defined so far: name -> its `sub` line
         self.returns: list[int] = []  # the line after each active call
+        self.cycles: list[tuple[int, int]] = []  # each lathe cycle reading its contour: (its line, call depth)
         # Each active M98 call: [the line after it, its subprogram's label line, the runs still to come].
         self.subprograms: list[list[int]] = []
         self.last_expression: dict[str, tuple[int, Word]] = {}  # axis letter -> (line, word) that last set it
@@ -222,8 +225,45 @@ class Runner:
             carried = self.carried(block) if self.last_expression and self.repeatable[pc] else ()
             block = self.evaluate(pc, block, carried)
             self.remember_axes(pc, block)
+        contour = self.contour(block) if block.kind is BlockKind.WORDS and self.profile is not None else None
+        if contour is not None:
+            self.profile(line.number, block, "start")
         self.interpret(line.number, block)
+        if contour is not None:
+            return self.read_contour(pc, contour)
         return self.after_codes(pc, block)
+
+    # --- lathe cycles (interp_g7x.cc convert_g7x) ------------------------------------
+
+    def contour(self, block: Block) -> int | None:
+        """The ``sub`` line of the contour a lathe cycle (G70, G71, G72 and their .1 .2) reads, when it is
+        followed: Q names a subroutine defined before the cycle (LinuxCNC looks it up then), whose body has
+        only motion lines. LinuxCNC reads those lines for their X Z I K R and motion codes without running
+        them, so a body with O-words or parameter settings, or a cycle of its own, would run differently
+        here: such a cycle (and one whose contour is lines P to Q) is left to the tracker to refuse."""
+        codes = [gm.code_name("G", w.number) for w in block.words if w.letter == "G" and w.number is not None]
+        if not any(gm.MOTION.get(code) is MotionKind.LATHE_CYCLE for code in codes):
+            return None
+        q = next((w.number for w in block.words if w.letter == "Q"), None)
+        sub = self.subs.get(str(round(q))) if q is not None and abs(q) < 1e9 else None
+        if sub is None or len(self.returns) >= MAX_CALL_DEPTH:
+            return None
+        for line in self.lines[sub + 1:self.structure.end[sub]]:
+            body = line.block
+            if body is None or body.kind is BlockKind.OWORD or body.assigns:
+                return None
+            cycles = [gm.code_name("G", w.number) for w in body.words if w.letter == "G" and w.number is not None]
+            if any(gm.MOTION.get(code) is MotionKind.LATHE_CYCLE for code in cycles):
+                return None
+        return sub
+
+    def read_contour(self, pc: int, sub: int) -> int:
+        """Into the contour's lines as into a call without arguments; its ``endsub`` comes back here."""
+        self.params.frames.append(Frame(numbered={i: v for i, v in self.params.frame.numbered.items()
+                                                  if i <= LOCAL_PARAMETERS}))
+        self.returns.append(pc + 1)
+        self.cycles.append((pc, len(self.returns)))
+        return sub + 1
 
     def after_codes(self, pc: int, block: Block) -> int | None:
         """``None`` after M2/M30 (the program ends); where an M98 call or its M99 goes."""
@@ -396,6 +436,10 @@ class Runner:
         self.params.frames.pop()
         if value is not None:
             self.params.named["_value"], self.params.named["_value_returned"] = value, 1.0
+        if self.cycles and self.cycles[-1][1] == len(self.returns):  # a lathe cycle's contour has been read
+            cycle, _ = self.cycles.pop()
+            assert self.profile is not None and self.lines[cycle].block is not None
+            self.profile(self.lines[cycle].number, self.lines[cycle].block, "end")
         return self.returns.pop()
 
     _o_endsub = _o_return

@@ -178,7 +178,7 @@ def _evaluated(
         extractor.unparsed(number, span, error.offset, error.message)
 
     try:
-        runner = Runner(source.text, lines, source.location, extractor.block, unparsed)
+        runner = Runner(source.text, lines, source.location, extractor.block, unparsed, extractor.profile)
         runner.run()
     except NotFollowed as stop:
         location = source.location(stop.offset)
@@ -239,6 +239,13 @@ class _Extractor:
         self.items.append(
             Event(self.line, self.column(offset), span, kind, command, text)
         )
+
+    def profile(self, number: int, block: Block, phase: str) -> None:
+        """Where the contour a lathe cycle on line ``number`` reads starts or ends (the flow's runner says)."""
+        self.line, self.line_start = number, block.span.start
+        code = next(name for w in block.words if w.letter == "G" and w.number is not None
+                    and gm.MOTION.get(name := gm.code_name("G", w.number)) is MotionKind.LATHE_CYCLE)
+        self.event(EventKind.PROFILE, block.first, block.span, code, phase)
 
     def unparsed(self, number: int, span: Span, offset: int, reason: str) -> None:
         """Keep a line the grammar cannot read as opaque text, with a warning."""
