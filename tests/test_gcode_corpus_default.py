@@ -12,7 +12,11 @@ tests skip with a reason when it is absent.
 
 from __future__ import annotations
 
+import contextlib
+import io
+import json
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -50,25 +54,61 @@ def wide_gantry(tmp_path_factory) -> Path:
     return path
 
 
+@dataclass(frozen=True)
+class Run:
+    """One corpus program rewritten from the command line: exit code, standard error, and its report."""
+
+    code: int
+    err: str
+    written: bool
+    targets: int  # the report's rows: every run of a line that carries robot positions
+    compensated: int  # of them, those that land within 1 µm of their intended point
+
+
+@pytest.fixture(scope="module")
+def runs(wide_gantry, tmp_path_factory) -> dict[str, Run]:
+    """Each program once, as a new user would run it, with a report (shared by the tests below)."""
+    folder = tmp_path_factory.mktemp("corpus")
+    result = {}
+    for program in PROGRAMS:
+        out, report, err = folder / program.name, folder / f"{program.name}.json", io.StringIO()
+        with contextlib.redirect_stderr(err):
+            code = main(["rewrite", str(program), "-s", str(wide_gantry), "-o", str(out), "--report", str(report)])
+        rows = [(t, p["error_unit"]) for p in json.loads(report.read_text())["programs"] for t in p["targets"]] \
+            if code == 0 else []
+        landed = sum(t["error_after"] <= (1e-3 if unit == "mm" else 1e-3 / 25.4) for t, unit in rows)
+        result[program.name] = Run(code, err.getvalue(), out.exists(), len(rows), landed)
+    return result
+
+
 @pytest.mark.parametrize("program", PROGRAMS, ids=lambda p: p.name)
-def test_each_program_is_rewritten_or_refused_for_its_known_reason(program, wide_gantry, tmp_path, capsys):
-    out = tmp_path / "out"
-    code = main(["rewrite", str(program), "-s", str(wide_gantry), "-o", str(out), "-q"])
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
+def test_each_program_is_rewritten_or_refused_for_its_known_reason(program, runs):
+    run = runs[program.name]
+    assert "Traceback" not in run.err
     if program.name in REFUSED:
-        assert code == 123 and not out.exists()
-        first = next(line for line in err.splitlines() if ": error: " in line or line.startswith("error: "))
+        assert run.code == 123 and not run.written
+        first = next(line for line in run.err.splitlines() if ": error: " in line or line.startswith("error: "))
         assert REFUSED[program.name] in first
     else:
-        assert code == 0, err
-        assert out.exists()
+        assert run.code == 0, run.err
+        assert run.written
 
 
 def test_at_least_four_in_five_programs_are_rewritten():
     rewritten = [p for p in PROGRAMS if p.name not in REFUSED]
     assert set(REFUSED) <= {p.name for p in PROGRAMS}  # every pinned refusal is still in the corpus
     assert len(rewritten) >= 0.8 * len(PROGRAMS)  # 28 of 34 today: issue 13's bar
+
+
+def test_at_least_97_percent_of_the_rewritten_programs_targets_are_compensated(runs):
+    # Issue 13's second bar, over every target (each run of a line) of the programs rewritten: the share that
+    # lands within 1 µm of its intended point, by the report's evaluation of the identified model (the files'
+    # landings are judged independently above and below). Left as written today: the lathe demo's 42 (it never
+    # states Y) and about one a program (a first move before X and Y are stated), of about 328,000.
+    rewritten = [run for name, run in runs.items() if name not in REFUSED]
+    targets, compensated = sum(run.targets for run in rewritten), sum(run.compensated for run in rewritten)
+    assert targets > 300_000
+    assert compensated / targets >= 0.97
 
 
 def test_useful_subroutines_lands_on_every_run_and_its_half_circles_stay_half_circles(wide_gantry, tmp_path):

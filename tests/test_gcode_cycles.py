@@ -169,21 +169,11 @@ def test_an_incremental_cycle_whose_l_is_a_parameter_is_unresolved(tmp_path, cap
         capsys.readouterr().err
     assert not (tmp_path / "out.ngc").exists()
 
-def test_a_lathe_cycle_is_refused_with_the_reason_not_read_as_a_line_without_motion(tmp_path, capsys):
-    # LinuxCNC's G71 roughs along the contour of subroutine Q100: no offline rewrite of its numbers can
-    # compensate the passes the controller derives from it.
-    source = tmp_path / "lathe.ngc"
-    source.write_text("G18 G90 G21 G8\nO100 SUB\nG1 X10 Z0\nG1 X12 Z-20\nO100 ENDSUB\n"
-                      "G0 X15 Z3\nG71 Q100 X15 Z3 D1 I0.5 R0.3\nM2\n")
-    assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(tmp_path / "out.ngc")]) == EXIT_FAILED
-    assert "lathe.ngc:7:1: unsupported: G71: a lathe cycle cuts a path" in capsys.readouterr().err
-    assert not (tmp_path / "out.ngc").exists()
-
-
 @pytest.mark.parametrize("cycle", ["G71 P1 Q3 D0.5 F900 I0.5 K0.5", "G72 P1 Q3 D0.5", "G70 P1 Q3"])
 def test_a_lathe_cycle_on_contour_lines_p_to_q_and_without_axis_words_is_refused_too(tmp_path, capsys, cycle):
     # The Fanuc-style form cuts from where the machine is, along the lines N1 to N3: before, a cycle line
     # without X or Z was read as no motion, and the program came back "unchanged" with its cycle uncompensated.
+    # (A contour that is a subroutine is compensated: tests/test_gcode_lathe_cycles.py.)
     source = tmp_path / "lathe.ngc"
     source.write_text(f"G18 G90 G21\nG0 X25 Y0 Z1\n{cycle}\nN1 G0 X5\nN2 G1 Z-10\nN3 G1 X25\nM2\n")
     assert main(["rewrite", str(source), "-s", str(GANTRY), "-o", str(tmp_path / "out.ngc")]) == EXIT_FAILED

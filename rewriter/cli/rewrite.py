@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import re
 import sys
@@ -32,6 +31,7 @@ from rewriter.pipeline.report import (
     Status,
     Summary,
     failed,
+    reports_json,
     target_report,
     unified_diff,
 )
@@ -101,8 +101,7 @@ def run(args: argparse.Namespace) -> int:
     code = summary.return_code
     if args.report:
         try:
-            write_atomically(Path(args.report), json.dumps(
-                {"signature": signature, "programs": reports}, indent=2).encode())
+            write_atomically(Path(args.report), reports_json(signature, reports).encode())
         except RewriterError as error:  # the programs' outputs are written: say so, then fail
             print(f"error: {error}", file=sys.stderr)
             code = max(code, EXIT_FAILED)

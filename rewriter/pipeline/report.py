@@ -8,7 +8,8 @@ counts them and owns the exit code (black's ``Report``).
 from __future__ import annotations
 
 import difflib
-from dataclasses import asdict, dataclass, field
+import json
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 from enum import Enum
 
@@ -194,8 +195,31 @@ class ProgramReport:
     tool_length_gradient: float | None = None
 
     def to_json(self) -> dict[str, Any]:
-        """The report as JSON-ready values (the keys are the field names, in this order)."""
-        return asdict(self)
+        """The report as JSON-ready values (the keys are the field names, in this order).
+
+        Built field by field: ``dataclasses.asdict`` deep-copies every value of every row, a third of a
+        170,000-target report's time."""
+        data = {f.name: getattr(self, f.name) for f in fields(self)}
+        data["targets"] = [dict(vars(row)) for row in self.targets]
+        data["error_before"], data["error_after"] = asdict(self.error_before), asdict(self.error_after)
+        return data
+
+
+def reports_json(signature: str, programs: list[dict[str, Any]]) -> str:
+    """The ``--report`` file: indented, with each target on a line of its own.
+
+    ``json.dumps`` with an indent runs the encoder in Python, a row's dozen fields on a dozen lines; the
+    rows are encoded by the C encoder instead, one to a line, which also keeps a large report readable.
+    """
+    encoded = []
+    for program in programs:
+        rows = program.get("targets", [])
+        encoded.append(",\n".join(f"        {json.dumps(row)}" for row in rows))
+    placeholders = [{**p, "targets": f"\0{i}\0"} if "targets" in p else p for i, p in enumerate(programs)]
+    text = json.dumps({"signature": signature, "programs": placeholders}, indent=2)
+    for i, rows in enumerate(encoded):
+        text = text.replace(f'"\\u0000{i}\\u0000"', f"[\n{rows}\n      ]" if rows else "[]", 1)
+    return text
 
 
 def target_report(signature: Signature, pose_names: tuple[str, ...],
