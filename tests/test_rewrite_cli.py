@@ -134,6 +134,46 @@ def test_diff_prints_labelled_unified_diffs_and_writes_nothing(tmp_path, capsysb
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pick.dmc"]
 
 
+def test_a_gcode_diff_streams_and_is_the_difference_the_rewrite_makes(tmp_path, capsysbinary, monkeypatch):
+    # A plain CAM program: --diff goes through the streaming lane (before, the whole-file pipeline, 14x slower
+    # on stellabee1), into a temporary file it removes. The diff applied to the input gives the rewrite's output.
+    import tempfile
+
+    import rewriter.cli.rewrite as command
+
+    lines = [f"G1 X{10 + i % 97 * 0.5:.1f} Y{20 + i % 89 * 0.5:.1f} Z{5 + i % 7:.1f} F600\n" for i in range(3000)]
+    program = write(tmp_path, "cam.ngc", ("G21 G90\nG0 X10 Y20 Z5\n" + "".join(lines) + "M2\n").encode())
+    out = tmp_path / "out.ngc"
+    assert main(["rewrite", str(program), "-s", GANTRY, "-o", str(out), "-q"]) == 0
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+
+    def whole_file(*args, **kwargs):
+        raise AssertionError("the whole-file pipeline was asked")
+
+    monkeypatch.setattr(command, "rewrite_text", whole_file)
+    assert main(["rewrite", str(program), "-s", GANTRY, "--diff", "-q"]) == 0
+    diff = capsysbinary.readouterr().out.decode().splitlines(keepends=True)
+    assert diff[:2] == [f"--- {program}:before\n", f"+++ {program}:after\n"]
+    assert list(scratch.iterdir()) == []  # the temporary output is gone
+    patched = iter(program.read_text().splitlines(keepends=True))
+    result, hunks = [], iter(diff[2:])
+    for line in hunks:  # apply the unified diff, hunk by hunk (n=3 context, no missing final break)
+        if line.startswith("@@"):
+            start = int(line.split()[1].split(",")[0][1:])
+            while len(result) < start - 1:
+                result.append(next(patched))
+        elif line.startswith((" ", "-")):
+            assert next(patched) == line[1:]
+            if line.startswith(" "):
+                result.append(line[1:])
+        elif line.startswith("+"):
+            result.append(line[1:])
+    result.extend(patched)
+    assert "".join(result) == out.read_text()
+
+
 def test_in_place_replaces_the_input(tmp_path):
     program = write(tmp_path, "pick.dmc", PICK.read_bytes())
     assert main(["rewrite", str(program), "-s", PREXYT, "--in-place", "-q"]) == 0

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import sys
+import tempfile
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -285,9 +287,13 @@ def _process(job: Job) -> FileOutcome:
 
 
 def _streamed(job: Job, signature: Signature) -> FileOutcome | None:
-    """The outcome of rewriting through the columnar lane, or None when it declined."""
+    """The outcome of rewriting through the columnar lane, or None when it declined.
+
+    ``--diff`` streams into a temporary file and compares the two texts as the
+    whole-file path does (the lane's output is that path's, byte for byte).
+    """
     options = job.options
-    if job.diff or job.report or options.undo or dialect_of(job.path, job.dialect) is not Dialect.GCODE:
+    if job.report or options.undo or dialect_of(job.path, job.dialect) is not Dialect.GCODE:
         return None
     if not Path(job.path).is_file() or (signature.is_identity and not options.identity_shortcut):
         return None  # the whole-file path reports unreadable inputs
@@ -295,14 +301,19 @@ def _streamed(job: Job, signature: Signature) -> FileOutcome | None:
         Declined,
         rewrite_file,
     )
-    try:
-        streamed = rewrite_file(Path(job.path), None if job.output is None else Path(job.output), signature,
-                                options.max_deviation, parallel=job.lane_worker, arcs=options.arcs,
-                                head_options=options)
-    except Declined:
-        return None
+    with tempfile.TemporaryDirectory(prefix="rewriter-diff-") if job.diff else contextlib.nullcontext() as folder:
+        output = Path(folder) / Path(job.path).name if job.diff else None if job.output is None else Path(job.output)
+        try:
+            streamed = rewrite_file(Path(job.path), output, signature, options.max_deviation,
+                                    parallel=job.lane_worker, arcs=options.arcs, head_options=options)
+        except Declined:
+            return None
+        diff = ""
+        if job.diff and streamed.changed:
+            before = SourceText.from_bytes(read_program(Path(job.path)), job.path).text
+            diff = unified_diff(job.path, before, SourceText.from_bytes(output.read_bytes(), job.path).text)
     return FileOutcome(job.path, Status.CHANGED if streamed.changed else Status.UNCHANGED, output=job.output or "",
-                       warnings=streamed.warnings)
+                       diff=diff, warnings=streamed.warnings)
 
 
 def _print_warnings(args: argparse.Namespace, warnings: tuple[str, ...]) -> None:
