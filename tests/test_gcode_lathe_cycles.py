@@ -161,3 +161,19 @@ def test_a_contour_defined_after_the_cycle_is_not_followed(lathe, tmp_path, caps
     assert code == EXIT_FAILED and not out.exists()
     assert "in.ngc:3:1: unsupported: G71: a lathe cycle cuts a path" in err
     assert "a subroutine defined after the cycle or not at all" in err
+
+
+def test_in_diameter_mode_the_contour_is_written_in_diameters_and_lands(lathe, tmp_path, capsys):
+    # CAM lathe posts write G7: every X word is a diameter (I K stay radii), the contour's too.
+    def doubled(match: re.Match) -> str:
+        return f"X{float(match.group(1)) * 2:g}"
+
+    text = "G7\n" + re.sub(r"X([-+]?\d*\.?\d+)", doubled, PROGRAM)
+    code, out = rewrite(tmp_path, text, lathe)
+    assert code == 0, capsys.readouterr().err
+    written = out.read_text()
+    start = starts(written)[0]
+    got = [(x / 2, z) for x, z in lathe_contour(written, "100", start)]
+    landed = gantry_landing(gantry_data(lathe), np.array([[x, 0.0, z] for x, z in got]))[:, [0, 2]]
+    assert np.abs(landed - np.array(lathe_contour(PROGRAM, "100", (15.0, 3.0)))).max() < 1.5e-4
+    assert abs(start[0] / 2 - 15.0) > 0.04  # the start point too, in diameter

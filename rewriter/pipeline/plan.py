@@ -303,15 +303,22 @@ class Planner:
                     "correction at this hole", "write the R word on this block too"))
         return PlannedTarget(point, (tuple(commanded),), tuple(edits))
 
-    def _written(self, slot: Slot, value: Decimal, places: int) -> tuple[list[Edit], Decimal]:
+    def _written(self, slot: Slot, value: Decimal, places: int, scale: int = 1) -> tuple[list[Edit], Decimal]:
         """A slot's new number and what its text then says: a literal respelled in its own style, or an
-        expression that keeps its parameters and gains the correction (see corrected_expression)."""
+        expression that keeps its parameters and gains the correction (see corrected_expression). ``scale``:
+        the word says ``scale`` times its value (an X diameter under G7)."""
         literal = slot.value
         if isinstance(literal, Computed):
             edit, executed = corrected_expression(literal, value, places)
             return ([edit] if edit is not None else []), executed
-        text = format_like(float(value), literal.text, **self._style(places))
-        return [Edit(literal.span, literal.text, text)], Decimal(text.replace(" ", ""))
+        text = format_like(float(value * scale), literal.text, **self._style(places))
+        return [Edit(literal.span, literal.text, text)], Decimal(text.replace(" ", "")) / scale
+
+    def _word_scale(self, point: Point, index: int) -> int:
+        """2 for the X word of a G-code line in lathe diameter mode (G7: it is a diameter), else 1; the
+        reader gives its value as the radius (rewriter.dialects.gcode.read)."""
+        target = point.target
+        return 2 if target is not None and target.modal.diameter and self.binding.letters[index] == "X" else 1
 
     def _left_as_written(self, point: Point) -> PlannedTarget:
         """A statement that keeps its numbers: it commands what it says, other coordinates stay."""
@@ -366,7 +373,7 @@ class Planner:
             written = quantised - base if point.relative else quantised - frame[index]
             if isinstance(slot.value, NumberLiteral):
                 self._check_range(point.target, slot.word or slot.axis, slot.value.span.start, written)
-            slot_edits, executed = self._written(slot, written, places)
+            slot_edits, executed = self._written(slot, written, places, self._word_scale(point, index))
             edits += slot_edits
             # What the controller will really execute is what the text says.
             commanded.append((base if point.relative else frame[index]) + executed)
@@ -492,8 +499,8 @@ class Planner:
             ))
             return []
         return [self._append_words(target, [
-            (self.binding.letters[index],
-             format_like(float(value), "0", min_decimals=decimals_for(self.binding, index, point.units)))
+            (self.binding.letters[index], format_like(float(value * self._word_scale(point, index)), "0",
+                                                      min_decimals=decimals_for(self.binding, index, point.units)))
             for index, value in missing])]
 
     def _append_words(self, target: Target, words: list[tuple[str, str]]) -> Edit:
@@ -578,7 +585,7 @@ class Planner:
             slot = point.given.get(index)
             template = _template(slot)
             places = self._places(template, index, point.units)
-            number = format_like(float(value), template, **self._style(places))
+            number = format_like(float(value * self._word_scale(point, index)), template, **self._style(places))
             words.append((letter.lower() if lower else letter) + number)
         return " ".join(words)
 

@@ -433,8 +433,9 @@ class Tracker:
         if target.kind is MotionKind.HOME_VIA and self.program.dialect is Dialect.GCODE:
             self._home_via(target, robot_slots)
             return
-        if target.modal.diameter and self.binding.index("X") is not None:
-            self._in_diameter_mode(target, robot_slots)
+        if target.modal.diameter and self.binding.index("X") is not None and _diameter_refusal(target):
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, _diameter_refusal(target))
+            self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots or None)
             return
         if self.contour is not None:
             target = self._in_contour(target, robot_slots)
@@ -833,15 +834,6 @@ class Tracker:
         assert contour is not None
         self._forget(f"{contour.where}, whose passes end where the controller's geometry puts them",
                      self._lathe_axes())
-
-    def _in_diameter_mode(self, target: Target, slots: dict[int, Slot]) -> None:
-        """A robot target under G7: its X words are diameters (LinuxCNC halves them as it reads them), and a
-        correction may have to add an X word to a move that names none, so nothing under G7 is compensated."""
-        self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command,
-                    "lathe diameter mode (G7) is in force, in which X words are diameters: the rewriter does not "
-                    "follow it yet, so the targets under it are not compensated; program the lathe in radius mode "
-                    "(G8)")
-        self._forget(f"the {target.command} at {target.line}:{target.column} in diameter mode (G7)", slots or None)
 
     def _refusal(self, target: Target) -> str:
         """Why the rewriter will not compensate this kind of motion, or ''."""
@@ -1353,6 +1345,30 @@ class Tracker:
 
     def _issue(self, kind: IssueKind, line: int, column: int, command: str, message: str) -> None:
         self.issues.append(Issue(kind, line, column, command, message))
+
+
+def _diameter_refusal(target: Target) -> str:
+    """What of a G-code target under G7 (lathe diameter mode) is not followed, or ''.
+
+    The reader gives an X word's value as the radius LinuxCNC takes and the
+    planner writes X back doubled (rewriter.pipeline.plan); I K and R stay
+    radii, as in LinuxCNC. Canned cycles (whose R and Q LinuxCNC treats apart),
+    polar words, splines, offsets set by G92/G10/G52 and computed X words are
+    not followed in diameter mode yet.
+    """
+    if target.kind is MotionKind.CANNED:
+        what = "a canned cycle"
+    elif target.kind is MotionKind.SPLINE or any(s.axis in ("@", "^") for s in target.slots):
+        what = "a spline or polar move"
+    elif target.kind in (MotionKind.DEFINE, MotionKind.OFFSET):
+        what = f"an offset set by {target.command}"
+    elif any(s.axis == "X" and s.role is Role.POSITION and not isinstance(s.value, NumberLiteral)
+             for s in target.slots):
+        what = "a computed X word"
+    else:
+        return ""
+    return (f"{what} in lathe diameter mode (G7), in which X words are diameters, is not followed yet; program it "
+            "in radius mode (G8)")
 
 
 def _register_text(register: str) -> str:

@@ -31,6 +31,7 @@ from rewriter.ir import (
     Item,
     ModalState,
     MotionKind,
+    NumberLiteral,
     Program,
     Reference,
     Role,
@@ -361,6 +362,8 @@ class _Extractor:
                 (words[i], a, r, p) for i, a, r, p in plan.slots
             )
         )
+        if target.modal.diameter:
+            slots = tuple(_radius(slot) for slot in slots)
         column = words[plan.at].offset - self.line_start + 1
         self.items.append(replace_target(target, self.line, column, block.span, slots))
 
@@ -592,6 +595,8 @@ class _Extractor:
         modal: ModalState,
     ) -> None:
         slots = tuple(_slots(block.words, command, kind))
+        if modal.diameter:  # G7: an X word is a diameter, which LinuxCNC halves as it reads it
+            slots = tuple(_radius(slot) for slot in slots)
         self.items.append(
             Target(
                 self.line,
@@ -734,6 +739,13 @@ def _slots(words: tuple[Word, ...], command: str, kind: MotionKind) -> Iterator[
                 None,
                 word.written,
             )
+
+
+def _radius(slot: Slot) -> Slot:
+    """An X position slot under G7 with the value the controller takes (half the word); its text stays."""
+    if slot.axis != "X" or slot.role is not Role.POSITION or not isinstance(slot.value, NumberLiteral):
+        return slot
+    return replace(slot, value=NumberLiteral(slot.value.text, slot.value.span, slot.value.value / 2))
 
 
 def _polar(word: Word) -> Value:
