@@ -128,3 +128,14 @@ def test_a_long_program_in_diameter_mode_gives_the_whole_file_pipelines_bytes(tm
     assert out.read_text() == whole.text
     wanted, landed = landings(text, whole.text)
     assert np.abs(landed - wanted).max() < 1.5e-4
+
+
+def test_a_line_run_with_different_values_in_diameter_mode_is_refused_not_respelled_as_a_radius(tmp_path, capsys):
+    # A G91 step in a subroutine called twice lands at two places; the expression that would serve both runs is
+    # written in the word's units, which G7 makes diameters: not followed yet, and said.
+    text = "G18 G21 G7\nG0 X20 Y0 Z50\no100 sub\nG91 G1 X2 Z-1\nG90\no100 endsub\no100 call\no100 call\nM2\n"
+    code, out = rewrite(tmp_path, text)
+    err = capsys.readouterr().err
+    assert code == EXIT_FAILED and not out.exists()
+    assert "in.ngc:4:1: compensation error: G1: the line is executed 2 times with different values" in err
+    assert "in lathe diameter mode (G7) a line run with different values is not corrected by an expression yet" in err

@@ -138,6 +138,8 @@ def _unsupported(runs: list[Point]) -> str | None:
         return "a G92, G10 or canned cycle is corrected for each run by its own numbers"
     if first.polar is not None:
         return "X and Y are no affine function of its polar words @ ^, so no one expression serves its runs"
+    if any(p.target.modal.diameter for p in runs):  # its X words are diameters, its values radii
+        return "in lathe diameter mode (G7) a line run with different values is not corrected by an expression yet"
     if first.target.kind not in (MotionKind.RAPID, MotionKind.LINEAR, MotionKind.ARC_CW, MotionKind.ARC_CCW):
         return f"a {first.target.command} is not corrected by an expression"
     if any(p.relative != first.relative or p.units != first.units for p in runs):
