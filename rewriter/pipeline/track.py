@@ -430,17 +430,18 @@ class Tracker:
                 return
         if not robot_slots and not moves_robot_implicitly(target, self.binding):
             return
-        if target.kind is MotionKind.HOME_VIA and self.program.dialect is Dialect.GCODE:
-            self._home_via(target, robot_slots)
-            return
-        if target.modal.diameter and self.binding.index("X") is not None and _diameter_refusal(target):
-            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, _diameter_refusal(target))
-            self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots or None)
-            return
         if self.contour is not None:
             target = self._in_contour(target, robot_slots)
             if target is None:
                 return
+        if target.kind is MotionKind.HOME_VIA and self.program.dialect is Dialect.GCODE:
+            self._home_via(target, robot_slots)
+            return
+        diameter = _diameter_refusal(target) if target.modal.diameter and self.binding.index("X") is not None else ""
+        if diameter:
+            self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, diameter)
+            self._forget(f"the {target.command} at {target.line}:{target.column}", robot_slots or None)
+            return
         if target.kind is not MotionKind.CANNED:
             self.cycle = {}  # Z and R are sticky only from one cycle block to the next
         previous_pq, self.spline_pq = self.spline_pq, None  # only a G5 right after a G5 may omit I J
@@ -811,7 +812,7 @@ class Tracker:
             contour.refused = cycle_refusal(target, self.binding)
             if contour.refused:
                 self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, contour.refused)
-                self._forget(f"{contour.where}", self._lathe_axes())
+                self._forget(contour.where, self._lathe_axes())
                 return None
             return replace(target, kind=MotionKind.RAPID) if slots else None
         why = contour_refusal(target, self.binding, contour)
