@@ -133,7 +133,8 @@ def test_a_correction_that_needs_y_is_refused_since_a_cycle_moves_x_and_z_alone(
     (("G1 Z-20", "G1 Z-20 Y1"), 11, "a lathe cycle reads only X and Z, not the Y word of this contour line"),
     (("G3 X6.0 Z-9.0 I0.0 K-3.75", "G3 X6.0 Z-9.0 R-3.75"), 9,
      "reads a negative R as the smaller arc, unlike an arc outside a lathe cycle"),
-    (("G1 Z-20", "G81 Z-20 R2"), 11, "in the contour of the G71 at 14:1, which reads only G0 G1 G2 G3 lines"),
+    (("  G0 X0.5 Z3", "  X0.5 Z3"), 4, "which reads only G0 G1 G2 G3 lines (a line without a motion code is in the "
+                                      "cycle's)"),
 ])
 def test_what_linuxcnc_reads_otherwise_is_refused_by_name(lathe, tmp_path, capsys, change, line, message):
     code, out = rewrite(tmp_path, PROGRAM.replace(*change), lathe)
@@ -145,6 +146,8 @@ def test_what_linuxcnc_reads_otherwise_is_refused_by_name(lathe, tmp_path, capsy
 @pytest.mark.parametrize("contour", [
     CONTOUR.replace("  G1 Z-20\n", "  O101 REPEAT [2]\n  G1 Z-20\n  O101 ENDREPEAT\n"),  # LinuxCNC reads it once
     CONTOUR.replace("  G1 Z-20\n", "  #1 = 5\n  G1 Z-20\n"),  # read, not run, by the cycle
+    CONTOUR.replace("  G1 Z-20\n", "  G81 Z-20 R2\n"),  # a code the cycle does not read
+    CONTOUR.replace("  G1 Z-20\n", "  G1 Z-20\n  M2\n"),  # which would end the program here
 ])
 def test_a_contour_linuxcnc_would_read_without_running_is_not_followed(lathe, tmp_path, capsys, contour):
     code, out = rewrite(tmp_path, PROGRAM.replace(CONTOUR, contour), lathe)

@@ -64,7 +64,8 @@ def contour_refusal(target: Target, binding: Binding, cycle: Cycle) -> str:
     if cycle.refused:
         return f"a line of the contour of {cycle.where}, which is not compensated ({cycle.refused})"
     if target.kind not in CONTOUR_KINDS:
-        return f"a {target.kind.value} in the contour of {cycle.where}, which reads only G0 G1 G2 G3 lines"
+        return (f"a {target.kind.value} in the contour of {cycle.where}, which reads only G0 G1 G2 G3 lines (a line "
+                "without a motion code is in the cycle's)")
     if target.reference is not Reference.ABSOLUTE:
         return f"{cycle.where} reads its contour's numbers as absolute, unlike this line in G91"
     if target.kind in (MotionKind.ARC_CW, MotionKind.ARC_CCW):

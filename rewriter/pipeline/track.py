@@ -89,8 +89,8 @@ _UNSUPPORTED = {
     MotionKind.PVT: "PVT segments (PV) carry speeds that would have to be recomputed; not supported yet",
     MotionKind.LATHE_CYCLE: "a lathe cycle cuts a path the controller works out from its contour; the rewriter "
     "compensates the contour where Q names a subroutine defined before the cycle whose lines are motions only, "
-    "which this one's is not (lines P to Q, a subroutine defined after the cycle or not at all, or one with O-words "
-    "or parameter settings); write the passes out as G0/G1/G2/G3 moves",
+    "which this one's is not (lines P to Q, a subroutine defined after the cycle or not at all, or one with O-words, "
+    "parameter settings or codes other than G0 G1 G2 G3); write the passes out as G0/G1/G2/G3 moves",
     MotionKind.HOME_VIA: "G28/G30 with robot axes pass through a point and then go to a stored "
     "machine position; move to the point with G0 first",
 }
@@ -808,7 +808,7 @@ class Tracker:
         segment the tool finishes on), as the target to compensate; None when refused (rewriter.pipeline.lathe)."""
         contour = self.contour
         assert contour is not None
-        if target.kind is MotionKind.LATHE_CYCLE:
+        if target.kind is MotionKind.LATHE_CYCLE and target.line == contour.line:  # the cycle's own line
             contour.refused = cycle_refusal(target, self.binding)
             if contour.refused:
                 self._issue(IssueKind.UNSUPPORTED, target.line, target.column, target.command, contour.refused)

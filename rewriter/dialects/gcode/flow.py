@@ -53,6 +53,8 @@ MAX_ITERATIONS = 100_000
 MAX_EXTRA_LINES = 1_000_000
 
 _LOOPS = ("while", "do", "repeat")
+#: The only codes a lathe cycle's contour lines may have for the cycle to be followed.
+_CONTOUR_CODES = frozenset({"G0", "G1", "G2", "G3"})
 #: Words that make a line a motion (axes, arc centres and radius, polar words).
 _MOTION_LETTERS = gm.AXES | frozenset("IJKR@^")
 
@@ -238,9 +240,10 @@ class Runner:
     def contour(self, block: Block) -> int | None:
         """The ``sub`` line of the contour a lathe cycle (G70, G71, G72 and their .1 .2) reads, when it is
         followed: Q names a subroutine defined before the cycle (LinuxCNC looks it up then), whose body has
-        only motion lines. LinuxCNC reads those lines for their X Z I K R and motion codes without running
-        them, so a body with O-words or parameter settings, or a cycle of its own, would run differently
-        here: such a cycle (and one whose contour is lines P to Q) is left to the tracker to refuse."""
+        only motion lines (no code but G0 G1 G2 G3). LinuxCNC reads those lines for their X Z I K R and
+        motion codes without running them, so a body with O-words, parameter settings or other codes (an
+        M2, an M98 call, a G28, a cycle of its own) would run differently here: such a cycle (and one whose
+        contour is lines P to Q) is left to the tracker to refuse."""
         codes = [gm.code_name("G", w.number) for w in block.words if w.letter == "G" and w.number is not None]
         if not any(gm.MOTION.get(code) is MotionKind.LATHE_CYCLE for code in codes):
             return None
@@ -250,10 +253,10 @@ class Runner:
             return None
         for line in self.lines[sub + 1:self.structure.end[sub]]:
             body = line.block
-            if body is None or body.kind is BlockKind.OWORD or body.assigns:
+            if body is None or body.kind is not BlockKind.WORDS or body.assigns:
                 return None
-            cycles = [gm.code_name("G", w.number) for w in body.words if w.letter == "G" and w.number is not None]
-            if any(gm.MOTION.get(code) is MotionKind.LATHE_CYCLE for code in cycles):
+            codes = {gm.code_name(w.letter, w.number) for w in body.words if w.letter in "GM" and w.number is not None}
+            if codes - _CONTOUR_CODES:
                 return None
         return sub
 
