@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import json
+import re
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 from enum import Enum
@@ -211,15 +212,15 @@ def reports_json(signature: str, programs: list[dict[str, Any]]) -> str:
     ``json.dumps`` with an indent runs the encoder in Python, a row's dozen fields on a dozen lines; the
     rows are encoded by the C encoder instead, one to a line, which also keeps a large report readable.
     """
-    encoded = []
-    for program in programs:
-        rows = program.get("targets", [])
-        encoded.append(",\n".join(f"        {json.dumps(row)}" for row in rows))
+    rows = [",\n".join(f"        {json.dumps(row)}" for row in p.get("targets", [])) for p in programs]
     placeholders = [{**p, "targets": f"\0{i}\0"} if "targets" in p else p for i, p in enumerate(programs)]
     text = json.dumps({"signature": signature, "programs": placeholders}, indent=2)
-    for i, rows in enumerate(encoded):
-        text = text.replace(f'"\\u0000{i}\\u0000"', f"[\n{rows}\n      ]" if rows else "[]", 1)
-    return text
+
+    def targets(match: re.Match[str]) -> str:  # one pass over the text for every program's rows
+        encoded = rows[int(match.group(1))]
+        return f"[\n{encoded}\n      ]" if encoded else "[]"
+
+    return re.sub(r'"\\u0000(\d+)\\u0000"', targets, text)
 
 
 def target_report(signature: Signature, pose_names: tuple[str, ...],

@@ -99,13 +99,13 @@ class Runner:
     def __init__(self, text: str, lines: list[Line], locate: Callable[[int], Location],
                  interpret: Callable[[int, Block], None],
                  unparsed: Callable[[int, Span, LineSyntaxError], None],
-                 profile: Callable[[int, Block, str], None] | None = None) -> None:
+                 profile: Callable[[int, Block, str, str], None] | None = None) -> None:
         self.text = text
         self.lines = lines
         self.locate = locate
         self.interpret = interpret
         self.unparsed = unparsed
-        self.profile = profile  # told (line, block, "start" / "end") around the contour a lathe cycle reads
+        self.profile = profile  # told (line, block, code, "start" / "end") around the contour a lathe cycle reads
         self.params = Parameters()
         self.unread_owords()
         self.structure = self.scan()
@@ -114,7 +114,8 @@ class Runner:
         self.budget = len(lines) + MAX_EXTRA_LINES  # lines left to run
         self.subs: dict[str, int] = {}  # defined so far: name -> its `sub` line
         self.returns: list[int] = []  # the line after each active call
-        self.cycles: list[tuple[int, int]] = []  # each lathe cycle reading its contour: (its line, call depth)
+        # Each lathe cycle reading its contour: its line, the call depth of the contour, its code (G71.1).
+        self.cycles: list[tuple[int, int, str]] = []
         # Each active M98 call: [the line after it, its subprogram's label line, the runs still to come].
         self.subprograms: list[list[int]] = []
         self.last_expression: dict[str, tuple[int, Word]] = {}  # axis letter -> (line, word) that last set it
@@ -229,23 +230,24 @@ class Runner:
             self.remember_axes(pc, block)
         contour = self.contour(block) if block.kind is BlockKind.WORDS and self.profile is not None else None
         if contour is not None:
-            self.profile(line.number, block, "start")
+            self.profile(line.number, block, contour[1], "start")
         self.interpret(line.number, block)
         if contour is not None:
-            return self.read_contour(pc, contour)
+            return self.read_contour(pc, *contour)
         return self.after_codes(pc, block)
 
     # --- lathe cycles (interp_g7x.cc convert_g7x) ------------------------------------
 
-    def contour(self, block: Block) -> int | None:
+    def contour(self, block: Block) -> tuple[int, str] | None:
         """The ``sub`` line of the contour a lathe cycle (G70, G71, G72 and their .1 .2) reads, when it is
         followed: Q names a subroutine defined before the cycle (LinuxCNC looks it up then), whose body has
         only motion lines (no code but G0 G1 G2 G3). LinuxCNC reads those lines for their X Z I K R and
         motion codes without running them, so a body with O-words, parameter settings or other codes (an
         M2, an M98 call, a G28, a cycle of its own) would run differently here: such a cycle (and one whose
-        contour is lines P to Q) is left to the tracker to refuse."""
-        codes = [gm.code_name("G", w.number) for w in block.words if w.letter == "G" and w.number is not None]
-        if not any(gm.MOTION.get(code) is MotionKind.LATHE_CYCLE for code in codes):
+        contour is lines P to Q) is left to the tracker to refuse. Returned with the cycle's code."""
+        code = next((name for w in block.words if w.letter == "G" and w.number is not None
+                     and gm.MOTION.get(name := gm.code_name("G", w.number)) is MotionKind.LATHE_CYCLE), None)
+        if code is None:
             return None
         q = next((w.number for w in block.words if w.letter == "Q"), None)
         sub = self.subs.get(str(round(q))) if q is not None and abs(q) < 1e9 else None
@@ -258,15 +260,21 @@ class Runner:
             codes = {gm.code_name(w.letter, w.number) for w in body.words if w.letter in "GM" and w.number is not None}
             if codes - _CONTOUR_CODES:
                 return None
-        return sub
+        return sub, code
 
-    def read_contour(self, pc: int, sub: int) -> int:
+    def read_contour(self, pc: int, sub: int, code: str) -> int:
         """Into the contour's lines as into a call without arguments; its ``endsub`` comes back here."""
-        self.params.frames.append(Frame(numbered={i: v for i, v in self.params.frame.numbered.items()
-                                                  if i <= LOCAL_PARAMETERS}))
-        self.returns.append(pc + 1)
-        self.cycles.append((pc, len(self.returns)))
+        self.enter(pc, [])
+        self.cycles.append((pc, len(self.returns), code))
         return sub + 1
+
+    def enter(self, pc: int, arguments: list[Number | Unknown]) -> None:
+        """A call from line ``pc``: a new local frame (the caller's #1..#30 seen through, the arguments set)
+        and the line to return to."""
+        frame = Frame(numbered={i: v for i, v in self.params.frame.numbered.items() if i <= LOCAL_PARAMETERS})
+        frame.numbered.update({i + 1: v for i, v in enumerate(arguments)})
+        self.params.frames.append(frame)
+        self.returns.append(pc + 1)
 
     def after_codes(self, pc: int, block: Block) -> int | None:
         """``None`` after M2/M30 (the program ends); where an M98 call or its M99 goes."""
@@ -423,13 +431,9 @@ class Runner:
                                  f"{MAX_CALL_DEPTH} levels", "check the recursion's end condition")
         expression = self.expression(pc)
         arguments = [expression.value(node) for node in block.oword_args[:LOCAL_PARAMETERS]]
-        caller = self.params.frame
-        frame = Frame(numbered={i: v for i, v in caller.numbered.items() if i <= LOCAL_PARAMETERS})
-        frame.numbered.update({i + 1: v for i, v in enumerate(arguments)})
         # #<_value> is cleared just before a call (o-code.adoc, "Subroutine return values").
         self.params.named["_value"], self.params.named["_value_returned"] = 0.0, 0.0
-        self.params.frames.append(frame)
-        self.returns.append(pc + 1)
+        self.enter(pc, arguments)
         return sub + 1
 
     def _o_return(self, pc: int, block: Block, name: str) -> int:
@@ -440,9 +444,9 @@ class Runner:
         if value is not None:
             self.params.named["_value"], self.params.named["_value_returned"] = value, 1.0
         if self.cycles and self.cycles[-1][1] == len(self.returns):  # a lathe cycle's contour has been read
-            cycle, _ = self.cycles.pop()
+            cycle, _, code = self.cycles.pop()
             assert self.profile is not None and self.lines[cycle].block is not None
-            self.profile(self.lines[cycle].number, self.lines[cycle].block, "end")
+            self.profile(self.lines[cycle].number, self.lines[cycle].block, code, "end")
         return self.returns.pop()
 
     _o_endsub = _o_return

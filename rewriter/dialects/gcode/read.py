@@ -241,11 +241,10 @@ class _Extractor:
             Event(self.line, self.column(offset), span, kind, command, text)
         )
 
-    def profile(self, number: int, block: Block, phase: str) -> None:
-        """Where the contour a lathe cycle on line ``number`` reads starts or ends (the flow's runner says)."""
+    def profile(self, number: int, block: Block, code: str, phase: str) -> None:
+        """Where the contour the lathe cycle ``code`` on line ``number`` reads starts or ends (the flow's runner
+        says)."""
         self.line, self.line_start = number, block.span.start
-        code = next(name for w in block.words if w.letter == "G" and w.number is not None
-                    and gm.MOTION.get(name := gm.code_name("G", w.number)) is MotionKind.LATHE_CYCLE)
         self.event(EventKind.PROFILE, block.first, block.span, code, phase)
 
     def unparsed(self, number: int, span: Span, offset: int, reason: str) -> None:
